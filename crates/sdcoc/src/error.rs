@@ -1,0 +1,45 @@
+//! The crate's error type.
+
+use std::path::PathBuf;
+
+/// Errors of the `sdcoc` crate: bad configuration, bad input data, I/O and numerical breakdown.
+///
+/// A physically impossible step of a problem is not an error: it is an exit of the admissible
+/// set, reported by the problem's transition.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter is outside its valid range.
+    #[error("invalid parameter `{name}` = {value}: {reason}")]
+    InvalidParameter {
+        /// Name of the parameter (field, argument).
+        name: String,
+        /// The offending value, as text.
+        value: String,
+        /// What was expected.
+        reason: String,
+    },
+    /// Input data (a matrix, a sample sequence, a grid) is malformed.
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file concerned.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file was read but its content is not what was expected.
+    #[error("{path}: {reason}")]
+    Format {
+        /// The file concerned.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+/// The crate's result alias.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
