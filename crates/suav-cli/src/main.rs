@@ -1,5 +1,43 @@
-//! The `suav` command-line tool.
+//! The `suav` command-line tool: models, missions, solves, simulations and reports of the
+//! fuel-cell hybrid sUAV endurance problem.
 
-fn main() {
-    println!("suav {}", env!("CARGO_PKG_VERSION"));
+mod commands;
+mod io;
+
+use clap::{Parser, Subcommand};
+
+/// Stochastic drift counteraction optimal control of a fuel-cell hybrid small UAV.
+#[derive(Debug, Parser)]
+#[command(name = "suav", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Configuration files: write the documented default.
+    #[command(subcommand)]
+    Config(commands::config::ConfigCommand),
+    /// Derived figures of the parameters (maximum powers, energies), or the polarization curve.
+    Params(commands::params::ParamsArgs),
+    /// Motor power of one flight condition, with the quantities on the way.
+    Power(commands::power::PowerArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Config(c) => commands::config::run(c),
+        Command::Params(a) => commands::params::run(a),
+        Command::Power(a) => commands::power::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

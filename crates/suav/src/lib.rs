@@ -3,4 +3,20 @@
 //! Component models, parameters and missions of Zhang, Kolmanovsky and Amini (2021),
 //! "Stochastic Drift Counteraction Optimal Control of Fuel Cell-Powered Small Unmanned Aerial
 //! Vehicle", Section 2 and Table 3, with the readings of the paper's misprints documented where
-//! they are made.
+//! they are made (following the project's paper notes).
+//!
+//! ```
+//! use suav::components::fuel_cell::max_load_power_w;
+//! let p = suav::params::SuavParams::default();
+//! // Section 3.1: the stack delivers at most 795 W in level flight.
+//! assert!((max_load_power_w(&p.fuel_cell, 0.0) - 795.0).abs() < 1.0);
+//! ```
+
+pub mod components;
+pub mod config;
+pub mod derived;
+pub mod error;
+pub mod params;
+
+pub use config::Config;
+pub use error::{Error, Result};

@@ -1,0 +1,109 @@
+//! The configuration file: everything a run needs, in one TOML document.
+//!
+//! `configs/paper.toml` holds the paper's setup with a comment on every field; parsing it
+//! gives exactly [`Config::default`]. Unknown keys are rejected by the parser (it names the
+//! key and the line); impossible values by [`Config::validate`] (it names the dotted key, the
+//! value and the valid range).
+
+use crate::params::SuavParams;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The paper's configuration file, with a comment on every field (symbol, meaning, unit,
+/// source); what `suav config init` writes.
+pub const PAPER_TOML: &str = include_str!("../../../configs/paper.toml");
+
+/// A whole configuration file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// Model parameters (Table 3) and limits (Section 5.1).
+    pub params: SuavParams,
+}
+
+impl Config {
+    /// Parses a TOML document; `origin` names it in error messages (a path or `<string>`).
+    /// The result is validated.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self> {
+        let cfg: Config = toml::from_str(text).map_err(|e| Error::Config {
+            file: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Reads and parses a TOML file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Checks every value (see [`SuavParams::validate`]).
+    pub fn validate(&self) -> Result<()> {
+        self.params.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_toml_is_exactly_the_defaults() {
+        let cfg = Config::from_toml_str(PAPER_TOML, "configs/paper.toml").unwrap();
+        assert_eq!(cfg, Config::default());
+    }
+
+    /// Every key of the default configuration appears in paper.toml with a comment line
+    /// directly above it, so `suav config init` documents every field.
+    #[test]
+    fn paper_toml_comments_every_field() {
+        let value = toml::Value::try_from(Config::default()).unwrap();
+        let mut keys = Vec::new();
+        collect_leaf_keys(&value, &mut keys);
+        assert!(keys.len() > 40, "only {} keys", keys.len());
+        let lines: Vec<&str> = PAPER_TOML.lines().collect();
+        for key in keys {
+            let pos = lines
+                .iter()
+                .position(|l| l.trim_start().starts_with(&format!("{key} =")))
+                .unwrap_or_else(|| panic!("key `{key}` missing from paper.toml"));
+            assert!(
+                pos > 0 && lines[pos - 1].trim_start().starts_with('#'),
+                "key `{key}` has no comment above it"
+            );
+        }
+    }
+
+    fn collect_leaf_keys(v: &toml::Value, out: &mut Vec<String>) {
+        if let toml::Value::Table(t) = v {
+            for (k, v) in t {
+                if v.is_table() {
+                    collect_leaf_keys(v, out);
+                } else {
+                    out.push(k.clone());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn unknown_key_and_bad_value_are_named() {
+        let err = Config::from_toml_str("[params.battery]\nn_cell = 3\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("x.toml") && err.contains("n_cell"), "{err}");
+        let err = Config::from_toml_str("[params.airframe]\nmass_kg = -1.5\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("params.airframe.mass_kg") && err.contains("-1.5"),
+            "{err}"
+        );
+    }
+}
