@@ -16,6 +16,7 @@ pub mod components;
 pub mod config;
 pub mod derived;
 pub mod error;
+pub mod hybrid;
 pub mod params;
 
 pub use config::Config;
