@@ -39,6 +39,18 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// Value iteration produced a non-finite value (the problem's step or reward returned
+    /// NaN or infinity).
+    #[error("numerical breakdown at iteration {iteration}: {reason}")]
+    Numerical {
+        /// The iteration at which it was detected.
+        iteration: usize,
+        /// What happened.
+        reason: String,
+    },
+    /// A problem, grid, chain or stored state do not fit together (sizes differ).
+    #[error("mismatch: {0}")]
+    Mismatch(String),
 }
 
 /// The crate's result alias.

@@ -7,9 +7,45 @@
 //! long as possible in expectation (optionally discounted).
 //!
 //! This crate knows nothing about aircraft.
+//!
+//! ```
+//! use sdcoc::solver::{Config, NoObserver, ValueIteration};
+//! use sdcoc::test_problems::RandomWalk;
+//! use sdcoc::policy::Policy;
+//! use sdcoc::montecarlo::{simulate, Disturbance, InitialDisturbance, MonteCarloConfig};
+//!
+//! let walk = RandomWalk::new(10)?;
+//! let (grid, chain) = (walk.grid(), walk.chain());
+//! let solution = ValueIteration::new(Config::default().check()?)
+//!     .run(&walk, &grid, &chain, &mut NoObserver)?;
+//! let policy = Policy::from_solution(&walk, &solution)?;
+//! let init = InitialDisturbance::Distribution(vec![0.5, 0.5]);
+//! let mc = simulate(
+//!     &walk,
+//!     &policy,
+//!     Disturbance::Chain { chain: &chain, initial: &init },
+//!     &[3.0],
+//!     &MonteCarloConfig { runs: 2000, seed: 1, ..Default::default() },
+//! )?;
+//! assert!((mc.mean - 21.0).abs() < 1.5); // E[tau] = 3 * (10 - 3)
+//! # Ok::<(), sdcoc::Error>(())
+//! ```
 
 pub mod error;
+pub mod grid;
+pub mod io;
 pub mod markov;
+pub mod montecarlo;
+pub mod policy;
+pub mod problem;
+pub mod solution;
+pub mod solver;
+pub mod test_problems;
 
 pub use error::{Error, Result};
+pub use grid::{Axis, Grid, Interpolation, Stencil};
 pub use markov::TransitionMatrix;
+pub use montecarlo::sample_next;
+pub use problem::{ExitReason, Problem, Transition};
+pub use solution::Solution;
+pub use solver::{Config, Termination, ValueIteration};

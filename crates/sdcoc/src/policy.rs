@@ -1,0 +1,155 @@
+//! Policies from a value function (paper Section 4, after the value iteration:
+//! `u_*(x, w_i) in {u : V_*(x, w_i) - sum_j V_*(f(x, u, w_i), w_j) p_ij delta - 1 <= epsilon}`).
+//!
+//! The control at any continuous `x` is found by one-step lookahead on `V`:
+//! `Q(x, w_i, u) = r(x, u, w_i) + delta * sum_j p_ij F(f(x, u, w_i), w_j)` with `F` as in the
+//! value iteration (interpolated value where `(x', w_j)` is admissible, 0 elsewhere and after
+//! an exit).
+//!
+//! **Tie-break.** The epsilon-optimal set is `{u : max_v Q(v) - Q(u) <= epsilon}`. Among it the
+//! policy picks the problem's neutral control (the paper's `u = 0`) if present, otherwise the
+//! control with the smallest index distance `|u - neutral|`, and among two at equal distance the
+//! smaller index.
+
+use crate::grid::{Grid, Interpolation, Stencil};
+use crate::problem::{Problem, Transition};
+use crate::solution::Solution;
+use crate::{Error, Result, TransitionMatrix};
+
+/// Entry of a policy table at an inadmissible grid point (no control applies there).
+pub const NO_CONTROL: u32 = u32::MAX;
+
+/// Picks a control from action values `q` by the documented tie-break: among
+/// `{u : max q - q[u] <= epsilon}`, the closest index to `neutral`, ties toward the smaller
+/// index.
+///
+/// ```
+/// use sdcoc::policy::choose;
+/// assert_eq!(choose(&[1.0, 1.0, 1.0], 1, 1e-9), 1);
+/// assert_eq!(choose(&[2.0, 1.0, 2.0], 1, 1e-9), 0);
+/// assert_eq!(choose(&[1.0, 1.0, 3.0], 0, 1e-9), 2);
+/// ```
+pub fn choose(q: &[f64], neutral: usize, epsilon: f64) -> usize {
+    let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut pick = usize::MAX;
+    let mut pick_dist = usize::MAX;
+    for (u, &qu) in q.iter().enumerate() {
+        if best - qu <= epsilon {
+            let dist = u.abs_diff(neutral);
+            if dist < pick_dist {
+                pick = u;
+                pick_dist = dist;
+            }
+        }
+    }
+    if pick == usize::MAX { neutral } else { pick }
+}
+
+/// A closed-loop policy: one-step lookahead on a value function.
+pub struct Policy<'a, P: Problem> {
+    problem: &'a P,
+    grid: &'a Grid,
+    chain: &'a TransitionMatrix,
+    value: &'a [f64],
+    delta: f64,
+    kind: Interpolation,
+    epsilon: f64,
+}
+
+impl<'a, P: Problem> Policy<'a, P> {
+    /// A policy from a value laid out `[w][node]`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        problem: &'a P,
+        grid: &'a Grid,
+        chain: &'a TransitionMatrix,
+        value: &'a [f64],
+        delta: f64,
+        kind: Interpolation,
+        epsilon: f64,
+    ) -> Result<Self> {
+        crate::solver::validate(problem, grid, chain)?;
+        if value.len() != grid.n_nodes() * chain.n_states() {
+            return Err(Error::Mismatch(format!(
+                "value has {} entries, expected {}",
+                value.len(),
+                grid.n_nodes() * chain.n_states()
+            )));
+        }
+        Ok(Self {
+            problem,
+            grid,
+            chain,
+            value,
+            delta,
+            kind,
+            epsilon,
+        })
+    }
+
+    /// The policy of a solution, with the solution's settings.
+    pub fn from_solution(problem: &'a P, solution: &'a Solution) -> Result<Self> {
+        Self::new(
+            problem,
+            &solution.grid,
+            &solution.chain,
+            &solution.value,
+            solution.config.delta,
+            solution.config.interpolation,
+            solution.config.policy_epsilon,
+        )
+    }
+
+    /// `Q(x, w, u)` for every control, written to `q` (length `n_controls`).
+    pub fn q_values(&self, x: &[f64], w: usize, q: &mut [f64]) {
+        let n = self.grid.n_nodes();
+        let mut next = vec![0.0; self.grid.dim()];
+        let mut stencil = Stencil::new();
+        for (u, qu) in q.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            if let Transition::Next = self.problem.step(x, u, w, &mut next) {
+                self.grid.stencil_into(&next, self.kind, &mut stencil);
+                for &(j, p) in self.chain.row(w) {
+                    if self.problem.admissible(&next, j) {
+                        sum += p * stencil.apply(&self.value[j * n..(j + 1) * n]);
+                    }
+                }
+            }
+            *qu = self.problem.reward(x, u, w) + self.delta * sum;
+        }
+    }
+
+    /// The epsilon-optimal controls at `(x, w)`, in increasing index.
+    pub fn epsilon_optimal(&self, x: &[f64], w: usize, epsilon: f64) -> Vec<usize> {
+        let mut q = vec![0.0; self.problem.n_controls()];
+        self.q_values(x, w, &mut q);
+        let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (0..q.len()).filter(|&u| best - q[u] <= epsilon).collect()
+    }
+
+    /// The control `u_*(x, w)` (tie-break of the module docs, with the policy's epsilon).
+    pub fn control(&self, x: &[f64], w: usize) -> usize {
+        let mut q = vec![0.0; self.problem.n_controls()];
+        self.q_values(x, w, &mut q);
+        choose(&q, self.problem.neutral_control(), self.epsilon)
+    }
+}
+
+impl<P: Problem> crate::montecarlo::Controller for Policy<'_, P> {
+    fn control(&self, x: &[f64], w: usize, _t: usize) -> usize {
+        Policy::control(self, x, w)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tie_break() {
+        assert_eq!(choose(&[0.0, 0.0, 0.0, 0.0, 0.0], 2, 0.0), 2);
+        assert_eq!(choose(&[5.0, 0.0, 0.0, 0.0, 5.0], 2, 0.0), 0);
+        assert_eq!(choose(&[0.0, 0.0, 0.0, 5.0, 5.0 + 1e-12], 2, 1e-9), 3);
+        assert_eq!(choose(&[0.0, 0.0, 0.0, 5.0, 6.0], 2, 1e-9), 4);
+    }
+}

@@ -1,0 +1,319 @@
+//! The fast Bellman operator (paper Section 4, the value iteration
+//! `V_n(x_k, w_i) = max_u {r + delta sum_j p_ij F_{n-1}(f(x_k, u, w_i), w_j)}`), factored.
+//!
+//! The successor `x' = f(x_k, u, w_i)` does not depend on `w_j`, so:
+//!
+//! 1. once, for every `(w_i, x_k, u)`: the successor's position in the grid (per axis the cell
+//!    and local coordinate, from which the stencil follows) and which *admissibility groups*
+//!    accept it (see [`Problem::admissibility_key`]); an exit admits none;
+//! 2. per sweep and row `i`, for each group `g` reachable from `i`:
+//!    `EV_g = sum_{j in g} p_ij V_{n-1}(., w_j)` on the grid, and, for combinations of groups
+//!    used often enough, their sum;
+//! 3. `Q(x_k, w_i, u) = r + delta * sum_{g admits x'} interp(EV_g, x')`.
+//!
+//! This equals the literal nested loops up to rounding (the sums are reordered). Rows `i` are
+//! processed in parallel, each output computed by one task in a fixed order, so results do not
+//! depend on the number of threads.
+//!
+//! Memory of the precomputed plan: about `n_w * n_nodes * n_controls * (12 d + 4)` bytes.
+
+use super::validate;
+use crate::grid::{Grid, Interpolation, eval_positions};
+use crate::policy::choose;
+use crate::problem::{Problem, Transition};
+use crate::{Result, TransitionMatrix};
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// Per-row plan: groups, masks and successor positions for one `w_i`.
+struct RowPlan {
+    /// Local groups: the `(j, p_ij)` of each group, in increasing `j`.
+    groups: Vec<Vec<(usize, f64)>>,
+    /// Distinct masks: the local groups each admits. Mask 0 is the empty mask.
+    masks: Vec<Vec<u32>>,
+    /// For each mask, the slot of its materialized sum (`None`: interpolate group by group).
+    combo_slot: Vec<Option<usize>>,
+    /// Number of materialized combinations.
+    n_combos: usize,
+    /// `admissible(x_k, w_i)` per node.
+    node_ok: Vec<bool>,
+    /// Per `(k, u)`: the mask id.
+    mask_id: Vec<u32>,
+    /// Per `(k, u, a)`: cell index on axis `a`.
+    cells: Vec<u32>,
+    /// Per `(k, u, a)`: local coordinate on axis `a`.
+    ts: Vec<f64>,
+}
+
+/// The factored, parallel Bellman operator with its plan computed once.
+pub struct FastBellman<'a, P: Problem> {
+    problem: &'a P,
+    grid: &'a Grid,
+    kind: Interpolation,
+    delta: f64,
+    plans: Vec<RowPlan>,
+}
+
+impl<'a, P: Problem> FastBellman<'a, P> {
+    /// Builds the plan: calls `step` once per `(w_i, x_k, u)` and `admissible` once per
+    /// successor and group (in parallel).
+    pub fn new(
+        problem: &'a P,
+        grid: &'a Grid,
+        chain: &TransitionMatrix,
+        kind: Interpolation,
+        delta: f64,
+    ) -> Result<Self> {
+        validate(problem, grid, chain)?;
+        let plans = (0..problem.n_disturbances())
+            .into_par_iter()
+            .map(|i| build_row(problem, grid, chain, kind, i))
+            .collect();
+        Ok(Self {
+            problem,
+            grid,
+            kind,
+            delta,
+            plans,
+        })
+    }
+
+    /// The discount factor.
+    pub fn delta(&self) -> f64 {
+        self.delta
+    }
+
+    /// Bytes held by the plan (approximate).
+    pub fn plan_bytes(&self) -> usize {
+        self.plans
+            .iter()
+            .map(|p| p.cells.len() * 4 + p.ts.len() * 8 + p.mask_id.len() * 4 + p.node_ok.len())
+            .sum()
+    }
+
+    /// One sweep: `v_new = T(v_old)`, both laid out `[w][node]`; returns
+    /// `max |v_new - v_old|`.
+    pub fn apply(&self, v_old: &[f64], v_new: &mut [f64]) -> f64 {
+        self.sweep(v_old, v_new, None)
+    }
+
+    /// One sweep that also writes the greedy policy table (`[w][node]`, tie-break of
+    /// [`crate::policy`] with tolerance `policy_epsilon`; [`crate::policy::NO_CONTROL`] at
+    /// inadmissible nodes). Returns `max |v_new - v_old|`.
+    pub fn apply_with_policy(
+        &self,
+        v_old: &[f64],
+        v_new: &mut [f64],
+        policy: &mut [u32],
+        policy_epsilon: f64,
+    ) -> f64 {
+        self.sweep(v_old, v_new, Some((policy, policy_epsilon)))
+    }
+
+    fn sweep(&self, v_old: &[f64], v_new: &mut [f64], policy: Option<(&mut [u32], f64)>) -> f64 {
+        let n = self.grid.n_nodes();
+        debug_assert_eq!(v_old.len(), n * self.plans.len());
+        debug_assert_eq!(v_new.len(), v_old.len());
+        match policy {
+            None => v_new
+                .par_chunks_mut(n)
+                .zip(self.plans.par_iter())
+                .enumerate()
+                .map(|(i, (out, plan))| self.row(i, plan, v_old, out, None))
+                .reduce(|| 0.0, f64::max),
+            Some((pol, eps)) => v_new
+                .par_chunks_mut(n)
+                .zip(pol.par_chunks_mut(n))
+                .zip(self.plans.par_iter())
+                .enumerate()
+                .map(|(i, ((out, p), plan))| self.row(i, plan, v_old, out, Some((p, eps))))
+                .reduce(|| 0.0, f64::max),
+        }
+    }
+
+    fn row(
+        &self,
+        i: usize,
+        plan: &RowPlan,
+        v_old: &[f64],
+        out: &mut [f64],
+        mut policy: Option<(&mut [u32], f64)>,
+    ) -> f64 {
+        let n = self.grid.n_nodes();
+        let d = self.grid.dim();
+        let m = self.problem.n_controls();
+        let neutral = self.problem.neutral_control();
+        // Expected next values per group, then materialized combinations.
+        let ng = plan.groups.len();
+        let mut ev = vec![0.0; (ng + plan.n_combos) * n];
+        for (g, group) in plan.groups.iter().enumerate() {
+            let dst = &mut ev[g * n..(g + 1) * n];
+            for &(j, p) in group {
+                let src = &v_old[j * n..(j + 1) * n];
+                for (a, &b) in dst.iter_mut().zip(src) {
+                    *a += p * b;
+                }
+            }
+        }
+        for (mid, slot) in plan.combo_slot.iter().enumerate() {
+            if let Some(s) = slot {
+                let (head, tail) = ev.split_at_mut((ng + s) * n);
+                let dst = &mut tail[..n];
+                for &g in &plan.masks[mid] {
+                    let src = &head[g as usize * n..(g as usize + 1) * n];
+                    for (a, &b) in dst.iter_mut().zip(src) {
+                        *a += b;
+                    }
+                }
+            }
+        }
+        let mut x = vec![0.0; d];
+        let mut q = vec![0.0; m];
+        let mut residual: f64 = 0.0;
+        for k in 0..n {
+            if !plan.node_ok[k] {
+                out[k] = 0.0;
+                if let Some((p, _)) = policy.as_mut() {
+                    p[k] = crate::policy::NO_CONTROL;
+                }
+                residual = residual.max(v_old[i * n + k].abs());
+                continue;
+            }
+            self.grid.node_into(k, &mut x);
+            for (u, qu) in q.iter_mut().enumerate() {
+                let r = self.problem.reward(&x, u, i);
+                let ku = k * m + u;
+                let mid = plan.mask_id[ku] as usize;
+                let mut acc = 0.0;
+                if mid != 0 {
+                    let cells = &plan.cells[ku * d..(ku + 1) * d];
+                    let ts = &plan.ts[ku * d..(ku + 1) * d];
+                    match plan.combo_slot[mid] {
+                        Some(s) => {
+                            let vals = &ev[(ng + s) * n..(ng + s + 1) * n];
+                            acc = eval_positions(self.grid, self.kind, cells, ts, vals);
+                        }
+                        None => {
+                            for &g in &plan.masks[mid] {
+                                let vals = &ev[g as usize * n..(g as usize + 1) * n];
+                                acc += eval_positions(self.grid, self.kind, cells, ts, vals);
+                            }
+                        }
+                    }
+                }
+                *qu = r + self.delta * acc;
+            }
+            let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if let Some((p, eps)) = policy.as_mut() {
+                p[k] = choose(&q, neutral, *eps) as u32;
+            }
+            out[k] = best;
+            residual = residual.max((best - v_old[i * n + k]).abs());
+        }
+        // NaN-propagating: a NaN value makes the residual NaN.
+        if out.iter().any(|v| !v.is_finite()) {
+            return f64::NAN;
+        }
+        residual
+    }
+}
+
+fn build_row<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    chain: &TransitionMatrix,
+    kind: Interpolation,
+    i: usize,
+) -> RowPlan {
+    let n = grid.n_nodes();
+    let d = grid.dim();
+    let m = problem.n_controls();
+    // Local groups by admissibility key, in order of first appearance along the row.
+    let mut key_to_group: HashMap<usize, usize> = HashMap::new();
+    let mut groups: Vec<Vec<(usize, f64)>> = Vec::new();
+    for &(j, p) in chain.row(i) {
+        let key = problem.admissibility_key(j);
+        let g = *key_to_group.entry(key).or_insert_with(|| {
+            groups.push(Vec::new());
+            groups.len() - 1
+        });
+        groups[g].push((j, p));
+    }
+    let reps: Vec<usize> = groups.iter().map(|g| g[0].0).collect();
+    let mut masks: Vec<Vec<u32>> = vec![Vec::new()];
+    let mut mask_index: HashMap<Vec<u32>, u32> = HashMap::new();
+    mask_index.insert(Vec::new(), 0);
+    let mut mask_count: Vec<usize> = vec![0];
+    let mut node_ok = vec![false; n];
+    let mut mask_id = vec![0u32; n * m];
+    let mut cells = vec![0u32; n * m * d];
+    let mut ts = vec![0.0f64; n * m * d];
+    let mut x = vec![0.0; d];
+    let mut next = vec![0.0; d];
+    let mut admits: Vec<u32> = Vec::with_capacity(groups.len());
+    for k in 0..n {
+        grid.node_into(k, &mut x);
+        if !problem.admissible(&x, i) {
+            continue;
+        }
+        node_ok[k] = true;
+        for u in 0..m {
+            let ku = k * m + u;
+            admits.clear();
+            if let Transition::Next = problem.step(&x, u, i, &mut next) {
+                for (g, &j) in reps.iter().enumerate() {
+                    if problem.admissible(&next, j) {
+                        admits.push(g as u32);
+                    }
+                }
+                for a in 0..d {
+                    let (c, t) = grid.axes()[a].locate(next[a]);
+                    cells[ku * d + a] = c as u32;
+                    ts[ku * d + a] = t;
+                }
+            }
+            let id = match mask_index.get(&admits) {
+                Some(&id) => id,
+                None => {
+                    let id = masks.len() as u32;
+                    masks.push(admits.clone());
+                    mask_count.push(0);
+                    mask_index.insert(admits.clone(), id);
+                    id
+                }
+            };
+            mask_count[id as usize] += 1;
+            mask_id[ku] = id;
+        }
+    }
+    // Materialize a combination when interpolating its groups one by one would cost more
+    // than summing them on the whole grid once per sweep.
+    let corner_cost = match kind {
+        Interpolation::Linear => 1usize << d,
+        Interpolation::Cubic => 1usize << (2 * d),
+    };
+    let mut n_combos = 0;
+    let combo_slot = masks
+        .iter()
+        .zip(&mask_count)
+        .map(|(mask, &count)| {
+            let s = mask.len();
+            if s >= 2 && count * (s - 1) * corner_cost > n * s {
+                n_combos += 1;
+                Some(n_combos - 1)
+            } else {
+                None
+            }
+        })
+        .collect();
+    RowPlan {
+        groups,
+        masks,
+        combo_slot,
+        n_combos,
+        node_ok,
+        mask_id,
+        cells,
+        ts,
+    }
+}

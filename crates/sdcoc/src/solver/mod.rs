@@ -1,0 +1,372 @@
+//! Value iteration (paper Section 4): `V_0 = 0`;
+//! `V_n(x_k, w_i) = max_u {r + delta * sum_j p_ij F_{n-1}(f(x_k, u, w_i), w_j)}` where
+//! `F_{n-1}(x, w_j)` interpolates `V_{n-1}(., w_j)` at `x` if `(x, w_j)` is admissible and is 0
+//! otherwise; `V_n = 0` at inadmissible grid points; stop when `max |V_n - V_{n-1}| <= epsilon`.
+//! (The paper prints `delta^t` in the recursion; it is the constant `delta` of eq. 37.)
+//!
+//! Values are laid out `[w][node]`: `value[i * n_nodes + k]` is `V(x_k, w_i)`, `k` the grid's
+//! row-major flat index.
+//!
+//! ```
+//! use sdcoc::solver::{Config, ValueIteration, NoObserver, Termination};
+//! use sdcoc::test_problems::RandomWalk;
+//! let rw = RandomWalk::new(6).unwrap();
+//! let sol = ValueIteration::new(Config::default().check().unwrap())
+//!     .run(&rw, &rw.grid(), &rw.chain(), &mut NoObserver)
+//!     .unwrap();
+//! assert_eq!(sol.termination, Termination::Converged);
+//! // averaged over the first step's direction, V(k) = k (N - k)
+//! let v2 = 0.5 * (sol.value_at(0, 2) + sol.value_at(1, 2));
+//! assert!((v2 - 8.0).abs() < 1e-8);
+//! ```
+
+mod config;
+pub mod fast;
+pub mod reference;
+
+pub use config::{CheckedConfig, Config, Method};
+pub use fast::FastBellman;
+
+use crate::grid::Grid;
+use crate::io::{read_container, write_container};
+use crate::policy::NO_CONTROL;
+use crate::problem::Problem;
+use crate::solution::Solution;
+use crate::{Error, Result, TransitionMatrix};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+/// Why value iteration stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Termination {
+    /// `max |V_n - V_{n-1}| <= epsilon`.
+    Converged,
+    /// The iteration cap was reached first: **not converged**.
+    MaxIterations,
+}
+
+/// What an observer receives after each iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationRecord {
+    /// The iteration number `n` (1-based, counting iterations of a resumed run too).
+    pub iteration: usize,
+    /// `max |V_n - V_{n-1}|`.
+    pub residual: f64,
+    /// Seconds this iteration took.
+    pub seconds: f64,
+}
+
+/// Receives per-iteration records (the library itself prints nothing).
+pub trait Observer {
+    /// Called after each iteration.
+    fn observe(&mut self, record: &IterationRecord);
+}
+
+/// An observer that ignores everything.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {
+    fn observe(&mut self, _record: &IterationRecord) {}
+}
+
+impl<F: FnMut(&IterationRecord)> Observer for F {
+    fn observe(&mut self, record: &IterationRecord) {
+        self(record)
+    }
+}
+
+/// Where value iteration starts.
+#[derive(Debug, Clone, Copy)]
+pub enum Start<'a> {
+    /// `V_0 = 0` (the paper).
+    Zero,
+    /// A given value, laid out `[w][node]` (warm start, e.g. for sweeps over `delta`).
+    Value(&'a [f64]),
+    /// Resume from a checkpoint file written by an earlier run.
+    Checkpoint(&'a Path),
+}
+
+/// Magic bytes of checkpoint files.
+pub const CHECKPOINT_MAGIC: [u8; 8] = *b"SDCOCCKP";
+
+/// Value iteration with validated settings.
+#[derive(Debug, Clone)]
+pub struct ValueIteration {
+    cfg: CheckedConfig,
+}
+
+pub(crate) fn validate<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    chain: &TransitionMatrix,
+) -> Result<()> {
+    if problem.dim() != grid.dim() {
+        return Err(Error::Mismatch(format!(
+            "problem has dimension {}, grid has {}",
+            problem.dim(),
+            grid.dim()
+        )));
+    }
+    if problem.n_disturbances() != chain.n_states() {
+        return Err(Error::Mismatch(format!(
+            "problem has {} disturbances, chain has {} states",
+            problem.n_disturbances(),
+            chain.n_states()
+        )));
+    }
+    if problem.n_controls() == 0 || problem.n_controls() > u32::MAX as usize - 1 {
+        return Err(Error::Mismatch(format!(
+            "problem has {} controls",
+            problem.n_controls()
+        )));
+    }
+    if problem.neutral_control() >= problem.n_controls() {
+        return Err(Error::Mismatch(format!(
+            "neutral control {} is not among the {} controls",
+            problem.neutral_control(),
+            problem.n_controls()
+        )));
+    }
+    Ok(())
+}
+
+enum Op<'a, P: Problem> {
+    Fast(FastBellman<'a, P>),
+    Reference {
+        problem: &'a P,
+        grid: &'a Grid,
+        chain: &'a TransitionMatrix,
+    },
+}
+
+impl ValueIteration {
+    /// Value iteration with the given settings.
+    pub fn new(cfg: CheckedConfig) -> Self {
+        Self { cfg }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &CheckedConfig {
+        &self.cfg
+    }
+
+    /// Runs from `V_0 = 0`.
+    pub fn run<P: Problem, O: Observer>(
+        &self,
+        problem: &P,
+        grid: &Grid,
+        chain: &TransitionMatrix,
+        observer: &mut O,
+    ) -> Result<Solution> {
+        self.run_from(problem, grid, chain, Start::Zero, observer)
+    }
+
+    /// Runs from the given start (zero, a warm-start value, or a checkpoint).
+    pub fn run_from<P: Problem, O: Observer>(
+        &self,
+        problem: &P,
+        grid: &Grid,
+        chain: &TransitionMatrix,
+        start: Start<'_>,
+        observer: &mut O,
+    ) -> Result<Solution> {
+        let t0 = Instant::now();
+        let pool = match self.cfg.config().threads {
+            None => None,
+            Some(t) => Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .map_err(|e| Error::InvalidParameter {
+                        name: "threads".into(),
+                        value: t.to_string(),
+                        reason: format!("cannot build a thread pool: {e}"),
+                    })?,
+            ),
+        };
+        validate(problem, grid, chain)?;
+        let cfg = self.cfg.config();
+        let size = grid.n_nodes() * problem.n_disturbances();
+        let mut residuals = Vec::new();
+        let mut iteration_seconds = Vec::new();
+        let mut v = match start {
+            Start::Zero => vec![0.0; size],
+            Start::Value(v0) => {
+                if v0.len() != size {
+                    return Err(Error::Mismatch(format!(
+                        "warm-start value has {} entries, expected {size}",
+                        v0.len()
+                    )));
+                }
+                v0.to_vec()
+            }
+            Start::Checkpoint(path) => {
+                let (v0, res, secs) =
+                    load_checkpoint(path, grid.n_nodes(), problem.n_disturbances())?;
+                residuals = res;
+                iteration_seconds = secs;
+                v0
+            }
+        };
+        let op = match cfg.method {
+            Method::Fast => Op::Fast(in_pool(&pool, || {
+                FastBellman::new(problem, grid, chain, cfg.interpolation, cfg.delta)
+            })?),
+            Method::Reference => Op::Reference {
+                problem,
+                grid,
+                chain,
+            },
+        };
+        let mut v_new = vec![0.0; size];
+        let mut termination = Termination::MaxIterations;
+        let mut iteration = residuals.len();
+        if let Some(&last) = residuals.last() {
+            if last <= cfg.epsilon {
+                termination = Termination::Converged;
+            }
+        }
+        while termination != Termination::Converged && iteration < cfg.max_iterations {
+            let ti = Instant::now();
+            let residual = match &op {
+                Op::Fast(f) => in_pool(&pool, || f.apply(&v, &mut v_new)),
+                Op::Reference {
+                    problem,
+                    grid,
+                    chain,
+                } => reference::bellman(
+                    *problem,
+                    grid,
+                    chain,
+                    cfg.interpolation,
+                    cfg.delta,
+                    &v,
+                    &mut v_new,
+                )?,
+            };
+            iteration += 1;
+            if !residual.is_finite() {
+                return Err(Error::Numerical {
+                    iteration,
+                    reason: "a value is not finite (check the problem's step and reward)".into(),
+                });
+            }
+            std::mem::swap(&mut v, &mut v_new);
+            let seconds = ti.elapsed().as_secs_f64();
+            residuals.push(residual);
+            iteration_seconds.push(seconds);
+            observer.observe(&IterationRecord {
+                iteration,
+                residual,
+                seconds,
+            });
+            if residual <= cfg.epsilon {
+                termination = Termination::Converged;
+            }
+            if cfg.checkpoint_every > 0 && iteration % cfg.checkpoint_every == 0 {
+                if let Some(path) = &cfg.checkpoint_path {
+                    save_checkpoint(
+                        path,
+                        grid.n_nodes(),
+                        problem.n_disturbances(),
+                        &v,
+                        &residuals,
+                        &iteration_seconds,
+                    )?;
+                }
+            }
+        }
+        // Policy table: greedy on the final value.
+        let mut policy = vec![NO_CONTROL; size];
+        let fast = match op {
+            Op::Fast(f) => f,
+            Op::Reference { .. } => in_pool(&pool, || {
+                FastBellman::new(problem, grid, chain, cfg.interpolation, cfg.delta)
+            })?,
+        };
+        in_pool(&pool, || {
+            fast.apply_with_policy(&v, &mut v_new, &mut policy, cfg.policy_epsilon)
+        });
+        Ok(Solution {
+            grid: grid.clone(),
+            chain: chain.clone(),
+            config: cfg.clone(),
+            value: v,
+            policy,
+            iterations: iteration,
+            residuals,
+            iteration_seconds,
+            seconds: t0.elapsed().as_secs_f64(),
+            termination,
+            crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        })
+    }
+}
+
+fn in_pool<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(p) => p.install(f),
+        None => f(),
+    }
+}
+
+fn save_checkpoint(
+    path: &Path,
+    n_nodes: usize,
+    n_w: usize,
+    v: &[f64],
+    residuals: &[f64],
+    seconds: &[f64],
+) -> Result<()> {
+    let meta = serde_json::json!({
+        "kind": "checkpoint",
+        "crate_version": env!("CARGO_PKG_VERSION"),
+        "n_nodes": n_nodes,
+        "n_disturbances": n_w,
+        "iterations": residuals.len(),
+    });
+    write_container(
+        path,
+        &CHECKPOINT_MAGIC,
+        meta,
+        &[
+            ("value", v),
+            ("residuals", residuals),
+            ("iteration_seconds", seconds),
+        ],
+    )
+}
+
+fn load_checkpoint(
+    path: &Path,
+    n_nodes: usize,
+    n_w: usize,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let mut c = read_container(path, &CHECKPOINT_MAGIC)?;
+    let got = (
+        c.meta.get("n_nodes").and_then(|v| v.as_u64()),
+        c.meta.get("n_disturbances").and_then(|v| v.as_u64()),
+    );
+    if got != (Some(n_nodes as u64), Some(n_w as u64)) {
+        return Err(Error::Format {
+            path: path.to_path_buf(),
+            reason: format!(
+                "checkpoint is for {:?} nodes x {:?} disturbances, the problem has {n_nodes} x {n_w}",
+                got.0, got.1
+            ),
+        });
+    }
+    let v = c.take(path, "value")?;
+    let r = c.take(path, "residuals")?;
+    let s = c.take(path, "iteration_seconds")?;
+    if v.len() != n_nodes * n_w || r.len() != s.len() {
+        return Err(Error::Format {
+            path: path.to_path_buf(),
+            reason: "checkpoint arrays have inconsistent lengths".into(),
+        });
+    }
+    Ok((v, r, s))
+}
