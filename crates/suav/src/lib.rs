@@ -18,6 +18,7 @@ pub mod derived;
 pub mod error;
 pub mod hybrid;
 pub mod params;
+pub mod problem;
 
 pub use config::Config;
 pub use error::{Error, Result};

@@ -1,0 +1,158 @@
+//! The endurance problem of Sections 3-4 as an [`sdcoc::Problem`].
+//!
+//! State `x = (SOC, M_FR [g], P_FC [W])` (in that order), controls `0, 1, 2` meaning
+//! `u = -1, 0, +1` (eq. 25; the neutral control is `u = 0`), disturbance states the cells of
+//! the operating-variable chain, each standing for its representative `(P_M, gamma)`. A step
+//! that the battery or the fuel cell cannot fly is an exit; admissibility is the set `G` of
+//! eq. (33), whose `P_FC` bound depends on the disturbance's climb angle.
+
+use crate::hybrid::{ExitCause, HybridModel, Operating, State};
+use sdcoc::{ExitReason, Problem, Transition};
+
+/// The control values `u` of the control indices `0, 1, 2`.
+pub const CONTROLS: [i8; 3] = [-1, 0, 1];
+
+/// The hybrid sUAV as a drift counteraction problem.
+#[derive(Debug, Clone)]
+pub struct SuavProblem {
+    model: HybridModel,
+    w: Vec<Operating>,
+    keys: Vec<usize>,
+}
+
+impl SuavProblem {
+    /// A problem over the disturbance states `w` (the chain's cells, in its order).
+    pub fn new(model: HybridModel, w: Vec<Operating>) -> Self {
+        // Disturbances with the same P_FC bound have the same admissible set: group them.
+        let mut bounds: Vec<u64> = Vec::new();
+        let keys = w
+            .iter()
+            .map(|o| {
+                let b = model.fc_max_w(o.gamma_deg).to_bits();
+                match bounds.iter().position(|&x| x == b) {
+                    Some(k) => k,
+                    None => {
+                        bounds.push(b);
+                        bounds.len() - 1
+                    }
+                }
+            })
+            .collect();
+        Self { model, w, keys }
+    }
+
+    /// The hybrid model.
+    pub fn model(&self) -> &HybridModel {
+        &self.model
+    }
+
+    /// The operating variables of disturbance state `w`.
+    pub fn operating(&self, w: usize) -> Operating {
+        self.w[w]
+    }
+
+    /// All disturbance states' operating variables.
+    pub fn operating_points(&self) -> &[Operating] {
+        &self.w
+    }
+
+    /// The sdcoc exit reason of a cause.
+    pub fn reason(cause: ExitCause) -> ExitReason {
+        ExitReason::new(cause.code() + 1, cause.label())
+    }
+
+    /// `x` as a [`State`].
+    pub fn state(x: &[f64]) -> State {
+        State {
+            soc: x[0],
+            m_fr_g: x[1],
+            p_fc_w: x[2],
+        }
+    }
+}
+
+impl Problem for SuavProblem {
+    fn dim(&self) -> usize {
+        3
+    }
+
+    fn n_controls(&self) -> usize {
+        CONTROLS.len()
+    }
+
+    fn neutral_control(&self) -> usize {
+        1
+    }
+
+    fn n_disturbances(&self) -> usize {
+        self.w.len()
+    }
+
+    fn step(&self, x: &[f64], u: usize, w: usize, next: &mut [f64]) -> Transition {
+        match self.model.step(&Self::state(x), CONTROLS[u], &self.w[w]) {
+            Ok((s, _)) => {
+                next[0] = s.soc;
+                next[1] = s.m_fr_g;
+                next[2] = s.p_fc_w;
+                Transition::Next
+            }
+            Err(cause) => Transition::Exit(Self::reason(cause)),
+        }
+    }
+
+    fn admissible(&self, x: &[f64], w: usize) -> bool {
+        self.model
+            .check_admissible(&Self::state(x), self.w[w].gamma_deg)
+            .is_ok()
+    }
+
+    fn inadmissibility_reason(&self, x: &[f64], w: usize) -> ExitReason {
+        match self
+            .model
+            .check_admissible(&Self::state(x), self.w[w].gamma_deg)
+        {
+            Err(cause) => Self::reason(cause),
+            Ok(()) => ExitReason::INADMISSIBLE,
+        }
+    }
+
+    fn admissibility_key(&self, w: usize) -> usize {
+        self.keys[w]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::SuavParams;
+
+    #[test]
+    fn keys_group_equal_bounds() {
+        let model = HybridModel::new(SuavParams::default()).unwrap();
+        let w = vec![
+            Operating {
+                p_m_w: 50.0,
+                gamma_deg: 0.0,
+            },
+            Operating {
+                p_m_w: 90.0,
+                gamma_deg: 0.0,
+            },
+            Operating {
+                p_m_w: 90.0,
+                gamma_deg: 5.0,
+            },
+            Operating {
+                p_m_w: 90.0,
+                gamma_deg: -5.0,
+            },
+        ];
+        let p = SuavProblem::new(model, w);
+        assert_eq!(p.admissibility_key(0), p.admissibility_key(1));
+        assert_ne!(p.admissibility_key(1), p.admissibility_key(2));
+        assert_eq!(p.admissibility_key(2), p.admissibility_key(3));
+        let x = [0.5, 5.0, 700.0]; // above P_FC,max(5 deg) = 588 W
+        assert!(p.admissible(&x, 0) && !p.admissible(&x, 2));
+        assert_eq!(p.inadmissibility_reason(&x, 2).label, "fc_power_above_max");
+    }
+}
