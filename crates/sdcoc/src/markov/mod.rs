@@ -22,4 +22,5 @@ pub use stationary::{Stationary, left_multiply, stationary_distribution};
 pub use transition::{ROW_SUM_TOLERANCE, TransitionMatrix};
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
 mod props;

@@ -80,6 +80,7 @@ fn step(p: &TransitionMatrix, pi: &[f64], out: &mut [f64]) {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
