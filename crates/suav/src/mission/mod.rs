@@ -1,0 +1,343 @@
+//! The Section 5.1 mission: the sUAV follows a ground vehicle driving a speed trace (the EPA
+//! Highway cycle, nine times), its climb angle follows the terrain, and the Markov chain of the
+//! operating variables (motor power, climb angle) is counted from the resulting histories
+//! (paper Section 3.3, eqs. 34-35; Section 5.1).
+//!
+//! The steps, in order ([`Mission::build`]):
+//! 1. the speed trace is repeated [`MissionConfig::repetitions`] times and resampled every
+//!    [`MissionConfig::time_step_s`];
+//! 2. vehicle speed to airspeed (the paper only says the speed "is modified to remain above the
+//!    stall speed while avoiding extreme acceleration values"; the steps and numbers are the
+//!    project's choice): scale, raise to the stall floor, centred moving average, then a forward
+//!    rate limiter at the acceleration limit;
+//! 3. distance flown: trapezoidal integral of the airspeed (horizontal and along-path distance
+//!    are not told apart: project's choice, `cos 14 deg = 0.97`);
+//! 4. terrain at the distance flown: the profile resampled, smoothed by a moving average, flown
+//!    back and forth if the mission is longer than it; the climb angle is the angle of the
+//!    smoothed profile and the altitude is the terrain plus a constant height above ground;
+//! 5. `dv/dt` and `dgamma/dt` by central finite differences (one-sided at the ends);
+//! 6. air density (ISA) and the motor power from the component models (Sections 2.1-2.3).
+
+mod config;
+mod profile;
+mod table;
+mod trace;
+
+pub use config::{ChainConfig, MissionConfig};
+pub use profile::{APPALACHIAN_CSV, EARTH_RADIUS_M, ElevationProfile, SmoothedProfile, haversine_m};
+pub use trace::{HWFET_CSV, MPS_PER_MPH, SpeedTrace};
+
+use crate::components::atmosphere::air_density_kgpm3;
+use crate::components::powertrain::{FlightCondition, motor_operating_point};
+use crate::params::SuavParams;
+use crate::{Error, Result};
+use profile::centred_mean;
+use sdcoc::markov::{Binning, EstimatedChain};
+use std::path::PathBuf;
+
+/// Name of the motor-power axis of the chain (and column of the mission table).
+pub const POWER_AXIS: &str = "motor_power_w";
+/// Name of the climb-angle axis of the chain.
+pub const GAMMA_AXIS: &str = "gamma_deg";
+
+/// A built mission: one value per sample in each vector, at a constant time step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mission {
+    /// Time [s], from 0.
+    pub t_s: Vec<f64>,
+    /// Speed of the ground vehicle (the repeated trace, resampled) [m/s].
+    pub vehicle_speed_mps: Vec<f64>,
+    /// Airspeed of the sUAV `v` [m/s].
+    pub speed_mps: Vec<f64>,
+    /// `dv/dt` [m/s^2].
+    pub accel_mps2: Vec<f64>,
+    /// Distance flown [m].
+    pub distance_m: Vec<f64>,
+    /// Climb angle `gamma` [deg].
+    pub gamma_deg: Vec<f64>,
+    /// `dgamma/dt` [deg/s].
+    pub gamma_rate_degps: Vec<f64>,
+    /// Altitude above sea level [m].
+    pub altitude_m: Vec<f64>,
+    /// Air density (ISA) [kg/m^3].
+    pub rho_kgpm3: Vec<f64>,
+    /// Thrust required, eq. (4) [N].
+    pub thrust_n: Vec<f64>,
+    /// Motor power `P_M` [W].
+    pub motor_power_w: Vec<f64>,
+    /// Level-flight variant (gamma = 0, constant altitude).
+    pub gamma_zero: bool,
+    /// Time step [s].
+    pub time_step_s: f64,
+    /// Length of the (resampled) elevation profile [m].
+    pub profile_length_m: f64,
+    /// The speed trace's source.
+    pub speed_source: PathBuf,
+    /// The elevation profile's source.
+    pub elevation_source: PathBuf,
+}
+
+/// Figures of a built mission (what `suav mission` prints).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MissionSummary {
+    /// Number of samples.
+    pub n_samples: usize,
+    /// Duration [s].
+    pub duration_s: f64,
+    /// Distance flown [m].
+    pub distance_m: f64,
+    /// Mean airspeed [m/s].
+    pub mean_speed_mps: f64,
+    /// Lowest and highest airspeed [m/s].
+    pub speed_range_mps: (f64, f64),
+    /// Mean motor power [W].
+    pub mean_motor_power_w: f64,
+    /// Lowest motor power [W].
+    pub min_motor_power_w: f64,
+    /// Highest motor power [W].
+    pub max_motor_power_w: f64,
+    /// Lowest and highest climb angle [deg].
+    pub gamma_range_deg: (f64, f64),
+    /// Lowest and highest altitude [m].
+    pub altitude_range_m: (f64, f64),
+    /// Length of the elevation profile [m].
+    pub profile_length_m: f64,
+    /// Passes over the profile: 1 if the mission fits in it, more if it was flown back and
+    /// forth.
+    pub profile_passes: usize,
+    /// Whether the profile was flown back and forth.
+    pub back_and_forth: bool,
+    /// Level-flight variant.
+    pub gamma_zero: bool,
+}
+
+fn range(x: &[f64]) -> (f64, f64) {
+    x.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)))
+}
+
+/// Central differences of `y` at step `dt`, one-sided at the ends.
+fn derivative(y: &[f64], dt: f64) -> Vec<f64> {
+    let n = y.len();
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    (0..n)
+        .map(|k| {
+            if k == 0 {
+                (y[1] - y[0]) / dt
+            } else if k == n - 1 {
+                (y[n - 1] - y[n - 2]) / dt
+            } else {
+                (y[k + 1] - y[k - 1]) / (2.0 * dt)
+            }
+        })
+        .collect()
+}
+
+/// The airspeed from the vehicle speed (step 2 of the module docs).
+fn airspeed(cfg: &MissionConfig, vehicle: &[f64]) -> Vec<f64> {
+    let dt = cfg.time_step_s;
+    let floor = cfg.stall_floor_mps;
+    let floored: Vec<f64> = vehicle
+        .iter()
+        .map(|v| (v * cfg.speed_scale).max(floor))
+        .collect();
+    let half = ((cfg.speed_smoothing_window_s / dt) / 2.0).round() as usize;
+    let smooth = centred_mean(&floored, half);
+    let dv = cfg.accel_limit_mps2 * dt;
+    let mut out = Vec::with_capacity(smooth.len());
+    for (k, &target) in smooth.iter().enumerate() {
+        let v = if k == 0 {
+            target
+        } else {
+            let prev: f64 = out[k - 1];
+            target.clamp(prev - dv, prev + dv)
+        };
+        out.push(v.max(floor));
+    }
+    out
+}
+
+impl Mission {
+    /// Builds the mission of `cfg` from a speed trace and an elevation profile (see the module
+    /// docs for the steps). `cfg` is checked first.
+    ///
+    /// # Errors
+    /// An invalid `cfg` ([`Error::InvalidParameter`]); a sample whose demand the powertrain
+    /// cannot meet ([`Error::MissionLimit`], naming the sample and its time).
+    pub fn build(
+        params: &SuavParams,
+        cfg: &MissionConfig,
+        trace: &SpeedTrace,
+        profile: &ElevationProfile,
+    ) -> Result<Self> {
+        cfg.check()?;
+        let dt = cfg.time_step_s;
+        let rep = trace.repeat(cfg.repetitions);
+        let t_start = rep.time_s()[0];
+        let n = (rep.duration_s() / dt + 1e-9).floor() as usize + 1;
+        let t_s: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+        let vehicle_speed_mps: Vec<f64> = t_s.iter().map(|&t| rep.speed_at(t_start + t)).collect();
+        let speed_mps = airspeed(cfg, &vehicle_speed_mps);
+        let accel_mps2 = derivative(&speed_mps, dt);
+        let mut distance_m = Vec::with_capacity(n);
+        let mut s = 0.0;
+        for k in 0..n {
+            if k > 0 {
+                s += 0.5 * (speed_mps[k - 1] + speed_mps[k]) * dt;
+            }
+            distance_m.push(s);
+        }
+        let terrain = profile.smoothed(cfg.terrain_resample_step_m, cfg.terrain_smoothing_window_m);
+        let (gamma_deg, altitude_m) = if cfg.gamma_zero {
+            let h0 = terrain.elevation_at(0.0) + cfg.height_above_ground_m;
+            (vec![0.0; n], vec![h0; n])
+        } else {
+            (
+                distance_m.iter().map(|&s| terrain.gamma_deg_at(s)).collect(),
+                distance_m
+                    .iter()
+                    .map(|&s| terrain.elevation_at(s) + cfg.height_above_ground_m)
+                    .collect(),
+            )
+        };
+        let gamma_rate_degps = derivative(&gamma_deg, dt);
+        let mut rho_kgpm3 = Vec::with_capacity(n);
+        let mut thrust_n = Vec::with_capacity(n);
+        let mut motor_power_w = Vec::with_capacity(n);
+        for k in 0..n {
+            let c = FlightCondition {
+                speed_mps: speed_mps[k],
+                accel_mps2: accel_mps2[k],
+                gamma_deg: gamma_deg[k],
+                gamma_rate_degps: gamma_rate_degps[k],
+                altitude_m: altitude_m[k],
+            };
+            let pt = motor_operating_point(params, &c).map_err(|limit| Error::MissionLimit {
+                sample: k,
+                t_s: t_s[k],
+                limit,
+            })?;
+            rho_kgpm3.push(air_density_kgpm3(altitude_m[k]));
+            thrust_n.push(pt.thrust_n);
+            motor_power_w.push(pt.motor_power_w);
+        }
+        Ok(Self {
+            t_s,
+            vehicle_speed_mps,
+            speed_mps,
+            accel_mps2,
+            distance_m,
+            gamma_deg,
+            gamma_rate_degps,
+            altitude_m,
+            rho_kgpm3,
+            thrust_n,
+            motor_power_w,
+            gamma_zero: cfg.gamma_zero,
+            time_step_s: dt,
+            profile_length_m: terrain.length_m(),
+            speed_source: trace.source().to_path_buf(),
+            elevation_source: profile.source().to_path_buf(),
+        })
+    }
+
+    /// The default mission: the embedded HWFET trace and terrain profile.
+    pub fn build_default(params: &SuavParams, cfg: &MissionConfig) -> Result<Self> {
+        Self::build(params, cfg, &SpeedTrace::hwfet()?, &ElevationProfile::appalachian()?)
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    /// Whether the mission has no samples (never, for a built mission).
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// The mission's figures.
+    pub fn summary(&self) -> MissionSummary {
+        let n = self.len();
+        let duration_s = self.t_s.last().copied().unwrap_or(0.0);
+        let distance_m = self.distance_m.last().copied().unwrap_or(0.0);
+        let (pmin, pmax) = range(&self.motor_power_w);
+        let passes = if self.gamma_zero || self.profile_length_m <= 0.0 {
+            1
+        } else {
+            (distance_m / self.profile_length_m).ceil().max(1.0) as usize
+        };
+        MissionSummary {
+            n_samples: n,
+            duration_s,
+            distance_m,
+            mean_speed_mps: if duration_s > 0.0 { distance_m / duration_s } else { 0.0 },
+            speed_range_mps: range(&self.speed_mps),
+            mean_motor_power_w: self.motor_power_w.iter().sum::<f64>() / n.max(1) as f64,
+            min_motor_power_w: pmin,
+            max_motor_power_w: pmax,
+            gamma_range_deg: range(&self.gamma_deg),
+            altitude_range_m: range(&self.altitude_m),
+            profile_length_m: self.profile_length_m,
+            profile_passes: passes,
+            back_and_forth: passes > 1,
+            gamma_zero: self.gamma_zero,
+        }
+    }
+
+    /// The chain of the operating variables counted from consecutive samples (eq. 35): axes
+    /// [`POWER_AXIS`] and [`GAMMA_AXIS`], or only [`POWER_AXIS`] in the level-flight variant.
+    pub fn chain(&self, cfg: &ChainConfig) -> Result<EstimatedChain> {
+        let power = match &cfg.power_edges_w {
+            Some(e) => Binning::Edges(e.clone()),
+            None => Binning::Count(cfg.power_bins),
+        };
+        let chain = if self.gamma_zero {
+            let samples: Vec<Vec<f64>> = self.motor_power_w.iter().map(|&p| vec![p]).collect();
+            EstimatedChain::from_sequence(&[(POWER_AXIS, power)], &samples)?
+        } else {
+            let gamma = match &cfg.gamma_edges_deg {
+                Some(e) => Binning::Edges(e.clone()),
+                None => Binning::Count(cfg.gamma_bins),
+            };
+            let samples: Vec<Vec<f64>> = self
+                .motor_power_w
+                .iter()
+                .zip(&self.gamma_deg)
+                .map(|(&p, &g)| vec![p, g])
+                .collect();
+            EstimatedChain::from_sequence(&[(POWER_AXIS, power), (GAMMA_AXIS, gamma)], &samples)?
+        };
+        Ok(chain)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn airspeed_respects_floor_and_rate() {
+        let cfg = MissionConfig::default();
+        let v: Vec<f64> = (0..200).map(|k| if (50..120).contains(&k) { 30.0 } else { 0.0 }).collect();
+        let a = airspeed(&cfg, &v);
+        assert!(a.iter().all(|&x| x >= cfg.stall_floor_mps));
+        for w in a.windows(2) {
+            assert!((w[1] - w[0]).abs() <= cfg.accel_limit_mps2 * cfg.time_step_s + 1e-12);
+        }
+        assert_relative_eq!(a[0], 10.0);
+        assert_relative_eq!(a[110], 30.0);
+    }
+
+    #[test]
+    fn derivative_of_a_line() {
+        let y: Vec<f64> = (0..5).map(|k| 2.0 * k as f64).collect();
+        for d in derivative(&y, 0.5) {
+            assert_relative_eq!(d, 4.0);
+        }
+    }
+}
