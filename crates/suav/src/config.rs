@@ -5,6 +5,7 @@
 //! key and the line); impossible values by [`Config::validate`] (it names the dotted key, the
 //! value and the valid range).
 
+use crate::mission::MissionConfig;
 use crate::params::SuavParams;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -20,6 +21,9 @@ pub const PAPER_TOML: &str = include_str!("../../../configs/paper.toml");
 pub struct Config {
     /// Model parameters (Table 3) and limits (Section 5.1).
     pub params: SuavParams,
+    /// The Section 5.1 mission and the binning of its Markov chain.
+    #[serde(default)]
+    pub mission: MissionConfig,
 }
 
 impl Config {
@@ -43,9 +47,10 @@ impl Config {
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
-    /// Checks every value (see [`SuavParams::validate`]).
+    /// Checks every value (see [`SuavParams::validate`] and [`MissionConfig::check`]).
     pub fn validate(&self) -> Result<()> {
-        self.params.validate()
+        self.params.validate()?;
+        self.mission.check()
     }
 }
 

@@ -45,6 +45,17 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// A mission sample demands what the powertrain cannot deliver.
+    #[error("mission sample {sample} (t = {t_s} s): {limit}")]
+    MissionLimit {
+        /// Index of the sample.
+        sample: usize,
+        /// Its time [s].
+        t_s: f64,
+        /// The limit hit.
+        #[source]
+        limit: crate::components::Limit,
+    },
     /// An error of the generic solver crate.
     #[error(transparent)]
     Solver(#[from] sdcoc::Error),

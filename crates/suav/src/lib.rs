@@ -17,6 +17,7 @@ pub mod config;
 pub mod derived;
 pub mod error;
 pub mod hybrid;
+pub mod mission;
 pub mod params;
 
 pub use config::Config;

@@ -14,7 +14,11 @@ fn hwfet_matches_the_epa_figures() {
     assert_eq!(t.time_s().len(), 766);
     assert_relative_eq!(t.duration_s(), 765.0);
     // EPA: 10.26 mi, mean 48.3 mph, max 59.9 mph (rounded figures: half a unit of the last digit).
-    assert!((t.distance_m() / M_PER_MILE - 10.26).abs() < 0.005, "{}", t.distance_m());
+    assert!(
+        (t.distance_m() / M_PER_MILE - 10.26).abs() < 0.005,
+        "{}",
+        t.distance_m()
+    );
     assert!((t.mean_speed_mps() / MPS_PER_MPH - 48.3).abs() < 0.05);
     assert!((t.max_speed_mps() / MPS_PER_MPH - 59.9).abs() < 1e-9);
 }
@@ -48,7 +52,11 @@ fn default_mission_and_chain() {
     assert!(s.distance_m < s.profile_length_m);
     assert!(m.speed_mps.iter().all(|&v| v >= cfg.stall_floor_mps));
     assert!(m.motor_power_w.iter().all(|p| p.is_finite()));
-    assert!(s.gamma_range_deg.0 < -5.0 && s.gamma_range_deg.1 > 5.0, "{:?}", s.gamma_range_deg);
+    assert!(
+        s.gamma_range_deg.0 < -5.0 && s.gamma_range_deg.1 > 5.0,
+        "{:?}",
+        s.gamma_range_deg
+    );
     let c = m.chain(&cfg.chain).unwrap();
     assert_eq!(c.cells().len(), 20 * 9);
     for row in c.transitions().rows() {

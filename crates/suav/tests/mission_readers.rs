@@ -46,7 +46,11 @@ fn csv_profile() {
     assert_relative_eq!(p.length_m(), 1000.0);
     let s = p.smoothed(10.0, 0.0);
     assert_relative_eq!(s.elevation_at(250.0), 125.0, epsilon = 1e-9);
-    assert_relative_eq!(s.gamma_deg_at(100.0), 0.1f64.atan().to_degrees(), epsilon = 1e-9);
+    assert_relative_eq!(
+        s.gamma_deg_at(100.0),
+        0.1f64.atan().to_degrees(),
+        epsilon = 1e-9
+    );
 }
 
 #[test]
@@ -62,9 +66,15 @@ fn gpx_profile() {
 #[test]
 fn missing_file() {
     let e = trace_err("no_such_file.csv");
-    assert!(e.contains("no_such_file.csv") && e.contains("cannot read"), "{e}");
+    assert!(
+        e.contains("no_such_file.csv") && e.contains("cannot read"),
+        "{e}"
+    );
     let e = profile_err("no_such_file.gpx");
-    assert!(e.contains("no_such_file.gpx") && e.contains("cannot read"), "{e}");
+    assert!(
+        e.contains("no_such_file.gpx") && e.contains("cannot read"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -72,25 +82,37 @@ fn empty_file() {
     let e = trace_err("empty.csv");
     assert!(e.contains("empty.csv") && e.contains("empty"), "{e}");
     let e = trace_err("header_only.csv");
-    assert!(e.contains("header_only.csv") && e.contains("no data rows"), "{e}");
+    assert!(
+        e.contains("header_only.csv") && e.contains("no data rows"),
+        "{e}"
+    );
 }
 
 #[test]
 fn non_numeric_field() {
     let e = trace_err("bad_non_numeric.csv");
-    assert!(e.contains("bad_non_numeric.csv:3") && e.contains("\"abc\" is not a number"), "{e}");
+    assert!(
+        e.contains("bad_non_numeric.csv:3") && e.contains("\"abc\" is not a number"),
+        "{e}"
+    );
 }
 
 #[test]
 fn nan_field() {
     let e = trace_err("bad_nan.csv");
-    assert!(e.contains("bad_nan.csv:4") && e.contains("not a finite number"), "{e}");
+    assert!(
+        e.contains("bad_nan.csv:4") && e.contains("not a finite number"),
+        "{e}"
+    );
 }
 
 #[test]
 fn negative_speed() {
     let e = trace_err("bad_negative_speed.csv");
-    assert!(e.contains("bad_negative_speed.csv:3") && e.contains("negative speed"), "{e}");
+    assert!(
+        e.contains("bad_negative_speed.csv:3") && e.contains("negative speed"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -115,7 +137,10 @@ fn distance_not_increasing() {
 #[test]
 fn unidentified_columns() {
     let e = trace_err("bad_columns.csv");
-    assert!(e.contains("bad_columns.csv:1") && e.contains("no `time_s` column"), "{e}");
+    assert!(
+        e.contains("bad_columns.csv:1") && e.contains("no `time_s` column"),
+        "{e}"
+    );
     let e = profile_err("bad_columns.csv");
     assert!(e.contains("no `distance_m` column"), "{e}");
 }
@@ -123,7 +148,10 @@ fn unidentified_columns() {
 #[test]
 fn gpx_without_elevation() {
     let e = profile_err("track_no_ele.gpx");
-    assert!(e.contains("track_no_ele.gpx") && e.contains("point 2") && e.contains("no elevation"), "{e}");
+    assert!(
+        e.contains("track_no_ele.gpx") && e.contains("point 2") && e.contains("no elevation"),
+        "{e}"
+    );
     let e = profile_err("trace_mph.csv");
     assert!(e.contains("no `distance_m` column"), "{e}");
 }

@@ -30,7 +30,11 @@ fn smoothing_flattens_the_ridge_top() {
     let raw = ridge().smoothed(10.0, 0.0);
     let smooth = ridge().smoothed(10.0, 400.0);
     assert!(smooth.elevation_at(1000.0) < raw.elevation_at(1000.0) - 5.0);
-    assert_relative_eq!(smooth.elevation_at(500.0), raw.elevation_at(500.0), epsilon = 1e-9);
+    assert_relative_eq!(
+        smooth.elevation_at(500.0),
+        raw.elevation_at(500.0),
+        epsilon = 1e-9
+    );
 }
 
 #[test]
@@ -68,5 +72,8 @@ fn invalid_config_is_named() {
     let e = Mission::build(&SuavParams::default(), &cfg, &trace, &ridge())
         .unwrap_err()
         .to_string();
-    assert!(e.contains("mission.accel_limit_mps2") && e.contains("-1"), "{e}");
+    assert!(
+        e.contains("mission.accel_limit_mps2") && e.contains("-1"),
+        "{e}"
+    );
 }

@@ -132,9 +132,19 @@ impl MissionConfig {
     /// valid range.
     pub fn check(&self) -> Result<()> {
         if !(1..=1000).contains(&self.repetitions) {
-            return Err(bad("repetitions", self.repetitions, "an integer in 1..=1000"));
+            return Err(bad(
+                "repetitions",
+                self.repetitions,
+                "an integer in 1..=1000",
+            ));
         }
-        in_range("time_step_s", self.time_step_s, 1e-3, 60.0, "in [0.001, 60] s")?;
+        in_range(
+            "time_step_s",
+            self.time_step_s,
+            1e-3,
+            60.0,
+            "in [0.001, 60] s",
+        )?;
         in_range("speed_scale", self.speed_scale, 0.0, 10.0, "in [0, 10]")?;
         in_range(
             "stall_floor_mps",
@@ -180,10 +190,18 @@ impl MissionConfig {
         )?;
         let c = &self.chain;
         if !(1..=10_000).contains(&c.power_bins) {
-            return Err(bad("chain.power_bins", c.power_bins, "an integer in 1..=10000"));
+            return Err(bad(
+                "chain.power_bins",
+                c.power_bins,
+                "an integer in 1..=10000",
+            ));
         }
         if !(1..=10_000).contains(&c.gamma_bins) {
-            return Err(bad("chain.gamma_bins", c.gamma_bins, "an integer in 1..=10000"));
+            return Err(bad(
+                "chain.gamma_bins",
+                c.gamma_bins,
+                "an integer in 1..=10000",
+            ));
         }
         check_edges("chain.power_edges_w", &c.power_edges_w)?;
         check_edges("chain.gamma_edges_deg", &c.gamma_edges_deg)?;
@@ -202,7 +220,10 @@ mod tests {
         let mut c = MissionConfig::default();
         c.stall_floor_mps = 0.0;
         let msg = c.check().unwrap_err().to_string();
-        assert!(msg.contains("mission.stall_floor_mps") && msg.contains("0.1"), "{msg}");
+        assert!(
+            msg.contains("mission.stall_floor_mps") && msg.contains("0.1"),
+            "{msg}"
+        );
         let mut c = MissionConfig::default();
         c.chain.gamma_edges_deg = Some(vec![1.0, 0.0]);
         let msg = c.check().unwrap_err().to_string();
@@ -214,7 +235,8 @@ mod tests {
 
     #[test]
     fn toml_round_trip_and_unknown_keys() {
-        let c: MissionConfig = toml::from_str("repetitions = 2\n[chain]\npower_bins = 5\n").unwrap();
+        let c: MissionConfig =
+            toml::from_str("repetitions = 2\n[chain]\npower_bins = 5\n").unwrap();
         assert_eq!(c.repetitions, 2);
         assert_eq!(c.chain.power_bins, 5);
         assert_eq!(c.chain.gamma_bins, 9);

@@ -24,7 +24,9 @@ mod table;
 mod trace;
 
 pub use config::{ChainConfig, MissionConfig};
-pub use profile::{APPALACHIAN_CSV, EARTH_RADIUS_M, ElevationProfile, SmoothedProfile, haversine_m};
+pub use profile::{
+    APPALACHIAN_CSV, EARTH_RADIUS_M, ElevationProfile, SmoothedProfile, haversine_m,
+};
 pub use trace::{HWFET_CSV, MPS_PER_MPH, SpeedTrace};
 
 use crate::components::atmosphere::air_density_kgpm3;
@@ -113,7 +115,9 @@ pub struct MissionSummary {
 
 fn range(x: &[f64]) -> (f64, f64) {
     x.iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        })
 }
 
 /// Central differences of `y` at step `dt`, one-sided at the ends.
@@ -195,7 +199,10 @@ impl Mission {
             (vec![0.0; n], vec![h0; n])
         } else {
             (
-                distance_m.iter().map(|&s| terrain.gamma_deg_at(s)).collect(),
+                distance_m
+                    .iter()
+                    .map(|&s| terrain.gamma_deg_at(s))
+                    .collect(),
                 distance_m
                     .iter()
                     .map(|&s| terrain.elevation_at(s) + cfg.height_above_ground_m)
@@ -245,7 +252,12 @@ impl Mission {
 
     /// The default mission: the embedded HWFET trace and terrain profile.
     pub fn build_default(params: &SuavParams, cfg: &MissionConfig) -> Result<Self> {
-        Self::build(params, cfg, &SpeedTrace::hwfet()?, &ElevationProfile::appalachian()?)
+        Self::build(
+            params,
+            cfg,
+            &SpeedTrace::hwfet()?,
+            &ElevationProfile::appalachian()?,
+        )
     }
 
     /// Number of samples.
@@ -273,7 +285,11 @@ impl Mission {
             n_samples: n,
             duration_s,
             distance_m,
-            mean_speed_mps: if duration_s > 0.0 { distance_m / duration_s } else { 0.0 },
+            mean_speed_mps: if duration_s > 0.0 {
+                distance_m / duration_s
+            } else {
+                0.0
+            },
             speed_range_mps: range(&self.speed_mps),
             mean_motor_power_w: self.motor_power_w.iter().sum::<f64>() / n.max(1) as f64,
             min_motor_power_w: pmin,
@@ -323,7 +339,9 @@ mod tests {
     #[test]
     fn airspeed_respects_floor_and_rate() {
         let cfg = MissionConfig::default();
-        let v: Vec<f64> = (0..200).map(|k| if (50..120).contains(&k) { 30.0 } else { 0.0 }).collect();
+        let v: Vec<f64> = (0..200)
+            .map(|k| if (50..120).contains(&k) { 30.0 } else { 0.0 })
+            .collect();
         let a = airspeed(&cfg, &v);
         assert!(a.iter().all(|&x| x >= cfg.stall_floor_mps));
         for w in a.windows(2) {

@@ -66,7 +66,11 @@ impl ElevationProfile {
         let e = t.column(ec, "elevation_m")?;
         check_increasing(file, "distance_m", &d)?;
         if d.len() < 2 {
-            return Err(input_error(file, None, "a profile needs at least two points"));
+            return Err(input_error(
+                file,
+                None,
+                "a profile needs at least two points",
+            ));
         }
         Ok(Self {
             source: file.to_path_buf(),
@@ -87,7 +91,8 @@ impl ElevationProfile {
 
     /// Parses GPX from a reader; `file` names it in errors.
     pub fn from_gpx_reader<R: std::io::Read>(reader: R, file: &Path) -> Result<Self> {
-        let g = gpx::read(reader).map_err(|e| input_error(file, None, format!("not valid GPX: {e}")))?;
+        let g = gpx::read(reader)
+            .map_err(|e| input_error(file, None, format!("not valid GPX: {e}")))?;
         let mut points: Vec<&gpx::Waypoint> = g
             .tracks
             .iter()
@@ -101,7 +106,10 @@ impl ElevationProfile {
             return Err(input_error(
                 file,
                 None,
-                format!("a profile needs at least two track or route points, found {}", points.len()),
+                format!(
+                    "a profile needs at least two track or route points, found {}",
+                    points.len()
+                ),
             ));
         }
         let mut distance_m = Vec::with_capacity(points.len());
@@ -112,10 +120,18 @@ impl ElevationProfile {
             let p = w.point();
             let (lon, lat) = (p.x(), p.y());
             let ele = w.elevation.ok_or_else(|| {
-                input_error(file, None, format!("point {} (lat {lat}, lon {lon}) has no elevation", k + 1))
+                input_error(
+                    file,
+                    None,
+                    format!("point {} (lat {lat}, lon {lon}) has no elevation", k + 1),
+                )
             })?;
             if !ele.is_finite() || !lat.is_finite() || !lon.is_finite() {
-                return Err(input_error(file, None, format!("point {} is not finite", k + 1)));
+                return Err(input_error(
+                    file,
+                    None,
+                    format!("point {} is not finite", k + 1),
+                ));
             }
             if let Some((lat0, lon0)) = prev {
                 let step = haversine_m(lat0, lon0, lat, lon);
@@ -129,7 +145,11 @@ impl ElevationProfile {
             elevation_m.push(ele);
         }
         if distance_m.len() < 2 {
-            return Err(input_error(file, None, "all points are at the same position"));
+            return Err(input_error(
+                file,
+                None,
+                "all points are at the same position",
+            ));
         }
         Ok(Self {
             source: file.to_path_buf(),
@@ -148,8 +168,16 @@ impl ElevationProfile {
                 "a profile needs at least two points and as many elevations as distances",
             ));
         }
-        if distance_m.iter().chain(&elevation_m).any(|v| !v.is_finite()) {
-            return Err(input_error(file, None, "a distance or elevation is not finite"));
+        if distance_m
+            .iter()
+            .chain(&elevation_m)
+            .any(|v| !v.is_finite())
+        {
+            return Err(input_error(
+                file,
+                None,
+                "a distance or elevation is not finite",
+            ));
         }
         let d: Vec<(usize, f64)> = distance_m.iter().copied().enumerate().collect();
         check_increasing(file, "distance_m", &d)?;
@@ -193,7 +221,10 @@ impl ElevationProfile {
             .collect();
         let half = ((window_m / step) / 2.0).round() as usize;
         let elevation_m = centred_mean(&raw, half);
-        SmoothedProfile { step_m: step, elevation_m }
+        SmoothedProfile {
+            step_m: step,
+            elevation_m,
+        }
     }
 }
 
@@ -217,7 +248,11 @@ impl SmoothedProfile {
     pub fn fold(&self, s: f64) -> (f64, f64) {
         let l = self.length_m();
         let u = s.rem_euclid(2.0 * l);
-        if u <= l { (u, 1.0) } else { (2.0 * l - u, -1.0) }
+        if u <= l {
+            (u, 1.0)
+        } else {
+            (2.0 * l - u, -1.0)
+        }
     }
 
     /// Number of passes over the profile (1 if it is flown once, at most, one way) that a

@@ -21,7 +21,8 @@ pub(crate) fn input_error(file: &Path, line: Option<usize>, reason: impl Into<St
 
 /// Reads a whole file as UTF-8 text, mapping failures to [`Error::Input`].
 pub(crate) fn read_text(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|e| input_error(path, None, format!("cannot read: {e}")))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| input_error(path, None, format!("cannot read: {e}")))?;
     String::from_utf8(bytes).map_err(|e| input_error(path, None, format!("not UTF-8 text: {e}")))
 }
 
@@ -55,7 +56,11 @@ impl Table {
             records.push((line, rec));
         }
         if records.is_empty() {
-            return Err(input_error(file, None, "the file has a header but no data rows"));
+            return Err(input_error(
+                file,
+                None,
+                "the file has a header but no data rows",
+            ));
         }
         Ok(Self {
             file: file.to_path_buf(),

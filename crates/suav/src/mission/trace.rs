@@ -63,9 +63,17 @@ impl SpeedTrace {
             ));
         }
         if time.len() < 2 {
-            return Err(input_error(file, None, "a speed trace needs at least two samples"));
+            return Err(input_error(
+                file,
+                None,
+                "a speed trace needs at least two samples",
+            ));
         }
-        let factor = if sname == "speed_mph" { MPS_PER_MPH } else { 1.0 };
+        let factor = if sname == "speed_mph" {
+            MPS_PER_MPH
+        } else {
+            1.0
+        };
         Ok(Self {
             source: file.to_path_buf(),
             time_s: time.iter().map(|&(_, t)| t).collect(),
@@ -88,8 +96,16 @@ impl SpeedTrace {
             return Err(input_error(file, None, format!("time {k} is {v}")));
         }
         check_increasing(file, "time_s", &t)?;
-        if let Some((k, v)) = speed_mps.iter().enumerate().find(|(_, v)| !(**v >= 0.0 && v.is_finite())) {
-            return Err(input_error(file, None, format!("speed {k} is {v}, not a finite non-negative number")));
+        if let Some((k, v)) = speed_mps
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(**v >= 0.0 && v.is_finite()))
+        {
+            return Err(input_error(
+                file,
+                None,
+                format!("speed {k} is {v}, not a finite non-negative number"),
+            ));
         }
         Ok(Self {
             source: file.to_path_buf(),
