@@ -115,16 +115,20 @@ fn in_range(name: &str, v: f64, lo: f64, hi: f64, expected: &str) -> Result<()> 
 }
 
 fn check_edges(name: &str, edges: &Option<Vec<f64>>) -> Result<()> {
-    if let Some(e) = edges {
-        if e.len() < 2 || e.iter().any(|x| !x.is_finite()) || e.windows(2).any(|w| w[1] <= w[0]) {
-            return Err(bad(
+    match edges {
+        Some(e)
+            if e.len() < 2
+                || e.iter().any(|x| !x.is_finite())
+                || e.windows(2).any(|w| w[1] <= w[0]) =>
+        {
+            Err(bad(
                 name,
                 format!("{e:?}"),
                 "at least two finite, strictly increasing edges",
-            ));
+            ))
         }
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 impl MissionConfig {
@@ -217,8 +221,10 @@ mod tests {
     #[test]
     fn defaults_pass_and_bad_values_are_named() {
         MissionConfig::default().check().unwrap();
-        let mut c = MissionConfig::default();
-        c.stall_floor_mps = 0.0;
+        let c = MissionConfig {
+            stall_floor_mps: 0.0,
+            ..MissionConfig::default()
+        };
         let msg = c.check().unwrap_err().to_string();
         assert!(
             msg.contains("mission.stall_floor_mps") && msg.contains("0.1"),
@@ -228,8 +234,10 @@ mod tests {
         c.chain.gamma_edges_deg = Some(vec![1.0, 0.0]);
         let msg = c.check().unwrap_err().to_string();
         assert!(msg.contains("mission.chain.gamma_edges_deg"), "{msg}");
-        let mut c = MissionConfig::default();
-        c.repetitions = 0;
+        let c = MissionConfig {
+            repetitions: 0,
+            ..MissionConfig::default()
+        };
         assert!(c.check().is_err());
     }
 
