@@ -5,6 +5,7 @@
 //! key and the line); impossible values by [`Config::validate`] (it names the dotted key, the
 //! value and the valid range).
 
+use crate::experiment::{GridConfig, SimulationConfig, SolverConfig};
 use crate::mission::MissionConfig;
 use crate::params::SuavParams;
 use crate::{Error, Result};
@@ -24,6 +25,12 @@ pub struct Config {
     /// The Section 5.1 mission and the binning of its Markov chain.
     #[serde(default)]
     pub mission: MissionConfig,
+    /// The state grid of the value iteration (Section 5.1).
+    pub grid: GridConfig,
+    /// Value iteration settings (Sections 4, 5.2).
+    pub solver: SolverConfig,
+    /// Closed-loop Monte Carlo settings (Section 5.3).
+    pub simulation: SimulationConfig,
 }
 
 impl Config {
@@ -50,7 +57,10 @@ impl Config {
     /// Checks every value (see [`SuavParams::validate`] and [`MissionConfig::check`]).
     pub fn validate(&self) -> Result<()> {
         self.params.validate()?;
-        self.mission.check()
+        self.mission.check()?;
+        self.grid.check()?;
+        self.solver.check()?;
+        self.simulation.check()
     }
 }
 

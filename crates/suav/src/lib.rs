@@ -16,6 +16,7 @@ pub mod components;
 pub mod config;
 pub mod derived;
 pub mod error;
+pub mod experiment;
 pub mod hybrid;
 pub mod mission;
 pub mod params;

@@ -1,0 +1,218 @@
+//! `suav simulate`: the lookahead policy of a solution in closed loop on the continuous model
+//! (paper Section 5.3), `w` drawn from the chain or replayed from the mission.
+
+use crate::io::write_atomic;
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use suav::experiment::{self, ClosedLoop, TrajectoryRow};
+use suav::hybrid::Operating;
+use suav::problem::SuavProblem;
+
+/// Arguments of `suav simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// A folder written by `suav solve`.
+    #[arg(long)]
+    pub solution: PathBuf,
+    /// Initial SOC (default 0.8, scenario I).
+    #[arg(long, default_value_t = 0.8)]
+    pub soc0: f64,
+    /// Initial hydrogen [g] (default: the configuration's, 6 g).
+    #[arg(long)]
+    pub mfr0: Option<f64>,
+    /// Initial fuel cell power [W] (default: the configuration's, 0 W).
+    #[arg(long)]
+    pub pfc0: Option<f64>,
+    /// Number of runs (default: the configuration's, 100).
+    #[arg(long)]
+    pub runs: Option<usize>,
+    /// Seed of the random streams (default: the configuration's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Replay the mission's own (P_M, gamma) samples (from its start, repeated if the flight
+    /// outlasts it) instead of drawing w from the chain: one deterministic run.
+    #[arg(long)]
+    pub replay: bool,
+    /// Output folder (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// A loaded solution folder.
+pub struct Loaded {
+    /// The configuration it was solved with.
+    pub cfg: suav::Config,
+    /// The chain of chain.json.
+    pub chain: sdcoc::markov::EstimatedChain,
+    /// The solver's disturbance states (chain cells).
+    pub cells: Vec<usize>,
+    /// The problem.
+    pub problem: SuavProblem,
+    /// The solution.
+    pub solution: sdcoc::Solution,
+}
+
+/// Loads a solution folder written by `suav solve`.
+pub fn load_solution_dir(dir: &Path) -> Result<Loaded> {
+    let cfg_path = dir.join("config.toml");
+    let cfg = suav::Config::from_file(&cfg_path)
+        .with_context(|| format!("reading {}", cfg_path.display()))?;
+    let chain = super::mission::read_chain_json(&dir.join("chain.json"))?;
+    let (cells, transitions, problem) =
+        experiment::problem_of(&cfg, &chain).context("rebuilding the problem")?;
+    let sol_path = dir.join("solution.sdcoc");
+    let solution = sdcoc::Solution::load(&sol_path)
+        .with_context(|| format!("reading {}", sol_path.display()))?;
+    if solution.chain != transitions {
+        bail!(
+            "{} was not solved with the chain of {}",
+            sol_path.display(),
+            dir.join("chain.json").display()
+        );
+    }
+    Ok(Loaded {
+        cfg,
+        chain,
+        cells,
+        problem,
+        solution,
+    })
+}
+
+/// Reads the `(P_M, gamma)` columns of a mission.csv.
+pub fn read_mission_samples(path: &Path) -> Result<Vec<Operating>> {
+    let mut r = csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let headers = r.headers()?.clone();
+    let col = |name: &str| {
+        headers
+            .iter()
+            .position(|h| h == name)
+            .with_context(|| format!("{}: no column `{name}`", path.display()))
+    };
+    let (pm, g) = (col("motor_power_w")?, col("gamma_deg")?);
+    let mut out = Vec::new();
+    for (k, rec) in r.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: line {}", path.display(), k + 2))?;
+        let num = |c: usize| -> Result<f64> {
+            rec.get(c)
+                .unwrap_or("")
+                .parse::<f64>()
+                .with_context(|| format!("{}: line {}: not a number", path.display(), k + 2))
+        };
+        out.push(Operating {
+            p_m_w: num(pm)?,
+            gamma_deg: num(g)?,
+        });
+    }
+    if out.is_empty() {
+        bail!("{}: no samples", path.display());
+    }
+    Ok(out)
+}
+
+/// Runs `suav simulate`.
+pub fn run(a: SimulateArgs) -> Result<()> {
+    let mut l = load_solution_dir(&a.solution)?;
+    if let Some(r) = a.runs {
+        l.cfg.simulation.runs = r;
+    }
+    if let Some(s) = a.seed {
+        l.cfg.simulation.seed = s;
+    }
+    let x0 = [
+        a.soc0,
+        a.mfr0.unwrap_or(l.cfg.simulation.m_fr0_g),
+        a.pfc0.unwrap_or(l.cfg.simulation.p_fc0_w),
+    ];
+    l.cfg.simulation.check()?;
+    let result = if a.replay {
+        let samples = read_mission_samples(&a.solution.join("mission.csv"))?;
+        let reps = l.cfg.simulation.max_steps.div_ceil(samples.len()).max(1);
+        let seq: Vec<Operating> = samples.iter().copied().cycle().take(reps * samples.len()).collect();
+        let states = experiment::states_of_samples(&l.chain, &l.cells, &seq);
+        experiment::replay(&l.problem, &l.solution, x0, &seq, &states)?
+    } else {
+        let occ = experiment::occupancy(&l.chain);
+        let init: Vec<f64> = l.cells.iter().map(|&c| occ[c]).collect();
+        experiment::closed_loop(&l.problem, &l.solution, x0, &init, &l.cfg.simulation, true)?
+    };
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("creating output folder {}", a.out.display()))?;
+    let occ = experiment::occupancy(&l.chain);
+    let init: Vec<f64> = l.cells.iter().map(|&c| occ[c]).collect();
+    let predicted = experiment::predicted_value_s(&l.problem, &l.solution, x0, &init);
+    write_simulation(&a.out, &l, &result, x0, predicted, a.replay)?;
+    let dt = l.cfg.params.limits.time_step_s;
+    println!(
+        "{} run(s) from SOC {}, M_FR {} g, P_FC {} W{}: mean exit {:.1} s, 95% CI [{:.1}, {:.1}] s{}",
+        result.exit_s.len(),
+        x0[0],
+        x0[1],
+        x0[2],
+        if a.replay { " (mission replayed)" } else { "" },
+        result.mean_exit_s,
+        result.ci95_s.0,
+        result.ci95_s.1,
+        if result.mc.n_censored > 0 {
+            format!(", {} censored", result.mc.n_censored)
+        } else {
+            String::new()
+        }
+    );
+    if l.solution.config.delta == 1.0 {
+        println!("  predicted by the solver, V(x0) over the w0 distribution: {predicted:.1} s");
+    }
+    if result.exit_s.iter().all(|&t| t <= dt) {
+        println!(
+            "  note: every run left the admissible set in its first step; this start cannot be flown"
+        );
+    }
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// Writes `runs.csv`, `trajectory.csv` (first run) and `simulation.json`.
+pub fn write_simulation(
+    out: &Path,
+    l: &Loaded,
+    r: &ClosedLoop,
+    x0: [f64; 3],
+    predicted: f64,
+    replay: bool,
+) -> Result<()> {
+    let mut runs = csv::Writer::from_writer(Vec::new());
+    runs.write_record(["run", "exit_s", "cause"])?;
+    for (k, (t, c)) in r.exit_s.iter().zip(&r.exit_cause).enumerate() {
+        runs.write_record(&[k.to_string(), format!("{t}"), c.to_string()])?;
+    }
+    write_atomic(&out.join("runs.csv"), &runs.into_inner()?)?;
+    let mut tw = csv::Writer::from_writer(Vec::new());
+    for row in &r.first_run {
+        tw.serialize(row)?;
+    }
+    write_atomic(&out.join("trajectory.csv"), &tw.into_inner()?)?;
+    let mut causes = std::collections::BTreeMap::new();
+    for c in &r.exit_cause {
+        *causes.entry(*c).or_insert(0usize) += 1;
+    }
+    let doc = json!({
+        "tool": format!("suav {}", env!("CARGO_PKG_VERSION")),
+        "x0": {"soc": x0[0], "m_fr_g": x0[1], "p_fc_w": x0[2]},
+        "replay": replay,
+        "runs": r.exit_s.len(),
+        "seed": l.cfg.simulation.seed,
+        "delta": l.solution.config.delta,
+        "mean_exit_s": r.mean_exit_s,
+        "std_exit_s": r.std_exit_s,
+        "ci95_s": [r.ci95_s.0, r.ci95_s.1],
+        "censored": r.mc.n_censored,
+        "exit_causes": causes,
+        "predicted_value_s": predicted,
+        "predicted_is_exit_time": l.solution.config.delta == 1.0,
+    });
+    write_atomic(&out.join("simulation.json"), &serde_json::to_vec_pretty(&doc)?)?;
+    Ok(())
+}
+

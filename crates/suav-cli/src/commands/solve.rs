@@ -1,0 +1,208 @@
+//! `suav solve`: builds the mission and its chain, solves the endurance problem by value
+//! iteration (paper Section 4) and writes the solution folder.
+//!
+//! The folder holds everything `suav simulate` needs: `solution.sdcoc` (the value, policy
+//! table, grid, chain and settings in the sdcoc binary format), `value.npy` and `policy.npy`,
+//! `config.toml` (the effective configuration), `mission.csv`, `chain.json`,
+//! `convergence.csv` (iteration, residual, seconds) and `solve.json`.
+
+use super::progress::SolveProgress;
+use crate::io::{load_config, write_atomic};
+use anyhow::{Context, Result};
+use clap::Args;
+use sdcoc::ValueIteration;
+use sdcoc::solver::Method;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use suav::experiment::Setup;
+
+/// Arguments of `suav solve`.
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// Configuration file (default: the paper's setup).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Discount factor delta in (0, 1] (default: the configuration's, 0.95).
+    #[arg(long)]
+    pub delta: Option<f64>,
+    /// Stop at max |V_n - V_{n-1}| <= epsilon (default: the configuration's, 1e-10).
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// Bellman operator: fast or reference.
+    #[arg(long, value_parser = parse_method)]
+    pub method: Option<Method>,
+    /// Iteration cap (default: the configuration's).
+    #[arg(long)]
+    pub max_iterations: Option<usize>,
+    /// Level flight (gamma = 0): motor power the only operating variable (Table 2 variant).
+    #[arg(long)]
+    pub gamma_zero: bool,
+    /// Resume from the checkpoint in the output folder, if there is one.
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Output folder (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Parses a method name.
+pub fn parse_method(s: &str) -> Result<Method, String> {
+    match s {
+        "fast" => Ok(Method::Fast),
+        "reference" => Ok(Method::Reference),
+        _ => Err(format!("unknown method `{s}`: expected `fast` or `reference`")),
+    }
+}
+
+/// Runs `suav solve`.
+pub fn run(a: SolveArgs) -> Result<()> {
+    let mut cfg = load_config(a.config.as_deref())?;
+    if let Some(d) = a.delta {
+        cfg.solver.delta = d;
+    }
+    if let Some(e) = a.epsilon {
+        cfg.solver.epsilon = e;
+    }
+    if let Some(m) = a.method {
+        cfg.solver.method = m;
+    }
+    if let Some(n) = a.max_iterations {
+        cfg.solver.max_iterations = n;
+    }
+    if a.gamma_zero {
+        cfg.mission.gamma_zero = true;
+    }
+    cfg.validate().context("checking the settings")?;
+    let setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("creating output folder {}", a.out.display()))?;
+    let label = format!("solve delta={}", cfg.solver.delta);
+    let sol = solve_setup(&cfg, &setup, &a.out, a.resume, &label, a.quiet)?;
+    write_solution_dir(&a.out, &cfg, &setup, &sol)?;
+    if !a.quiet {
+        eprintln!(
+            "{}: {} after {} iterations, residual {:.3e}, {:.2} s; wrote {}",
+            label,
+            termination_text(&sol),
+            sol.iterations,
+            sol.final_residual(),
+            sol.seconds,
+            a.out.display()
+        );
+    }
+    Ok(())
+}
+
+/// "converged" or "NOT converged (iteration cap)".
+pub fn termination_text(sol: &sdcoc::Solution) -> &'static str {
+    match sol.termination {
+        sdcoc::Termination::Converged => "converged",
+        sdcoc::Termination::MaxIterations => "NOT converged (iteration cap)",
+    }
+}
+
+/// Solves `setup` with the settings of `cfg`, checkpointing into `dir` when the configuration
+/// asks for it, and resuming from that checkpoint when `resume` is set and it exists.
+pub fn solve_setup(
+    cfg: &suav::Config,
+    setup: &Setup,
+    dir: &Path,
+    resume: bool,
+    label: &str,
+    quiet: bool,
+) -> Result<sdcoc::Solution> {
+    let checkpoint = dir.join("checkpoint.sdcoc");
+    let mut scfg = cfg.solver.to_sdcoc();
+    if cfg.solver.checkpoint_every > 0 {
+        scfg.checkpoint_every = cfg.solver.checkpoint_every;
+        scfg.checkpoint_path = Some(checkpoint.clone());
+    }
+    let vi = ValueIteration::new(scfg.check().context("checking the solver settings")?);
+    let mut progress = SolveProgress::new(label, quiet);
+    let start = if resume && checkpoint.exists() {
+        sdcoc::solver::Start::Checkpoint(&checkpoint)
+    } else {
+        sdcoc::solver::Start::Zero
+    };
+    let sol = vi
+        .run_from(
+            &setup.problem,
+            &setup.grid,
+            &setup.transitions,
+            start,
+            &mut progress,
+        )
+        .context("value iteration")?;
+    progress.finish();
+    Ok(sol)
+}
+
+/// Writes a solution folder (see the module docs).
+pub fn write_solution_dir(
+    dir: &Path,
+    cfg: &suav::Config,
+    setup: &Setup,
+    sol: &sdcoc::Solution,
+) -> Result<()> {
+    sol.save(&dir.join("solution.sdcoc"))
+        .context("writing the solution")?;
+    sol.write_npy(dir).context("writing the .npy arrays")?;
+    let toml_text = toml::to_string(cfg).context("serialising the configuration")?;
+    write_atomic(
+        &dir.join("config.toml"),
+        format!(
+            "# Effective configuration of this run (suav {}).\n{toml_text}",
+            env!("CARGO_PKG_VERSION")
+        )
+        .as_bytes(),
+    )?;
+    let (csv_bytes, json_bytes, _) = super::mission::mission_files(cfg, &setup.mission, &setup.chain)?;
+    write_atomic(&dir.join("mission.csv"), &csv_bytes)?;
+    write_atomic(&dir.join("chain.json"), &json_bytes)?;
+    let mut conv = csv::Writer::from_writer(Vec::new());
+    conv.write_record(["iteration", "residual", "seconds"])?;
+    let mut elapsed = 0.0;
+    for (k, (r, s)) in sol.residuals.iter().zip(&sol.iteration_seconds).enumerate() {
+        elapsed += s;
+        conv.write_record(&[
+            (k + 1).to_string(),
+            format!("{r:e}"),
+            format!("{elapsed:.6}"),
+        ])?;
+    }
+    write_atomic(
+        &dir.join("convergence.csv"),
+        &conv.into_inner().context("finishing convergence.csv")?,
+    )?;
+    let axes: Vec<_> = sol.grid.axes().iter().map(|a| a.len()).collect();
+    let doc = json!({
+        "tool": format!("suav {}", env!("CARGO_PKG_VERSION")),
+        "grid": {
+            "soc_points": axes[0],
+            "fuel_points": axes[1],
+            "p_fc_points": axes[2],
+            "nodes": sol.grid.n_nodes(),
+            "p_fc_max_w": sol.grid.axes()[2].max(),
+        },
+        "disturbance_states": setup.cells.len(),
+        "chain_cells": setup.chain.cells().len(),
+        "solver_cells": setup.cells,
+        "delta": sol.config.delta,
+        "epsilon": sol.config.epsilon,
+        "method": sol.config.method,
+        "iterations": sol.iterations,
+        "final_residual": sol.final_residual(),
+        "seconds": sol.seconds,
+        "termination": sol.termination,
+        "converged": sol.termination == sdcoc::Termination::Converged,
+        "mission": setup.mission.summary(),
+    });
+    write_atomic(
+        &dir.join("solve.json"),
+        &serde_json::to_vec_pretty(&doc).context("serialising solve.json")?,
+    )?;
+    Ok(())
+}

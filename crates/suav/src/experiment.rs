@@ -1,0 +1,618 @@
+//! The paper's control problem assembled end to end (Sections 3-5): the state grid of
+//! Section 5.1, the mission and its chain, the [`SuavProblem`], the solver settings, and the
+//! closed-loop simulation of the lookahead policy.
+
+use crate::hybrid::{HybridModel, Operating};
+use crate::mission::Mission;
+use crate::params::SuavParams;
+use crate::problem::SuavProblem;
+use crate::{Config, Error, Result};
+use sdcoc::markov::EstimatedChain;
+use sdcoc::solver::Method;
+use sdcoc::{Axis, Grid, Interpolation, TransitionMatrix};
+use serde::{Deserialize, Serialize};
+
+/// One axis of the state grid: `points` equally spaced values over `[min, max]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisSpec {
+    /// Lowest grid value.
+    pub min: f64,
+    /// Highest grid value.
+    pub max: f64,
+    /// Number of grid points (>= 2).
+    pub points: usize,
+}
+
+/// The state grid (Section 5.1). The paper gives the SOC and M_FR steps; its P_FC grid is not
+/// given (paper-notes: the figures suggest 51 points over `[0, P_FC,max(0)]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GridConfig {
+    /// SOC axis [-]. Default 0.2:0.05:0.8 (13 points; Section 5.1).
+    pub soc: AxisSpec,
+    /// Hydrogen axis [g]. Default 2:0.5:9 (15 points; Section 5.1).
+    pub fuel_g: AxisSpec,
+    /// Number of P_FC grid points over `[0, p_fc_max_w]`. Default 51 (paper-notes).
+    pub p_fc_points: usize,
+    /// Upper end of the P_FC axis [W]; unset (default): `P_FC,max(0)` of eq. (26), 795 W.
+    pub p_fc_max_w: Option<f64>,
+}
+
+impl Default for GridConfig {
+    fn default() -> Self {
+        Self {
+            soc: AxisSpec {
+                min: 0.2,
+                max: 0.8,
+                points: 13,
+            },
+            fuel_g: AxisSpec {
+                min: 2.0,
+                max: 9.0,
+                points: 15,
+            },
+            p_fc_points: 51,
+            p_fc_max_w: None,
+        }
+    }
+}
+
+/// Settings of the value iteration (Section 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverConfig {
+    /// Discount factor `delta` in (0, 1]. Default 0.95 (the paper's choice, Section 5.2).
+    pub delta: f64,
+    /// Stop at `max |V_n - V_{n-1}| <= epsilon`. Default 1e-10 (Section 5.2).
+    pub epsilon: f64,
+    /// Iteration cap; reaching it is reported as not converged. Default 200000.
+    pub max_iterations: usize,
+    /// Bellman operator: `fast` (default) or `reference` (the paper's nested loops).
+    pub method: Method,
+    /// Tolerance of the epsilon-optimal control set of the policy (Section 4). Default 1e-9.
+    pub policy_epsilon: f64,
+    /// Write a checkpoint every this many iterations (0: never). Default 0.
+    pub checkpoint_every: usize,
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        Self {
+            delta: 0.95,
+            epsilon: 1e-10,
+            max_iterations: 200_000,
+            method: Method::Fast,
+            policy_epsilon: 1e-9,
+            checkpoint_every: 0,
+        }
+    }
+}
+
+impl SolverConfig {
+    /// The generic solver's settings.
+    pub fn to_sdcoc(&self) -> sdcoc::solver::Config {
+        sdcoc::solver::Config {
+            delta: self.delta,
+            epsilon: self.epsilon,
+            max_iterations: self.max_iterations,
+            interpolation: Interpolation::Linear,
+            policy_epsilon: self.policy_epsilon,
+            method: self.method,
+            ..sdcoc::solver::Config::default()
+        }
+    }
+}
+
+/// Settings of the closed-loop Monte Carlo (Section 5.3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimulationConfig {
+    /// Runs per scenario. Default 100 (Section 5.2: "100 random simulations").
+    pub runs: usize,
+    /// Seed of the random streams (one ChaCha stream per run). Default 2021.
+    pub seed: u64,
+    /// Initial hydrogen `M_FR,0` [g]. Default 6 (Section 5.3).
+    pub m_fr0_g: f64,
+    /// Initial fuel cell power `P_FC,0` [W]. Default 0 (Section 5.3).
+    pub p_fc0_w: f64,
+    /// Runs still flying after this many steps are stopped and reported as censored.
+    /// Default 100000.
+    pub max_steps: usize,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            runs: 100,
+            seed: 2021,
+            m_fr0_g: 6.0,
+            p_fc0_w: 0.0,
+            max_steps: 100_000,
+        }
+    }
+}
+
+fn bad(name: &str, value: impl ToString, expected: &str) -> Error {
+    Error::InvalidParameter {
+        name: name.to_string(),
+        value: value.to_string(),
+        expected: expected.to_string(),
+    }
+}
+
+impl GridConfig {
+    /// Checks the axes.
+    pub fn check(&self) -> Result<()> {
+        for (name, a) in [("grid.soc", &self.soc), ("grid.fuel_g", &self.fuel_g)] {
+            if a.points < 2 {
+                return Err(bad(&format!("{name}.points"), a.points, "an integer >= 2"));
+            }
+            if !(a.min.is_finite() && a.max.is_finite() && a.max > a.min) {
+                return Err(bad(
+                    &format!("{name}.max"),
+                    a.max,
+                    &format!("a number > {name}.min = {}", a.min),
+                ));
+            }
+        }
+        if self.p_fc_points < 2 {
+            return Err(bad("grid.p_fc_points", self.p_fc_points, "an integer >= 2"));
+        }
+        if let Some(m) = self.p_fc_max_w {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(bad("grid.p_fc_max_w", m, "a number > 0 (or unset)"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The state grid `(SOC, M_FR, P_FC)`.
+    pub fn grid(&self, params: &SuavParams) -> Result<Grid> {
+        self.check()?;
+        let pmax = self
+            .p_fc_max_w
+            .unwrap_or_else(|| crate::components::fuel_cell::max_load_power_w(&params.fuel_cell, 0.0));
+        Ok(Grid::new(vec![
+            Axis::uniform(self.soc.min, self.soc.max, self.soc.points)?,
+            Axis::uniform(self.fuel_g.min, self.fuel_g.max, self.fuel_g.points)?,
+            Axis::uniform(0.0, pmax, self.p_fc_points)?,
+        ])?)
+    }
+}
+
+impl SolverConfig {
+    /// Checks the settings.
+    pub fn check(&self) -> Result<()> {
+        self.to_sdcoc().check().map_err(|e| match e {
+            sdcoc::Error::InvalidParameter {
+                name,
+                value,
+                reason,
+            } => bad(&format!("solver.{name}"), value, &reason),
+            other => Error::Solver(other),
+        })?;
+        Ok(())
+    }
+}
+
+impl SimulationConfig {
+    /// Checks the settings.
+    pub fn check(&self) -> Result<()> {
+        if self.runs == 0 {
+            return Err(bad("simulation.runs", 0, "an integer >= 1"));
+        }
+        if self.max_steps == 0 {
+            return Err(bad("simulation.max_steps", 0, "an integer >= 1"));
+        }
+        if !self.m_fr0_g.is_finite() {
+            return Err(bad("simulation.m_fr0_g", self.m_fr0_g, "a finite number"));
+        }
+        if !self.p_fc0_w.is_finite() {
+            return Err(bad("simulation.p_fc0_w", self.p_fc0_w, "a finite number"));
+        }
+        Ok(())
+    }
+}
+
+/// Everything a solve needs: the mission, its chain, the problem and the grid.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The mission flown.
+    pub mission: Mission,
+    /// Its chain of operating variables.
+    pub chain: EstimatedChain,
+    /// The chain's cells that the solver uses as disturbance states: the occupied ones (a cell
+    /// with no sample is never entered from an occupied one), in the chain's order.
+    pub cells: Vec<usize>,
+    /// The transition matrix over [`Setup::cells`].
+    pub transitions: TransitionMatrix,
+    /// The problem (disturbance state `i` = chain cell `cells[i]`).
+    pub problem: SuavProblem,
+    /// The state grid.
+    pub grid: Grid,
+}
+
+/// The operating variables of each cell of a chain: `(P_M, gamma)`, or `(P_M, 0)` for a
+/// power-only chain.
+pub fn operating_points(chain: &EstimatedChain) -> Vec<Operating> {
+    chain
+        .cells()
+        .iter()
+        .map(|c| Operating {
+            p_m_w: c.representative[0],
+            gamma_deg: c.representative.get(1).copied().unwrap_or(0.0),
+        })
+        .collect()
+}
+
+impl Setup {
+    /// Builds the default mission of `cfg` and everything from it.
+    pub fn build(cfg: &Config) -> Result<Self> {
+        let mission = Mission::build_default(&cfg.params, &cfg.mission)?;
+        Self::from_mission(cfg, mission)
+    }
+
+    /// Builds the chain, problem and grid of a given mission.
+    pub fn from_mission(cfg: &Config, mission: Mission) -> Result<Self> {
+        let chain = mission.chain(&cfg.mission.chain)?;
+        Self::from_chain(cfg, mission, chain)
+    }
+
+    /// Assembles the problem of a mission and its (already estimated) chain.
+    pub fn from_chain(cfg: &Config, mission: Mission, chain: EstimatedChain) -> Result<Self> {
+        let (cells, transitions, problem) = problem_of(cfg, &chain)?;
+        let grid = cfg.grid.grid(&cfg.params)?;
+        Ok(Self {
+            mission,
+            chain,
+            cells,
+            transitions,
+            problem,
+            grid,
+        })
+    }
+
+    /// The distribution that simulated runs draw `w_0` from: the cells' share of the
+    /// mission's samples (the empirical occupancy, close to the chain's stationary law).
+    /// Laid out over [`Setup::cells`].
+    pub fn initial_distribution(&self) -> Vec<f64> {
+        let occ = occupancy(&self.chain);
+        self.cells.iter().map(|&c| occ[c]).collect()
+    }
+
+    /// The solver state of each mission sample.
+    pub fn sample_states(&self) -> Vec<usize> {
+        states_of_samples(&self.chain, &self.cells, &self.mission_samples())
+    }
+
+    /// The mission's operating points `(P_M, gamma)`, one per sample.
+    pub fn mission_samples(&self) -> Vec<Operating> {
+        self.mission
+            .motor_power_w
+            .iter()
+            .zip(&self.mission.gamma_deg)
+            .map(|(&p, &g)| Operating {
+                p_m_w: p,
+                gamma_deg: g,
+            })
+            .collect()
+    }
+}
+
+/// The solver's view of a chain: its occupied cells, the transition matrix over them, and the
+/// problem whose disturbance state `i` is cell `cells[i]`.
+pub fn problem_of(
+    cfg: &Config,
+    chain: &EstimatedChain,
+) -> Result<(Vec<usize>, TransitionMatrix, SuavProblem)> {
+    let (cells, transitions) = occupied_subchain(chain)?;
+    let model = HybridModel::new(cfg.params.clone())?;
+    let all = operating_points(chain);
+    let problem = SuavProblem::new(model, cells.iter().map(|&c| all[c]).collect());
+    Ok((cells, transitions, problem))
+}
+
+/// The solver state of each `(P_M, gamma)` sample (`gamma` ignored for a power-only chain):
+/// the cell it falls in (clamped to the chain's range), mapped through `cells`; a sample in an
+/// unoccupied cell goes to the nearest occupied cell of the chain order.
+pub fn states_of_samples(
+    chain: &EstimatedChain,
+    cells: &[usize],
+    samples: &[Operating],
+) -> Vec<usize> {
+    let mut of_cell = vec![usize::MAX; chain.cells().len()];
+    for (i, &c) in cells.iter().enumerate() {
+        of_cell[c] = i;
+    }
+    samples
+        .iter()
+        .map(|o| {
+            let w = if chain.grid().n_axes() == 1 {
+                vec![o.p_m_w]
+            } else {
+                vec![o.p_m_w, o.gamma_deg]
+            };
+            let c = chain.grid().cell_of_clamped(&w).unwrap_or(0);
+            if of_cell[c] != usize::MAX {
+                of_cell[c]
+            } else {
+                // Nearest occupied cell by index distance.
+                cells
+                    .iter()
+                    .enumerate()
+                    .min_by_key(|&(_, &k)| k.abs_diff(c))
+                    .map_or(0, |(i, _)| i)
+            }
+        })
+        .collect()
+}
+
+/// The occupied cells of a chain and the transition matrix restricted to them. Rows of
+/// occupied cells only lead to occupied cells (a transition enters a cell with a sample), so
+/// nothing is lost.
+pub fn occupied_subchain(chain: &EstimatedChain) -> Result<(Vec<usize>, TransitionMatrix)> {
+    let cells: Vec<usize> = (0..chain.cells().len())
+        .filter(|&c| chain.cells()[c].count > 0)
+        .collect();
+    let mut index = vec![usize::MAX; chain.cells().len()];
+    for (i, &c) in cells.iter().enumerate() {
+        index[c] = i;
+    }
+    let mut rows = Vec::with_capacity(cells.len());
+    for &c in &cells {
+        let mut row = Vec::new();
+        for &(j, p) in chain.transitions().row(c) {
+            if index[j] == usize::MAX {
+                return Err(Error::Solver(sdcoc::Error::InvalidInput(format!(
+                    "occupied cell {c} leads to cell {j}, which holds no sample"
+                ))));
+            }
+            row.push((index[j], p));
+        }
+        rows.push(row);
+    }
+    Ok((cells, TransitionMatrix::from_rows(rows)?))
+}
+
+/// The cells' share of a chain's samples.
+pub fn occupancy(chain: &EstimatedChain) -> Vec<f64> {
+    let total: usize = chain.cells().iter().map(|c| c.count).sum();
+    chain
+        .cells()
+        .iter()
+        .map(|c| c.count as f64 / total.max(1) as f64)
+        .collect()
+}
+
+/// One row of a closed-loop trajectory (the quantities of the paper's Figs. 7-18).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrajectoryRow {
+    /// Time [s].
+    pub t_s: f64,
+    /// State of charge [-].
+    pub soc: f64,
+    /// Hydrogen remaining [g].
+    pub m_fr_g: f64,
+    /// Fuel cell load [W].
+    pub p_fc_w: f64,
+    /// Motor power [W].
+    pub p_m_w: f64,
+    /// Climb angle [deg].
+    pub gamma_deg: f64,
+    /// Battery power `P_M - P_FC` [W].
+    pub p_b_w: f64,
+    /// Split fraction `P_B / P_M` [-].
+    pub split_fraction: f64,
+    /// Control applied at this time (-1, 0, +1); 0 on the final row.
+    pub u: i8,
+}
+
+/// The outcome of a closed-loop Monte Carlo study from one initial state.
+#[derive(Debug, Clone)]
+pub struct ClosedLoop {
+    /// The generic result (exit times in steps, how each run ended, trajectories).
+    pub mc: sdcoc::montecarlo::MonteCarloResult,
+    /// Each run's exit time [s].
+    pub exit_s: Vec<f64>,
+    /// Each run's exit cause label (`soc_low`, ..., or `censored`).
+    pub exit_cause: Vec<&'static str>,
+    /// Mean exit time [s].
+    pub mean_exit_s: f64,
+    /// 95% confidence interval of the mean [s].
+    pub ci95_s: (f64, f64),
+    /// Sample standard deviation of the exit time [s].
+    pub std_exit_s: f64,
+    /// The first run's trajectory (when trajectories were recorded).
+    pub first_run: Vec<TrajectoryRow>,
+}
+
+/// The label of how a run ended.
+pub fn end_label(end: &sdcoc::montecarlo::RunEnd) -> &'static str {
+    use sdcoc::montecarlo::RunEnd;
+    match end {
+        RunEnd::Inadmissible(r) | RunEnd::Exit(r) => r.label,
+        RunEnd::Censored => "censored",
+    }
+}
+
+/// Runs the lookahead policy of `solution` in closed loop from `x0 = (SOC, M_FR, P_FC)`,
+/// drawing `w_0` from `initial` and `w_{t+1}` from the chain, `sim.runs` runs with one ChaCha
+/// stream each (seed `sim.seed`).
+pub fn closed_loop(
+    problem: &SuavProblem,
+    solution: &sdcoc::Solution,
+    x0: [f64; 3],
+    initial: &[f64],
+    sim: &SimulationConfig,
+    record_trajectories: bool,
+) -> Result<ClosedLoop> {
+    use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
+    sim.check()?;
+    let policy = sdcoc::policy::Policy::from_solution(problem, solution)?;
+    let init = InitialDisturbance::Distribution(initial.to_vec());
+    let mc = simulate(
+        problem,
+        &policy,
+        Disturbance::Chain {
+            chain: &solution.chain,
+            initial: &init,
+        },
+        &x0,
+        &MonteCarloConfig {
+            runs: sim.runs,
+            seed: sim.seed,
+            max_steps: sim.max_steps,
+            record_trajectories,
+        },
+    )?;
+    Ok(summarize(problem, mc))
+}
+
+/// Replays a fixed sequence of operating points (e.g. the mission, repeated) in closed loop:
+/// the physics use the actual `(P_M, gamma)` of each sample, the policy the chain state
+/// `states[t]` the sample falls in. One deterministic run; censored if it outlives the
+/// sequence.
+pub fn replay(
+    problem: &SuavProblem,
+    solution: &sdcoc::Solution,
+    x0: [f64; 3],
+    samples: &[Operating],
+    states: &[usize],
+) -> Result<ClosedLoop> {
+    use sdcoc::montecarlo::{Disturbance, MonteCarloConfig, simulate};
+    if samples.len() != states.len() || samples.is_empty() {
+        return Err(bad(
+            "replay",
+            samples.len(),
+            &format!("a non-empty sequence with one state per sample ({})", states.len()),
+        ));
+    }
+    let policy = sdcoc::policy::Policy::from_solution(problem, solution)?;
+    let physics = SuavProblem::new(problem.model().clone(), samples.to_vec());
+    let controller = |x: &[f64], w: usize, _t: usize| policy.control(x, states[w]);
+    let sequence: Vec<usize> = (0..samples.len()).collect();
+    let mc = simulate(
+        &physics,
+        &controller,
+        Disturbance::Replay(&sequence),
+        &x0,
+        &MonteCarloConfig {
+            runs: 1,
+            seed: 0,
+            max_steps: samples.len(),
+            record_trajectories: true,
+        },
+    )?;
+    Ok(summarize(&physics, mc))
+}
+
+fn summarize(problem: &SuavProblem, mc: sdcoc::montecarlo::MonteCarloResult) -> ClosedLoop {
+    let dt = problem.model().params.limits.time_step_s;
+    let first_run = mc
+        .trajectories
+        .as_ref()
+        .and_then(|t| t.first())
+        .map(|t| trajectory_rows(problem, t))
+        .unwrap_or_default();
+    ClosedLoop {
+        first_run,
+        exit_s: mc.runs.iter().map(|r| r.exit_time as f64 * dt).collect(),
+        exit_cause: mc.runs.iter().map(|r| end_label(&r.end)).collect(),
+        mean_exit_s: mc.mean * dt,
+        ci95_s: (mc.ci95.0 * dt, mc.ci95.1 * dt),
+        std_exit_s: mc.std_dev * dt,
+        mc,
+    }
+}
+
+/// The rows of one recorded trajectory of `problem`.
+pub fn trajectory_rows(
+    problem: &SuavProblem,
+    traj: &sdcoc::montecarlo::Trajectory,
+) -> Vec<TrajectoryRow> {
+    let dt = problem.model().params.limits.time_step_s;
+    (0..traj.w.len())
+        .map(|t| {
+            let w = problem.operating(traj.w[t]);
+            let p_fc = traj.x[3 * t + 2];
+            let p_b = w.p_m_w - p_fc;
+            TrajectoryRow {
+                t_s: t as f64 * dt,
+                soc: traj.x[3 * t],
+                m_fr_g: traj.x[3 * t + 1],
+                p_fc_w: p_fc,
+                p_m_w: w.p_m_w,
+                gamma_deg: w.gamma_deg,
+                p_b_w: p_b,
+                split_fraction: if w.p_m_w != 0.0 { p_b / w.p_m_w } else { 0.0 },
+                u: traj
+                    .u
+                    .get(t)
+                    .map_or(0, |&u| crate::problem::CONTROLS[u]),
+            }
+        })
+        .collect()
+}
+
+/// The value the solver predicts for runs from `x0` whose `w_0` is drawn from `initial`:
+/// `sum_i initial_i F(x0, w_i)` [s], with `F` the interpolated value where `(x0, w_i)` is
+/// admissible and 0 elsewhere. For `delta = 1` it is the expected exit time.
+pub fn predicted_value_s(
+    problem: &SuavProblem,
+    solution: &sdcoc::Solution,
+    x0: [f64; 3],
+    initial: &[f64],
+) -> f64 {
+    use sdcoc::Problem;
+    let dt = problem.model().params.limits.time_step_s;
+    initial
+        .iter()
+        .enumerate()
+        .filter(|&(i, &p)| p > 0.0 && problem.admissible(&x0, i))
+        .map(|(i, &p)| p * solution.interpolate(&x0, i))
+        .sum::<f64>()
+        * dt
+}
+
+/// Every `every_s` seconds, the median SOC over the runs still flying at that time; needs
+/// recorded trajectories (empty otherwise).
+pub fn soc_median_by_time(result: &ClosedLoop, dt: f64, every_s: f64) -> Vec<(f64, f64)> {
+    soc_quantiles_by_time(result, dt, every_s)
+        .into_iter()
+        .map(|(t, q)| (t, q[1]))
+        .collect()
+}
+
+/// Every `every_s` seconds, the quartiles `[q25, median, q75]` of SOC over the runs still
+/// flying (a run counts while `t` is before its exit time); stops when no run is left.
+pub fn soc_quantiles_by_time(result: &ClosedLoop, dt: f64, every_s: f64) -> Vec<(f64, [f64; 3])> {
+    let Some(trajs) = &result.mc.trajectories else {
+        return Vec::new();
+    };
+    let step = ((every_s / dt).round() as usize).max(1);
+    let mut out = Vec::new();
+    let mut t = 0;
+    loop {
+        let mut socs: Vec<f64> = result
+            .mc
+            .runs
+            .iter()
+            .zip(trajs)
+            .filter(|(r, tr)| t < r.exit_time && 3 * t < tr.x.len())
+            .map(|(_, tr)| tr.x[3 * t])
+            .collect();
+        if socs.is_empty() {
+            break;
+        }
+        socs.sort_by(f64::total_cmp);
+        let q = |f: f64| {
+            let pos = f * (socs.len() - 1) as f64;
+            let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+            socs[lo] + (socs[hi] - socs[lo]) * (pos - lo as f64)
+        };
+        out.push((t as f64 * dt, [q(0.25), q(0.5), q(0.75)]));
+        t += step;
+    }
+    out
+}
