@@ -24,6 +24,8 @@ enum Command {
     Params(commands::params::ParamsArgs),
     /// Motor power of one flight condition, with the quantities on the way.
     Power(commands::power::PowerArgs),
+    /// Build the Section 5.1 mission and count its operating-variable Markov chain.
+    Mission(commands::mission::MissionArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -32,6 +34,7 @@ fn main() -> std::process::ExitCode {
         Command::Config(c) => commands::config::run(c),
         Command::Params(a) => commands::params::run(a),
         Command::Power(a) => commands::power::run(a),
+        Command::Mission(a) => commands::mission::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -1,0 +1,197 @@
+//! `suav mission`: build the Section 5.1 mission (speed trace, terrain, motor power) and count
+//! the operating-variable Markov chain from it (eqs. 34-35); write `mission.csv` and
+//! `chain.json` and print a summary.
+
+use crate::io::{load_config, write_atomic};
+use anyhow::{Context, Result};
+use clap::Args;
+use std::io::Write;
+use std::path::PathBuf;
+use suav::mission::{ElevationProfile, Mission, MissionSummary, SpeedTrace};
+
+/// Arguments of `suav mission`.
+#[derive(Debug, Args)]
+pub struct MissionArgs {
+    /// Configuration file (default: the paper's parameters and the default mission).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Speed trace CSV (`time_s` with `speed_mps` or `speed_mph`; default: the EPA HWFET).
+    #[arg(long)]
+    speed: Option<PathBuf>,
+    /// Elevation profile, CSV (`distance_m`, `elevation_m`) or GPX with elevations (default:
+    /// the Appalachian terrain profile).
+    #[arg(long)]
+    elevation: Option<PathBuf>,
+    /// Level flight (gamma = 0): motor power the only operating variable (Table 2 variant).
+    #[arg(long)]
+    gamma_zero: bool,
+    /// Output folder for `mission.csv` and `chain.json` (created if needed).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// The `chain.json` document: the chain, and what made it.
+#[derive(serde::Serialize)]
+struct ChainDocument<'a> {
+    #[serde(flatten)]
+    chain: sdcoc::markov::ChainFile,
+    generator: Generator<'a>,
+}
+
+#[derive(serde::Serialize)]
+struct Generator<'a> {
+    tool: String,
+    speed_source: String,
+    elevation_source: String,
+    summary: &'a MissionSummary,
+    config: &'a suav::Config,
+}
+
+fn mission_csv(m: &Mission) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "t_s",
+        "speed_mps",
+        "accel_mps2",
+        "gamma_deg",
+        "gamma_rate_degps",
+        "altitude_m",
+        "rho_kgpm3",
+        "thrust_n",
+        "motor_power_w",
+    ])?;
+    for k in 0..m.len() {
+        w.write_record(&[
+            format!("{}", m.t_s[k]),
+            format!("{:.6}", m.speed_mps[k]),
+            format!("{:.6}", m.accel_mps2[k]),
+            format!("{:.6}", m.gamma_deg[k]),
+            format!("{:.6}", m.gamma_rate_degps[k]),
+            format!("{:.3}", m.altitude_m[k]),
+            format!("{:.6}", m.rho_kgpm3[k]),
+            format!("{:.6}", m.thrust_n[k]),
+            format!("{:.4}", m.motor_power_w[k]),
+        ])?;
+    }
+    w.into_inner().context("finishing mission.csv")
+}
+
+/// Runs `suav mission`. Everything is read and computed before the output folder is touched,
+/// so bad input leaves it as it was.
+pub fn run(a: MissionArgs) -> Result<()> {
+    let mut cfg = load_config(a.config.as_deref())?;
+    if a.gamma_zero {
+        cfg.mission.gamma_zero = true;
+    }
+    cfg.mission
+        .check()
+        .context("checking the [mission] configuration")?;
+    let trace = match &a.speed {
+        Some(p) => SpeedTrace::from_csv_path(p),
+        None => SpeedTrace::hwfet(),
+    }
+    .context("reading the speed trace")?;
+    let profile = match &a.elevation {
+        Some(p) => ElevationProfile::from_path(p),
+        None => ElevationProfile::appalachian(),
+    }
+    .context("reading the elevation profile")?;
+    let mission = Mission::build(&cfg.params, &cfg.mission, &trace, &profile)
+        .context("building the mission")?;
+    let chain = mission
+        .chain(&cfg.mission.chain)
+        .context("estimating the Markov chain")?;
+    let summary = mission.summary();
+    let mut file = chain.to_file();
+    if summary.back_and_forth {
+        file.warnings.insert(
+            0,
+            format!(
+                "the elevation profile ({:.1} km) is shorter than the distance flown ({:.1} km): \
+                 it was flown back and forth, {} passes",
+                summary.profile_length_m / 1e3,
+                summary.distance_m / 1e3,
+                summary.profile_passes
+            ),
+        );
+    }
+    let warnings = file.warnings.clone();
+    let doc = ChainDocument {
+        chain: file,
+        generator: Generator {
+            tool: format!("suav {}", env!("CARGO_PKG_VERSION")),
+            speed_source: mission.speed_source.display().to_string(),
+            elevation_source: mission.elevation_source.display().to_string(),
+            summary: &summary,
+            config: &cfg,
+        },
+    };
+    let csv_bytes = mission_csv(&mission)?;
+    let mut json = serde_json::to_vec_pretty(&doc).context("serialising chain.json")?;
+    json.push(b'\n');
+
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("creating output folder {}", a.out.display()))?;
+    write_atomic(&a.out.join("mission.csv"), &csv_bytes)?;
+    write_atomic(&a.out.join("chain.json"), &json)?;
+
+    let s = &summary;
+    let mut o = std::io::stdout().lock();
+    writeln!(
+        o,
+        "mission: {} (speed) x {}, {} (elevation){}",
+        mission.speed_source.display(),
+        cfg.mission.repetitions,
+        mission.elevation_source.display(),
+        if s.gamma_zero { ", gamma = 0" } else { "" }
+    )?;
+    writeln!(
+        o,
+        "  duration            {:.0} s ({} samples)",
+        s.duration_s, s.n_samples
+    )?;
+    writeln!(
+        o,
+        "  distance            {:.1} km (profile {:.1} km{})",
+        s.distance_m / 1e3,
+        s.profile_length_m / 1e3,
+        if s.back_and_forth {
+            format!(", flown back and forth: {} passes", s.profile_passes)
+        } else {
+            String::new()
+        }
+    )?;
+    writeln!(
+        o,
+        "  airspeed            mean {:.2} m/s, {:.2} to {:.2} m/s",
+        s.mean_speed_mps, s.speed_range_mps.0, s.speed_range_mps.1
+    )?;
+    writeln!(
+        o,
+        "  motor power         mean {:.1} W, max {:.1} W (min {:.1} W)",
+        s.mean_motor_power_w, s.max_motor_power_w, s.min_motor_power_w
+    )?;
+    writeln!(
+        o,
+        "  climb angle         {:.2} to {:.2} deg",
+        s.gamma_range_deg.0, s.gamma_range_deg.1
+    )?;
+    writeln!(
+        o,
+        "  chain               {} cells, {} occupied, {} rows given a self-loop ({} of them occupied)",
+        chain.cells().len(),
+        chain.occupied_cells(),
+        chain.self_loop_rows().len(),
+        chain.occupied_self_loop_rows().len()
+    )?;
+    for w in &warnings {
+        writeln!(o, "  warning: {w}")?;
+    }
+    writeln!(
+        o,
+        "wrote {} and {}",
+        a.out.join("mission.csv").display(),
+        a.out.join("chain.json").display()
+    )?;
+    Ok(())
+}
