@@ -17,6 +17,17 @@
 //!    smoothed profile and the altitude is the terrain plus a constant height above ground;
 //! 5. `dv/dt` and `dgamma/dt` by central finite differences (one-sided at the ends);
 //! 6. air density (ISA) and the motor power from the component models (Sections 2.1-2.3).
+//!
+//! ```
+//! use suav::mission::{Mission, MissionConfig};
+//! let params = suav::params::SuavParams::default();
+//! let cfg = MissionConfig::default();
+//! let mission = Mission::build_default(&params, &cfg)?; // HWFET x 9 over the Appalachians
+//! assert_eq!(mission.summary().duration_s, 6885.0);
+//! let chain = mission.chain(&cfg.chain)?; // 20 power x 9 climb-angle cells, eq. (35)
+//! assert_eq!(chain.cells().len(), 180);
+//! # Ok::<(), suav::Error>(())
+//! ```
 
 mod config;
 mod profile;
