@@ -19,6 +19,7 @@ pub mod error;
 pub mod hybrid;
 pub mod mission;
 pub mod params;
+pub mod problem;
 
 pub use config::Config;
 pub use error::{Error, Result};
