@@ -5,22 +5,10 @@
 //! variables `w(t_n)` for Monte Carlo runs.
 
 use super::transition::TransitionMatrix;
+use crate::montecarlo::sample_next;
 use crate::{Error, Result};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-
-/// The next state from `row` (sparse `(j, p_ij)`, summing to 1), by inverse CDF with one
-/// uniform draw `u` in `[0, 1)`. Rounding leftovers fall to the last entry.
-fn next_state(row: &[(usize, f64)], u: f64) -> usize {
-    let mut acc = 0.0;
-    for &(j, p) in row {
-        acc += p;
-        if u < acc {
-            return j;
-        }
-    }
-    row.last().map_or(0, |&(j, _)| j)
-}
 
 /// A path of `len` states (the first is `start`) of the chain `p`, from the stream seeded by
 /// `seed`.
@@ -49,8 +37,7 @@ pub fn simulate_path(
     let mut s = start;
     for _ in 0..len {
         path.push(s);
-        let u: f64 = rng.random();
-        s = next_state(p.row(s), u);
+        s = sample_next(p.row(s), &mut rng);
     }
     Ok(path)
 }
@@ -67,13 +54,5 @@ mod tests {
         assert_eq!(a, simulate_path(&p, 0, 200, 42).unwrap());
         assert_ne!(a, simulate_path(&p, 0, 200, 43).unwrap());
         assert!(simulate_path(&p, 2, 5, 1).is_err());
-    }
-
-    #[test]
-    fn inverse_cdf() {
-        let row = [(1, 0.25), (3, 0.75)];
-        assert_eq!(next_state(&row, 0.0), 1);
-        assert_eq!(next_state(&row, 0.25), 3);
-        assert_eq!(next_state(&row, 0.999_999), 3);
     }
 }
