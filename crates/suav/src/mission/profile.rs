@@ -255,12 +255,6 @@ impl SmoothedProfile {
         }
     }
 
-    /// Number of passes over the profile (1 if it is flown once, at most, one way) that a
-    /// distance flown `s` needs.
-    pub fn passes(&self, s: f64) -> usize {
-        (s / self.length_m()).ceil().max(1.0) as usize
-    }
-
     /// Elevation at distance flown `s` [m].
     pub fn elevation_at(&self, s: f64) -> f64 {
         let (x, _) = self.fold(s);
