@@ -26,6 +26,10 @@ enum Command {
     Power(commands::power::PowerArgs),
     /// Build the Section 5.1 mission and count its operating-variable Markov chain.
     Mission(commands::mission::MissionArgs),
+    /// Solve the endurance problem by value iteration and write the solution folder.
+    Solve(commands::solve::SolveArgs),
+    /// Fly the policy of a solution in closed loop (Monte Carlo, or the mission replayed).
+    Simulate(commands::simulate::SimulateArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -35,6 +39,8 @@ fn main() -> std::process::ExitCode {
         Command::Params(a) => commands::params::run(a),
         Command::Power(a) => commands::power::run(a),
         Command::Mission(a) => commands::mission::run(a),
+        Command::Solve(a) => commands::solve::run(a),
+        Command::Simulate(a) => commands::simulate::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -47,7 +47,8 @@ struct Generator<'a> {
     config: &'a suav::Config,
 }
 
-fn mission_csv(m: &Mission) -> Result<Vec<u8>> {
+/// The bytes of `mission.csv`.
+pub fn mission_csv(m: &Mission) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
         "t_s",
@@ -76,6 +77,60 @@ fn mission_csv(m: &Mission) -> Result<Vec<u8>> {
     w.into_inner().context("finishing mission.csv")
 }
 
+/// The bytes of `mission.csv` and `chain.json` of a mission and its chain, and the chain's
+/// warnings (with a note when the elevation profile was flown back and forth).
+pub fn mission_files(
+    cfg: &suav::Config,
+    mission: &Mission,
+    chain: &sdcoc::markov::EstimatedChain,
+) -> Result<(Vec<u8>, Vec<u8>, Vec<String>)> {
+    let summary = mission.summary();
+    let mut file = chain.to_file();
+    if summary.back_and_forth {
+        file.warnings.insert(
+            0,
+            format!(
+                "the elevation profile ({:.1} km) is shorter than the distance flown ({:.1} km): \
+                 it was flown back and forth, {} passes",
+                summary.profile_length_m / 1e3,
+                summary.distance_m / 1e3,
+                summary.profile_passes
+            ),
+        );
+    }
+    let warnings = file.warnings.clone();
+    let doc = ChainDocument {
+        chain: file,
+        generator: Generator {
+            tool: format!("suav {}", env!("CARGO_PKG_VERSION")),
+            speed_source: mission.speed_source.display().to_string(),
+            elevation_source: mission.elevation_source.display().to_string(),
+            summary: &summary,
+            config: cfg,
+        },
+    };
+    let csv_bytes = mission_csv(mission)?;
+    let mut json = serde_json::to_vec_pretty(&doc).context("serialising chain.json")?;
+    json.push(b'\n');
+    Ok((csv_bytes, json, warnings))
+}
+
+/// Reads a `chain.json` written by `suav mission` or `suav solve` (its `generator` block is
+/// ignored).
+pub fn read_chain_json(path: &std::path::Path) -> Result<sdcoc::markov::EstimatedChain> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    if let Some(o) = v.as_object_mut() {
+        o.remove("generator");
+    }
+    let file: sdcoc::markov::ChainFile =
+        serde_json::from_value(v).with_context(|| format!("{}: not a chain file", path.display()))?;
+    sdcoc::markov::EstimatedChain::from_file(file)
+        .with_context(|| format!("{}: invalid chain", path.display()))
+}
+
 /// Runs `suav mission`. Everything is read and computed before the output folder is touched,
 /// so bad input leaves it as it was.
 pub fn run(a: MissionArgs) -> Result<()> {
@@ -102,33 +157,7 @@ pub fn run(a: MissionArgs) -> Result<()> {
         .chain(&cfg.mission.chain)
         .context("estimating the Markov chain")?;
     let summary = mission.summary();
-    let mut file = chain.to_file();
-    if summary.back_and_forth {
-        file.warnings.insert(
-            0,
-            format!(
-                "the elevation profile ({:.1} km) is shorter than the distance flown ({:.1} km): \
-                 it was flown back and forth, {} passes",
-                summary.profile_length_m / 1e3,
-                summary.distance_m / 1e3,
-                summary.profile_passes
-            ),
-        );
-    }
-    let warnings = file.warnings.clone();
-    let doc = ChainDocument {
-        chain: file,
-        generator: Generator {
-            tool: format!("suav {}", env!("CARGO_PKG_VERSION")),
-            speed_source: mission.speed_source.display().to_string(),
-            elevation_source: mission.elevation_source.display().to_string(),
-            summary: &summary,
-            config: &cfg,
-        },
-    };
-    let csv_bytes = mission_csv(&mission)?;
-    let mut json = serde_json::to_vec_pretty(&doc).context("serialising chain.json")?;
-    json.push(b'\n');
+    let (csv_bytes, json, warnings) = mission_files(&cfg, &mission, &chain)?;
 
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("creating output folder {}", a.out.display()))?;

@@ -4,3 +4,6 @@ pub mod config;
 pub mod mission;
 pub mod params;
 pub mod power;
+pub mod progress;
+pub mod simulate;
+pub mod solve;

@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde_json::json;
 use std::path::{Path, PathBuf};
-use suav::experiment::{self, ClosedLoop, TrajectoryRow};
+use suav::experiment::{self, ClosedLoop};
 use suav::hybrid::Operating;
 use suav::problem::SuavProblem;
 
