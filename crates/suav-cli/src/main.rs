@@ -30,6 +30,8 @@ enum Command {
     Solve(commands::solve::SolveArgs),
     /// Fly the policy of a solution in closed loop (Monte Carlo, or the mission replayed).
     Simulate(commands::simulate::SimulateArgs),
+    /// All of the paper's Section 5: policies, scenarios, Table 2, summary.
+    Reproduce(commands::reproduce::ReproduceArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -41,6 +43,7 @@ fn main() -> std::process::ExitCode {
         Command::Mission(a) => commands::mission::run(a),
         Command::Solve(a) => commands::solve::run(a),
         Command::Simulate(a) => commands::simulate::run(a),
+        Command::Reproduce(a) => commands::reproduce::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

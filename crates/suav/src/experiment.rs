@@ -170,9 +170,9 @@ impl GridConfig {
     /// The state grid `(SOC, M_FR, P_FC)`.
     pub fn grid(&self, params: &SuavParams) -> Result<Grid> {
         self.check()?;
-        let pmax = self
-            .p_fc_max_w
-            .unwrap_or_else(|| crate::components::fuel_cell::max_load_power_w(&params.fuel_cell, 0.0));
+        let pmax = self.p_fc_max_w.unwrap_or_else(|| {
+            crate::components::fuel_cell::max_load_power_w(&params.fuel_cell, 0.0)
+        });
         Ok(Grid::new(vec![
             Axis::uniform(self.soc.min, self.soc.max, self.soc.points)?,
             Axis::uniform(self.fuel_g.min, self.fuel_g.max, self.fuel_g.points)?,
@@ -485,7 +485,10 @@ pub fn replay(
         return Err(bad(
             "replay",
             samples.len(),
-            &format!("a non-empty sequence with one state per sample ({})", states.len()),
+            &format!(
+                "a non-empty sequence with one state per sample ({})",
+                states.len()
+            ),
         ));
     }
     let policy = sdcoc::policy::Policy::from_solution(problem, solution)?;
@@ -546,10 +549,7 @@ pub fn trajectory_rows(
                 gamma_deg: w.gamma_deg,
                 p_b_w: p_b,
                 split_fraction: if w.p_m_w != 0.0 { p_b / w.p_m_w } else { 0.0 },
-                u: traj
-                    .u
-                    .get(t)
-                    .map_or(0, |&u| crate::problem::CONTROLS[u]),
+                u: traj.u.get(t).map_or(0, |&u| crate::problem::CONTROLS[u]),
             }
         })
         .collect()

@@ -125,8 +125,8 @@ pub fn read_chain_json(path: &std::path::Path) -> Result<sdcoc::markov::Estimate
     if let Some(o) = v.as_object_mut() {
         o.remove("generator");
     }
-    let file: sdcoc::markov::ChainFile =
-        serde_json::from_value(v).with_context(|| format!("{}: not a chain file", path.display()))?;
+    let file: sdcoc::markov::ChainFile = serde_json::from_value(v)
+        .with_context(|| format!("{}: not a chain file", path.display()))?;
     sdcoc::markov::EstimatedChain::from_file(file)
         .with_context(|| format!("{}: invalid chain", path.display()))
 }

@@ -5,5 +5,6 @@ pub mod mission;
 pub mod params;
 pub mod power;
 pub mod progress;
+pub mod reproduce;
 pub mod simulate;
 pub mod solve;

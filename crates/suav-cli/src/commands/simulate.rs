@@ -83,7 +83,8 @@ pub fn load_solution_dir(dir: &Path) -> Result<Loaded> {
 
 /// Reads the `(P_M, gamma)` columns of a mission.csv.
 pub fn read_mission_samples(path: &Path) -> Result<Vec<Operating>> {
-    let mut r = csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut r =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
     let headers = r.headers()?.clone();
     let col = |name: &str| {
         headers
@@ -130,7 +131,12 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let result = if a.replay {
         let samples = read_mission_samples(&a.solution.join("mission.csv"))?;
         let reps = l.cfg.simulation.max_steps.div_ceil(samples.len()).max(1);
-        let seq: Vec<Operating> = samples.iter().copied().cycle().take(reps * samples.len()).collect();
+        let seq: Vec<Operating> = samples
+            .iter()
+            .copied()
+            .cycle()
+            .take(reps * samples.len())
+            .collect();
         let states = experiment::states_of_samples(&l.chain, &l.cells, &seq);
         experiment::replay(&l.problem, &l.solution, x0, &seq, &states)?
     } else {
@@ -212,7 +218,9 @@ pub fn write_simulation(
         "predicted_value_s": predicted,
         "predicted_is_exit_time": l.solution.config.delta == 1.0,
     });
-    write_atomic(&out.join("simulation.json"), &serde_json::to_vec_pretty(&doc)?)?;
+    write_atomic(
+        &out.join("simulation.json"),
+        &serde_json::to_vec_pretty(&doc)?,
+    )?;
     Ok(())
 }
-

@@ -53,7 +53,9 @@ pub fn parse_method(s: &str) -> Result<Method, String> {
     match s {
         "fast" => Ok(Method::Fast),
         "reference" => Ok(Method::Reference),
-        _ => Err(format!("unknown method `{s}`: expected `fast` or `reference`")),
+        _ => Err(format!(
+            "unknown method `{s}`: expected `fast` or `reference`"
+        )),
     }
 }
 
@@ -159,7 +161,8 @@ pub fn write_solution_dir(
         )
         .as_bytes(),
     )?;
-    let (csv_bytes, json_bytes, _) = super::mission::mission_files(cfg, &setup.mission, &setup.chain)?;
+    let (csv_bytes, json_bytes, _) =
+        super::mission::mission_files(cfg, &setup.mission, &setup.chain)?;
     write_atomic(&dir.join("mission.csv"), &csv_bytes)?;
     write_atomic(&dir.join("chain.json"), &json_bytes)?;
     let mut conv = csv::Writer::from_writer(Vec::new());

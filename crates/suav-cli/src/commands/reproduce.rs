@@ -1,0 +1,520 @@
+//! `suav reproduce`: all of the paper's Section 5 in one command.
+//!
+//! * the policy at `delta = 0.95` (the paper's choice) and at `delta = 1` (the exact expected
+//!   exit time), on the full `(P_M, gamma)` chain of the default mission;
+//! * scenarios I, II, III (SOC_0 = 0.8, 0.2, 0.6; M_FR,0 = 6 g; P_FC,0 = 0 W) and "II+"
+//!   (SOC_0 = 0.21): II as printed leaves the admissible set in its first second whatever the
+//!   control (paper-notes), which the output states; II+ is the nearest start that can be
+//!   flown;
+//! * Table 2: `gamma = 0`, `delta` in 0.99, 0.97, 0.95, 0.93, 0.91 and 1, with iterations,
+//!   seconds and the mean exit time from SOC_0 = 0.2 (flown from 0.21, labelled so) and 0.8;
+//! * `summary.json` and `summary.md`, with the paper's numbers beside this run's.
+//!
+//! Folder layout: `polarization.csv`, `mission/` (mission.csv, chain.json),
+//! `solve_delta_<d>/` (solution folders), `scenarios/delta_<d>/<name>/` (runs.csv,
+//! trajectory.csv, soc_bands.csv, simulation.json), `table2/delta_<d>/` (solution folders of
+//! the level-flight chain), `summary.json`, `summary.md`.
+
+use super::simulate::Loaded;
+use super::solve::{solve_setup, termination_text, write_solution_dir};
+use crate::io::{load_config, write_atomic};
+use anyhow::{Context, Result};
+use clap::Args;
+use serde::Serialize;
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use suav::experiment::{self, ClosedLoop, Setup};
+
+/// Arguments of `suav reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Configuration file (default: the paper's setup).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Coarser grids and fewer runs (about a minute; for tests and CI).
+    #[arg(long)]
+    pub quick: bool,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Output folder (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The paper's scenarios: name, SOC_0, and a note.
+pub const SCENARIOS: [(&str, f64, &str); 4] = [
+    ("I", 0.8, "SOC_0 = 0.8 (paper: 9890 s)"),
+    (
+        "II",
+        0.2,
+        "SOC_0 = 0.2 as printed (paper: 6019 s): at SOC_min with P_FC,0 = 0 the battery carries \
+         the whole motor power in the first step, so SOC falls below 0.2 at t = 1 s whatever \
+         the control",
+    ),
+    (
+        "II+",
+        0.21,
+        "SOC_0 = 0.21: the nearest start to scenario II that can be flown",
+    ),
+    ("III", 0.6, "SOC_0 = 0.6 (paper: 8478 s)"),
+];
+
+/// The discount factors of Table 2, and delta = 1.
+pub const TABLE2_DELTAS: [f64; 6] = [0.99, 0.97, 0.95, 0.93, 0.91, 1.0];
+
+/// The paper's numbers (Sections 5.2-5.3, Table 2).
+pub fn paper_numbers() -> Value {
+    json!({
+        "scenarios_exit_s": {"I": 9890.0, "II": 6019.0, "III": 8478.0},
+        "scenario_delta": 0.95,
+        "turnpike_soc": 0.5,
+        "implied_mean_motor_power_w": 55.0,
+        "implied_mean_motor_power_note": "paper-notes: 0.2 of SOC (about 22 Wh) bought about 1400 s between scenarios",
+        "table2": [
+            {"delta": 0.99, "iterations": 2258, "minutes": 830.02, "exit_soc0_0_2_s": 6358.44, "exit_soc0_0_8_s": 9742.99},
+            {"delta": 0.97, "iterations": 753, "minutes": 100.69, "exit_soc0_0_2_s": 6276.18, "exit_soc0_0_8_s": 9716.86},
+            {"delta": 0.95, "iterations": 448, "minutes": 58.27, "exit_soc0_0_2_s": 6221.37, "exit_soc0_0_8_s": 9640.24},
+            {"delta": 0.93, "iterations": 317, "minutes": 39.22, "exit_soc0_0_2_s": 6186.50, "exit_soc0_0_8_s": 9610.22},
+            {"delta": 0.91, "iterations": 244, "minutes": 30.55, "exit_soc0_0_2_s": 6159.65, "exit_soc0_0_8_s": 9602.55}
+        ],
+        "machine": "i7-4710MQ, Cython"
+    })
+}
+
+/// The settings `--quick` changes: a coarser state grid, fewer runs, a looser tolerance.
+pub fn quick(cfg: &mut suav::Config) {
+    cfg.grid.soc.points = 7;
+    cfg.grid.fuel_g.points = 8;
+    cfg.grid.p_fc_points = 21;
+    cfg.simulation.runs = 20;
+    cfg.solver.epsilon = cfg.solver.epsilon.max(1e-6);
+}
+
+/// One scenario's entry of `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScenarioEntry {
+    /// I, II, II+ or III.
+    pub name: String,
+    /// SOC_0.
+    pub soc0: f64,
+    /// The policy's discount factor.
+    pub delta: f64,
+    /// Mean exit time [s].
+    pub mean_exit_s: f64,
+    /// 95% interval of the mean [s].
+    pub ci95_s: [f64; 2],
+    /// Sample standard deviation [s].
+    pub std_exit_s: f64,
+    /// For delta = 1: V(x0, w0) averaged over the w0 distribution [s]; null otherwise.
+    pub predicted_exit_s: Option<f64>,
+    /// Every 250 s, the median SOC over the runs still flying.
+    pub soc_median_by_time: Vec<[f64; 2]>,
+    /// Runs per exit cause.
+    pub exit_causes: std::collections::BTreeMap<String, usize>,
+    /// Runs.
+    pub runs: usize,
+    /// Censored runs.
+    pub censored: usize,
+    /// A note on the scenario.
+    pub note: String,
+    /// Its folder, relative to the output folder.
+    pub dir: String,
+}
+
+/// One row of Table 2.
+#[derive(Debug, Clone, Serialize)]
+pub struct Table2Row {
+    /// Discount factor.
+    pub delta: f64,
+    /// Iterations to `epsilon`.
+    pub iterations: usize,
+    /// Whether it converged.
+    pub converged: bool,
+    /// Solve time [s].
+    pub seconds: f64,
+    /// Mean exit time from SOC_0 = 0.21 (the flyable stand-in for 0.2) [s].
+    pub mean_exit_soc0_0_2_s: f64,
+    /// Its 95% interval [s].
+    pub ci95_soc0_0_2_s: [f64; 2],
+    /// Mean exit time from SOC_0 = 0.2 as printed [s] (1 s: it cannot be flown).
+    pub mean_exit_soc0_0_2_as_printed_s: f64,
+    /// Mean exit time from SOC_0 = 0.8 [s].
+    pub mean_exit_soc0_0_8_s: f64,
+    /// Its 95% interval [s].
+    pub ci95_soc0_0_8_s: [f64; 2],
+}
+
+fn tag(delta: f64) -> String {
+    format!("delta_{delta}")
+}
+
+/// Runs `suav reproduce`.
+pub fn run(a: ReproduceArgs) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let mut cfg = load_config(a.config.as_deref())?;
+    if a.quick {
+        quick(&mut cfg);
+    }
+    cfg.validate().context("checking the settings")?;
+    let out = &a.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let say = |s: &str| {
+        if !a.quiet {
+            eprintln!("{s}");
+        }
+    };
+
+    // Fig. 2: the polarization curve.
+    let mut pol = csv::Writer::from_writer(Vec::new());
+    for row in suav::components::fuel_cell::polarization_curve(&cfg.params.fuel_cell, 1.0, 101) {
+        pol.serialize(row)?;
+    }
+    write_atomic(&out.join("polarization.csv"), &pol.into_inner()?)?;
+
+    // The mission and its chain (Section 5.1).
+    let setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    let msum = setup.mission.summary();
+    let mdir = out.join("mission");
+    std::fs::create_dir_all(&mdir)?;
+    let (mcsv, mjson, warnings) =
+        super::mission::mission_files(&cfg, &setup.mission, &setup.chain)?;
+    write_atomic(&mdir.join("mission.csv"), &mcsv)?;
+    write_atomic(&mdir.join("chain.json"), &mjson)?;
+    say(&format!(
+        "mission: {:.0} s, mean motor power {:.1} W, chain {} cells ({} occupied)",
+        msum.duration_s,
+        msum.mean_motor_power_w,
+        setup.chain.cells().len(),
+        setup.chain.occupied_cells()
+    ));
+
+    // The policies at delta = 0.95 and 1, and the scenarios.
+    let init = setup.initial_distribution();
+    let mut scenarios = Vec::new();
+    let mut solves = Vec::new();
+    let mut warm: Option<Vec<f64>> = None;
+    for delta in [0.95, 1.0] {
+        let mut c = cfg.clone();
+        c.solver.delta = delta;
+        let dir = out.join(format!("solve_{}", tag(delta)));
+        std::fs::create_dir_all(&dir)?;
+        let sol = solve_with_warm_start(&c, &setup, &dir, warm.as_deref(), a.quiet)?;
+        write_solution_dir(&dir, &c, &setup, &sol)?;
+        say(&format!(
+            "policy delta = {delta}: {} after {} iterations ({:.1} s)",
+            termination_text(&sol),
+            sol.iterations,
+            sol.seconds
+        ));
+        solves.push(json!({
+            "delta": delta, "iterations": sol.iterations, "seconds": sol.seconds,
+            "final_residual": sol.final_residual(), "converged": sol.termination == sdcoc::Termination::Converged,
+            "dir": format!("solve_{}", tag(delta)),
+        }));
+        let loaded = Loaded {
+            cfg: c.clone(),
+            chain: setup.chain.clone(),
+            cells: setup.cells.clone(),
+            problem: setup.problem.clone(),
+            solution: sol,
+        };
+        for (name, soc0, note) in SCENARIOS {
+            let x0 = [soc0, c.simulation.m_fr0_g, c.simulation.p_fc0_w];
+            let r = experiment::closed_loop(
+                &loaded.problem,
+                &loaded.solution,
+                x0,
+                &init,
+                &c.simulation,
+                true,
+            )?;
+            let rel = format!("scenarios/{}/{name}", tag(delta));
+            let sdir = out.join(&rel);
+            std::fs::create_dir_all(&sdir)?;
+            let predicted =
+                experiment::predicted_value_s(&loaded.problem, &loaded.solution, x0, &init);
+            super::simulate::write_simulation(&sdir, &loaded, &r, x0, predicted, false)?;
+            let entry = scenario_entry(&c, name, soc0, delta, note, &r, predicted, rel);
+            write_bands(&sdir, &c, &r)?;
+            say(&format!(
+                "  scenario {name:>3} (SOC_0 {soc0}): mean exit {:.0} s [{:.0}, {:.0}]",
+                entry.mean_exit_s, entry.ci95_s[0], entry.ci95_s[1]
+            ));
+            scenarios.push(entry);
+        }
+        warm = Some(loaded.solution.value);
+    }
+
+    // Table 2: level flight, several discount factors.
+    let mut c0 = cfg.clone();
+    c0.mission.gamma_zero = true;
+    let setup0 = Setup::build(&c0).context("building the level-flight mission")?;
+    let init0 = setup0.initial_distribution();
+    let mut table2 = Vec::new();
+    let mut warm0: Option<Vec<f64>> = None;
+    for delta in TABLE2_DELTAS {
+        let mut c = c0.clone();
+        c.solver.delta = delta;
+        let dir = out.join("table2").join(tag(delta));
+        std::fs::create_dir_all(&dir)?;
+        // Table 2 times each solve from V_0 = 0, as the paper does; delta = 1 starts from the
+        // delta = 0.99 value (a lower bound), since from zero it needs tens of thousands of
+        // sweeps.
+        let start = if delta == 1.0 { warm0.as_deref() } else { None };
+        let sol = solve_with_warm_start(&c, &setup0, &dir, start, a.quiet)?;
+        write_solution_dir(&dir, &c, &setup0, &sol)?;
+        let mut row = Table2Row {
+            delta,
+            iterations: sol.iterations,
+            converged: sol.termination == sdcoc::Termination::Converged,
+            seconds: sol.seconds,
+            mean_exit_soc0_0_2_s: 0.0,
+            ci95_soc0_0_2_s: [0.0; 2],
+            mean_exit_soc0_0_2_as_printed_s: 0.0,
+            mean_exit_soc0_0_8_s: 0.0,
+            ci95_soc0_0_8_s: [0.0; 2],
+        };
+        for soc0 in [0.21, 0.2, 0.8] {
+            let x0 = [soc0, c.simulation.m_fr0_g, c.simulation.p_fc0_w];
+            let r =
+                experiment::closed_loop(&setup0.problem, &sol, x0, &init0, &c.simulation, false)?;
+            if soc0 == 0.21 {
+                row.mean_exit_soc0_0_2_s = r.mean_exit_s;
+                row.ci95_soc0_0_2_s = [r.ci95_s.0, r.ci95_s.1];
+            } else if soc0 == 0.2 {
+                row.mean_exit_soc0_0_2_as_printed_s = r.mean_exit_s;
+            } else {
+                row.mean_exit_soc0_0_8_s = r.mean_exit_s;
+                row.ci95_soc0_0_8_s = [r.ci95_s.0, r.ci95_s.1];
+            }
+        }
+        say(&format!(
+            "table 2, delta = {delta}: {} iterations, {:.2} s, exit {:.0} s (SOC_0 0.21) / {:.0} s (0.8)",
+            row.iterations, row.seconds, row.mean_exit_soc0_0_2_s, row.mean_exit_soc0_0_8_s
+        ));
+        if delta == 0.99 {
+            warm0 = Some(sol.value.clone());
+        }
+        table2.push(row);
+    }
+
+    let summary = json!({
+        "mission": {
+            "mean_motor_power_w": msum.mean_motor_power_w,
+            "max_motor_power_w": msum.max_motor_power_w,
+            "duration_s": msum.duration_s,
+            "distance_m": msum.distance_m,
+            "gamma_range_deg": [msum.gamma_range_deg.0, msum.gamma_range_deg.1],
+            "chain_cells": setup.chain.cells().len(),
+            "occupied_cells": setup.chain.occupied_cells(),
+            "level_flight_mean_motor_power_w": setup0.mission.summary().mean_motor_power_w,
+            "warnings": warnings,
+        },
+        "solves": solves,
+        "scenarios": scenarios,
+        "table2": table2,
+        "paper": paper_numbers(),
+        "settings": {
+            "quick": a.quick,
+            "grid": cfg.grid,
+            "solver": cfg.solver,
+            "simulation": cfg.simulation,
+            "w0_distribution": "the cells' share of the mission's samples",
+        },
+        "provenance": {
+            "tool": format!("suav {}", env!("CARGO_PKG_VERSION")),
+            "config": a.config.as_ref().map_or("defaults (configs/paper.toml)".to_string(), |p| p.display().to_string()),
+            "seed": cfg.simulation.seed,
+            "speed_source": setup.mission.speed_source.display().to_string(),
+            "elevation_source": setup.mission.elevation_source.display().to_string(),
+            "seconds": t0.elapsed().as_secs_f64(),
+        },
+    });
+    write_atomic(
+        &out.join("summary.json"),
+        &serde_json::to_vec_pretty(&summary)?,
+    )?;
+    let md = summary_markdown(&summary);
+    write_atomic(&out.join("summary.md"), md.as_bytes())?;
+    if !a.quiet {
+        println!("{md}");
+        eprintln!(
+            "reproduce: {:.1} s; wrote {}",
+            t0.elapsed().as_secs_f64(),
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Solves `setup` with `cfg`, from `warm` when given (a lower bound of the value: the fixed
+/// point is the same).
+fn solve_with_warm_start(
+    cfg: &suav::Config,
+    setup: &Setup,
+    dir: &Path,
+    warm: Option<&[f64]>,
+    quiet: bool,
+) -> Result<sdcoc::Solution> {
+    let label = format!("solve delta={}", cfg.solver.delta);
+    match warm {
+        None => solve_setup(cfg, setup, dir, false, &label, quiet),
+        Some(v) => {
+            let vi = sdcoc::ValueIteration::new(cfg.solver.to_sdcoc().check()?);
+            let mut progress = super::progress::SolveProgress::new(&label, quiet);
+            let sol = vi.run_from(
+                &setup.problem,
+                &setup.grid,
+                &setup.transitions,
+                sdcoc::solver::Start::Value(v),
+                &mut progress,
+            )?;
+            progress.finish();
+            Ok(sol)
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn scenario_entry(
+    cfg: &suav::Config,
+    name: &str,
+    soc0: f64,
+    delta: f64,
+    note: &str,
+    r: &ClosedLoop,
+    predicted: f64,
+    dir: String,
+) -> ScenarioEntry {
+    let dt = cfg.params.limits.time_step_s;
+    let mut causes = std::collections::BTreeMap::new();
+    for c in &r.exit_cause {
+        *causes.entry(c.to_string()).or_insert(0) += 1;
+    }
+    ScenarioEntry {
+        name: name.to_string(),
+        soc0,
+        delta,
+        mean_exit_s: r.mean_exit_s,
+        ci95_s: [r.ci95_s.0, r.ci95_s.1],
+        std_exit_s: r.std_exit_s,
+        predicted_exit_s: (delta == 1.0).then_some(predicted),
+        soc_median_by_time: experiment::soc_median_by_time(r, dt, 250.0)
+            .into_iter()
+            .map(|(t, m)| [t, m])
+            .collect(),
+        exit_causes: causes,
+        runs: r.exit_s.len(),
+        censored: r.mc.n_censored,
+        note: note.to_string(),
+        dir,
+    }
+}
+
+/// `soc_bands.csv`: every 50 s, the quartiles of SOC over the runs still flying.
+fn write_bands(dir: &Path, cfg: &suav::Config, r: &ClosedLoop) -> Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["t_s", "q25", "median", "q75"])?;
+    for (t, q) in experiment::soc_quantiles_by_time(r, cfg.params.limits.time_step_s, 50.0) {
+        w.write_record(&[
+            format!("{t}"),
+            format!("{}", q[0]),
+            format!("{}", q[1]),
+            format!("{}", q[2]),
+        ])?;
+    }
+    write_atomic(&dir.join("soc_bands.csv"), &w.into_inner()?)?;
+    Ok(())
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// The tables of `summary.md`: this run's numbers beside the paper's.
+pub fn summary_markdown(s: &Value) -> String {
+    let mut md = String::new();
+    let m = &s["mission"];
+    let _ = writeln!(md, "# Reproduction of Section 5\n");
+    let _ = writeln!(
+        md,
+        "Mission: {:.0} s, mean motor power **{:.1} W** (paper: about {:.0} W, implied by its exit times), max {:.1} W; \
+         chain {} cells, {} occupied.\n",
+        f(&m["duration_s"]),
+        f(&m["mean_motor_power_w"]),
+        f(&s["paper"]["implied_mean_motor_power_w"]),
+        f(&m["max_motor_power_w"]),
+        m["chain_cells"],
+        m["occupied_cells"]
+    );
+    let _ = writeln!(md, "## Scenarios (Section 5.3)\n");
+    let _ = writeln!(
+        md,
+        "| scenario | SOC_0 | delta | mean exit [s] | 95% CI [s] | predicted V [s] | paper [s] | note |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    if let Some(sc) = s["scenarios"].as_array() {
+        for e in sc {
+            let name = e["name"].as_str().unwrap_or("");
+            let paper = s["paper"]["scenarios_exit_s"][name]
+                .as_f64()
+                .map_or("—".to_string(), |v| format!("{v:.0} (delta 0.95)"));
+            let pred = e["predicted_exit_s"]
+                .as_f64()
+                .map_or("—".to_string(), |v| format!("{v:.0}"));
+            let _ = writeln!(
+                md,
+                "| {name} | {} | {} | {:.0} | [{:.0}, {:.0}] | {pred} | {paper} | {} |",
+                e["soc0"],
+                e["delta"],
+                f(&e["mean_exit_s"]),
+                f(&e["ci95_s"][0]),
+                f(&e["ci95_s"][1]),
+                e["note"].as_str().unwrap_or("")
+            );
+        }
+    }
+    let _ = writeln!(md, "\n## Table 2 (gamma = 0)\n");
+    let _ = writeln!(
+        md,
+        "| delta | iterations | paper iterations | seconds | paper minutes | exit, SOC_0 0.21 [s] | paper, SOC_0 0.2 [s] | exit, SOC_0 0.8 [s] | paper, SOC_0 0.8 [s] |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let paper = s["paper"]["table2"].as_array().cloned().unwrap_or_default();
+    if let Some(rows) = s["table2"].as_array() {
+        for r in rows {
+            let d = f(&r["delta"]);
+            let p = paper.iter().find(|p| (f(&p["delta"]) - d).abs() < 1e-9);
+            let pv = |k: &str, digits: usize| {
+                p.and_then(|p| p[k].as_f64())
+                    .map_or("—".to_string(), |v| format!("{v:.digits$}"))
+            };
+            let _ = writeln!(
+                md,
+                "| {d} | {}{} | {} | {:.2} | {} | {:.0} | {} | {:.0} | {} |",
+                r["iterations"],
+                if r["converged"].as_bool() == Some(false) {
+                    " (not converged)"
+                } else {
+                    ""
+                },
+                pv("iterations", 0),
+                f(&r["seconds"]),
+                pv("minutes", 2),
+                f(&r["mean_exit_soc0_0_2_s"]),
+                pv("exit_soc0_0_2_s", 2),
+                f(&r["mean_exit_soc0_0_8_s"]),
+                pv("exit_soc0_0_8_s", 2),
+            );
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\nThe SOC_0 = 0.2 column is flown from 0.21: from 0.2 itself every run leaves the admissible set at t = 1 s \
+         (the battery alone carries the first second's motor power). Exit times are the mean over the runs of \
+         `settings.simulation.runs` closed-loop flights with w drawn from the chain."
+    );
+    md
+}
