@@ -2,7 +2,9 @@
 //! fuel-cell hybrid sUAV endurance problem.
 
 mod commands;
+mod figures;
 mod io;
+mod report;
 
 use clap::{Parser, Subcommand};
 
@@ -32,6 +34,8 @@ enum Command {
     Simulate(commands::simulate::SimulateArgs),
     /// All of the paper's Section 5: policies, scenarios, Table 2, summary.
     Reproduce(commands::reproduce::ReproduceArgs),
+    /// Redraw the figures and report.html of an earlier run folder, without solving.
+    Report(commands::report::ReportArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -43,6 +47,7 @@ fn main() -> std::process::ExitCode {
         Command::Mission(a) => commands::mission::run(a),
         Command::Solve(a) => commands::solve::run(a),
         Command::Simulate(a) => commands::simulate::run(a),
+        Command::Report(a) => commands::report::run(a),
         Command::Reproduce(a) => commands::reproduce::run(a),
     };
     match result {

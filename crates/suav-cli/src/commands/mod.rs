@@ -5,6 +5,7 @@ pub mod mission;
 pub mod params;
 pub mod power;
 pub mod progress;
+pub mod report;
 pub mod reproduce;
 pub mod simulate;
 pub mod solve;

@@ -1,0 +1,82 @@
+//! Fig. 5: convergence of the value iteration for each discount factor delta, the residual
+//! `max |V_n - V_{n-1}|` on a log scale against the iteration, from the `convergence.csv` of
+//! the Table 2 solves (`table2/delta_<d>/`) and of the full solves (`solve_delta_<d>/`).
+
+use super::Spec;
+use super::draw::{Dash, Panel, Plot, colors, lines_csv};
+use anyhow::{Result, bail};
+use std::path::{Path, PathBuf};
+
+/// The `(label, convergence.csv)` pairs present, Table 2 first, by decreasing delta.
+fn sources(dir: &Path) -> Vec<(String, PathBuf)> {
+    let mut out = Vec::new();
+    let scan = |base: &Path, prefix: &str, what: &str, out: &mut Vec<(f64, String, PathBuf)>| {
+        let Ok(rd) = std::fs::read_dir(base) else {
+            return;
+        };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            let Some(d) = name.strip_prefix(prefix) else {
+                continue;
+            };
+            let p = e.path().join("convergence.csv");
+            // The delta actually solved with, from solve.json where there is one.
+            let solved = std::fs::read(e.path().join("solve.json"))
+                .ok()
+                .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+                .and_then(|v| v["delta"].as_f64());
+            if let (Ok(dv), true) = (d.parse::<f64>(), p.exists()) {
+                let text = solved.map_or(d.to_string(), |x| format!("{x}"));
+                out.push((solved.unwrap_or(dv), format!("δ = {text} ({what})"), p));
+            }
+        }
+    };
+    let mut t2 = Vec::new();
+    scan(&dir.join("table2"), "delta_", "γ = 0", &mut t2);
+    let mut full = Vec::new();
+    scan(dir, "solve_delta_", "full", &mut full);
+    for mut v in [t2, full] {
+        v.sort_by(|a, b| b.0.total_cmp(&a.0));
+        out.extend(v.into_iter().map(|(_, l, p)| (l, p)));
+    }
+    out
+}
+
+/// Fig. 5.
+pub(crate) fn convergence(dir: &Path) -> Result<Spec> {
+    let src = sources(dir);
+    if src.is_empty() {
+        bail!(
+            "no convergence.csv in {}/table2/delta_*/ or solve_delta_*/",
+            dir.display()
+        );
+    }
+    let mut panel = Panel::new("", "iteration n", "residual max |V_n − V_n−1|");
+    panel.log_y = true;
+    for (k, (label, p)) in src.iter().enumerate() {
+        let c = super::read_columns(p, &["iteration", "residual"])?;
+        let pts: Vec<(f64, f64)> = c[0].iter().copied().zip(c[1].iter().copied()).collect();
+        let dash = if label.contains("full") {
+            Dash::Dashed
+        } else {
+            Dash::Solid
+        };
+        panel = panel.line(label, pts, colors::CYCLE[k % colors::CYCLE.len()], dash);
+    }
+    let panels = vec![panel];
+    let csv = lines_csv(&panels)?;
+    Ok(Spec {
+        plot: Plot::new(
+            "fig05_convergence",
+            "Convergence of the value iteration",
+            panels,
+            csv,
+        ),
+        caption: "Residual max |V_n − V_{n−1}| of the value iteration against the iteration, log \
+                  scale, for each discount factor δ: solid lines the level-flight solves of \
+                  Table 2 (γ = 0), dashed lines the full (P_M, γ) solves. Smaller δ converges \
+                  faster (geometric rate δ). Paper Fig. 5."
+            .into(),
+        paper_figure: Some("Fig. 5".into()),
+    })
+}
