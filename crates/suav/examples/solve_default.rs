@@ -23,11 +23,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     };
     let vi = ValueIteration::new(s.to_sdcoc().check()?);
-    let sol = vi.run(&setup.problem, &setup.grid, &setup.transitions, &mut |r: &sdcoc::solver::IterationRecord| {
-        if r.iteration % 100 == 0 {
-            println!("it {} residual {:.3e} {:.4}s", r.iteration, r.residual, r.seconds);
-        }
-    })?;
+    let sol = vi.run(
+        &setup.problem,
+        &setup.grid,
+        &setup.transitions,
+        &mut |r: &sdcoc::solver::IterationRecord| {
+            if r.iteration % 100 == 0 {
+                println!(
+                    "it {} residual {:.3e} {:.4}s",
+                    r.iteration, r.residual, r.seconds
+                );
+            }
+        },
+    )?;
     println!(
         "iterations {} residual {:.3e} seconds {:.2} termination {:?}",
         sol.iterations,
