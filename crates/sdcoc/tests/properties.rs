@@ -1,0 +1,165 @@
+//! Property tests: fast == reference, bounds of V, interpolation, contraction and monotonicity.
+
+use approx::assert_relative_eq;
+use proptest::prelude::*;
+use sdcoc::grid::{Axis, Grid, Interpolation};
+use sdcoc::problem::{Problem, Transition};
+use sdcoc::solver::{FastBellman, reference};
+use sdcoc::test_problems::Synthetic;
+
+/// Delegates to a problem but gives every `w` its own admissibility key.
+struct OwnKeys<P>(P);
+
+impl<P: Problem> Problem for OwnKeys<P> {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    fn n_controls(&self) -> usize {
+        self.0.n_controls()
+    }
+    fn neutral_control(&self) -> usize {
+        self.0.neutral_control()
+    }
+    fn n_disturbances(&self) -> usize {
+        self.0.n_disturbances()
+    }
+    fn step(&self, x: &[f64], u: usize, w: usize, next: &mut [f64]) -> Transition {
+        self.0.step(x, u, w, next)
+    }
+    fn admissible(&self, x: &[f64], w: usize) -> bool {
+        self.0.admissible(x, w)
+    }
+}
+
+fn small_problem() -> impl Strategy<Value = (Synthetic, u64)> {
+    (2usize..5, 2usize..5, 2usize..8, 1usize..4, 1usize..4, 1usize..6, any::<u64>()).prop_map(
+        |(a, b, c, l, bo, nnz, seed)| {
+            (
+                Synthetic::new([a, b, c], l, bo, nnz, seed).unwrap_or_else(|_| unreachable!()),
+                seed,
+            )
+        },
+    )
+}
+
+fn random_values(n: usize, seed: u64, scale: f64) -> Vec<f64> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..n).map(|_| rng.random_range(0.0..scale)).collect()
+}
+
+fn sorted_axis() -> impl Strategy<Value = Vec<f64>> {
+    (-5.0f64..5.0, prop::collection::vec(0.1f64..2.0, 1..5)).prop_map(|(start, gaps)| {
+        let mut p = vec![start];
+        for g in gaps {
+            let last = p[p.len() - 1];
+            p.push(last + g);
+        }
+        p
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn fast_equals_reference((p, seed) in small_problem(), delta in 0.5f64..=1.0, cubic in any::<bool>()) {
+        let grid = p.grid().unwrap();
+        let chain = p.chain().unwrap();
+        let kind = if cubic { Interpolation::Cubic } else { Interpolation::Linear };
+        let n = grid.n_nodes() * p.n_disturbances();
+        let v = random_values(n, seed ^ 0x55, 10.0);
+        let mut a = vec![0.0; n];
+        let mut b = vec![0.0; n];
+        let fast = FastBellman::new(&p, &grid, &chain, kind, delta).unwrap();
+        let ra = fast.apply(&v, &mut a);
+        let rb = reference::bellman(&p, &grid, &chain, kind, delta, &v, &mut b).unwrap();
+        for (x, y) in a.iter().zip(&b) {
+            prop_assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "{x} vs {y}");
+        }
+        prop_assert!((ra - rb).abs() <= 1e-12 * (1.0 + rb.abs()));
+        // and without grouping of admissibility
+        let own = OwnKeys(p.clone());
+        let fast = FastBellman::new(&own, &grid, &chain, kind, delta).unwrap();
+        fast.apply(&v, &mut a);
+        for (x, y) in a.iter().zip(&b) {
+            prop_assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()));
+        }
+    }
+
+    #[test]
+    fn value_is_bounded((p, _seed) in small_problem(), delta in 0.3f64..0.95) {
+        let grid = p.grid().unwrap();
+        let chain = p.chain().unwrap();
+        let n = grid.n_nodes() * p.n_disturbances();
+        let fast = FastBellman::new(&p, &grid, &chain, Interpolation::Linear, delta).unwrap();
+        let mut v = vec![0.0; n];
+        let mut w = vec![0.0; n];
+        for _ in 0..60 {
+            fast.apply(&v, &mut w);
+            std::mem::swap(&mut v, &mut w);
+            for &x in &v {
+                prop_assert!(x >= 0.0 && x <= 1.0 / (1.0 - delta) + 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn bellman_is_monotone_contraction((p, seed) in small_problem(), delta in 0.3f64..0.99) {
+        let grid = p.grid().unwrap();
+        let chain = p.chain().unwrap();
+        let n = grid.n_nodes() * p.n_disturbances();
+        let fast = FastBellman::new(&p, &grid, &chain, Interpolation::Linear, delta).unwrap();
+        let v1 = random_values(n, seed, 5.0);
+        let bump = random_values(n, seed.wrapping_add(1), 1.0);
+        let v2: Vec<f64> = v1.iter().zip(&bump).map(|(a, b)| a + b).collect();
+        let (mut t1, mut t2) = (vec![0.0; n], vec![0.0; n]);
+        fast.apply(&v1, &mut t1);
+        fast.apply(&v2, &mut t2);
+        let dist = v1.iter().zip(&v2).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let tdist = t1.iter().zip(&t2).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        prop_assert!(tdist <= delta * dist + 1e-12);
+        for (a, b) in t1.iter().zip(&t2) {
+            prop_assert!(a <= &(b + 1e-12));
+        }
+    }
+
+    #[test]
+    fn interpolation_reproduces_affine_and_nodes(
+        ax in prop::collection::vec(sorted_axis(), 1..4),
+        coef in prop::collection::vec(-3.0f64..3.0, 4),
+        frac in prop::collection::vec(-0.2f64..1.2, 3),
+    ) {
+        let grid = Grid::new(ax.into_iter().map(|p| Axis::new(p).unwrap()).collect()).unwrap();
+        let d = grid.dim();
+        let f = |x: &[f64]| coef[3] + (0..d).map(|a| coef[a] * x[a]).sum::<f64>();
+        let v: Vec<f64> = (0..grid.n_nodes()).map(|k| f(&grid.node(k))).collect();
+        for kind in [Interpolation::Linear, Interpolation::Cubic] {
+            for k in 0..grid.n_nodes() {
+                let x = grid.node(k);
+                prop_assert!((grid.interpolate(&v, &x, kind) - v[k]).abs() < 1e-9);
+            }
+            // inside the box: affine reproduced; outside: clamped to the box
+            let x: Vec<f64> = (0..d).map(|a| {
+                let axis = &grid.axes()[a];
+                axis.min() + frac[a] * (axis.max() - axis.min())
+            }).collect();
+            let xc: Vec<f64> = (0..d).map(|a| x[a].clamp(grid.axes()[a].min(), grid.axes()[a].max())).collect();
+            prop_assert!((grid.interpolate(&v, &x, kind) - f(&xc)).abs() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn paper_sized_plan_builds() {
+    // Only the plan's size: a sweep of this size belongs in the benchmarks.
+    let p = Synthetic::new([13, 15, 51], 2, 2, 3, 1).unwrap();
+    let grid = p.grid().unwrap();
+    let chain = p.chain().unwrap();
+    let fast = FastBellman::new(&p, &grid, &chain, Interpolation::Linear, 1.0).unwrap();
+    assert_relative_eq!(
+        fast.plan_bytes() as f64,
+        (9945 * 4 * 3 * (12 * 3 + 4) + 9945 * 4) as f64,
+        max_relative = 0.01
+    );
+}
