@@ -383,8 +383,9 @@ pub(crate) fn eval_positions(
     )
 }
 
-#[inline]
-fn eval_linear(strides: &[usize], cells: &[u32], ts: &[f64], values: &[f64]) -> f64 {
+/// Multilinear interpolation from per-axis cells and local coordinates.
+#[inline(always)]
+pub(crate) fn eval_linear(strides: &[usize], cells: &[u32], ts: &[f64], values: &[f64]) -> f64 {
     match strides.len() {
         1 => {
             let k = cells[0] as usize;

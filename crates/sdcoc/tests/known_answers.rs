@@ -2,9 +2,7 @@
 //! agreement and thread-count independence.
 
 use approx::assert_relative_eq;
-use sdcoc::montecarlo::{
-    Disturbance, InitialDisturbance, MonteCarloConfig, RunEnd, simulate,
-};
+use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, RunEnd, simulate};
 use sdcoc::policy::{NO_CONTROL, Policy};
 use sdcoc::solver::{Config, Method, NoObserver, Termination, ValueIteration};
 use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic, TwoStateStorm};
@@ -153,9 +151,12 @@ fn observer_sees_every_iteration() {
     let rw = RandomWalk::new(6).unwrap();
     let mut seen = Vec::new();
     let sol = ValueIteration::new(Config::default().check().unwrap())
-        .run(&rw, &rw.grid(), &rw.chain(), &mut |r: &sdcoc::solver::IterationRecord| {
-            seen.push((r.iteration, r.residual))
-        })
+        .run(
+            &rw,
+            &rw.grid(),
+            &rw.chain(),
+            &mut |r: &sdcoc::solver::IterationRecord| seen.push((r.iteration, r.residual)),
+        )
         .unwrap();
     assert_eq!(seen.len(), sol.iterations);
     assert_eq!(seen.last().map(|s| s.0), Some(sol.iterations));
@@ -207,7 +208,12 @@ fn value_iteration_independent_of_threads() {
     let (a, b) = (run(1), run(3));
     assert_eq!(a.iterations, b.iterations);
     assert_eq!(a.policy, b.policy);
-    assert!(a.value.iter().zip(&b.value).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(
+        a.value
+            .iter()
+            .zip(&b.value)
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    );
 }
 
 #[test]

@@ -15,10 +15,11 @@
 //! processed in parallel, each output computed by one task in a fixed order, so results do not
 //! depend on the number of threads.
 //!
-//! Memory of the precomputed plan: about `n_w * n_nodes * n_controls * (12 d + 4)` bytes.
+//! Memory of the precomputed plan: `4` bytes per `(w_i, x_k, u)` and `12 d` more for each
+//! whose successor can count (not an exit, admissible for some group).
 
 use super::validate;
-use crate::grid::{Grid, Interpolation, eval_positions};
+use crate::grid::{Grid, Interpolation, eval_linear, eval_positions};
 use crate::policy::choose;
 use crate::problem::{Problem, Transition};
 use crate::{Result, TransitionMatrix};
@@ -35,13 +36,17 @@ struct RowPlan {
     combo_slot: Vec<Option<usize>>,
     /// Number of materialized combinations.
     n_combos: usize,
+    /// For each materialized combination (by slot): its mask id, the slot of the largest
+    /// materialized subset it starts from (if any), and the groups to add to it.
+    combo_build: Vec<(usize, Option<usize>, Vec<u32>)>,
     /// `admissible(x_k, w_i)` per node.
     node_ok: Vec<bool>,
     /// Per `(k, u)`: the mask id.
     mask_id: Vec<u32>,
-    /// Per `(k, u, a)`: cell index on axis `a`.
+    /// Cell index on each axis, `d` per `(k, u)` with a non-empty mask, in `(k, u)` order
+    /// (triples whose successor counts for nothing store no position).
     cells: Vec<u32>,
-    /// Per `(k, u, a)`: local coordinate on axis `a`.
+    /// Local coordinate on each axis, laid out like `cells`.
     ts: Vec<f64>,
 }
 
@@ -119,14 +124,18 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 .par_chunks_mut(n)
                 .zip(self.plans.par_iter())
                 .enumerate()
-                .map(|(i, (out, plan))| self.row(i, plan, v_old, out, None))
+                .map_init(Vec::new, |buf, (i, (out, plan))| {
+                    self.row(i, plan, v_old, out, None, buf)
+                })
                 .reduce(|| 0.0, f64::max),
             Some((pol, eps)) => v_new
                 .par_chunks_mut(n)
                 .zip(pol.par_chunks_mut(n))
                 .zip(self.plans.par_iter())
                 .enumerate()
-                .map(|(i, ((out, p), plan))| self.row(i, plan, v_old, out, Some((p, eps))))
+                .map_init(Vec::new, |buf, (i, ((out, p), plan))| {
+                    self.row(i, plan, v_old, out, Some((p, eps)), buf)
+                })
                 .reduce(|| 0.0, f64::max),
         }
     }
@@ -138,6 +147,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         v_old: &[f64],
         out: &mut [f64],
         mut policy: Option<(&mut [u32], f64)>,
+        ev: &mut Vec<f64>,
     ) -> f64 {
         let n = self.grid.n_nodes();
         let d = self.grid.dim();
@@ -145,9 +155,11 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         let neutral = self.problem.neutral_control();
         // Expected next values per group, then materialized combinations.
         let ng = plan.groups.len();
-        let mut ev = vec![0.0; (ng + plan.n_combos) * n];
+        // The buffer is reused across rows: every slot is fully overwritten below.
+        ev.resize((ng + plan.n_combos) * n, 0.0);
         for (g, group) in plan.groups.iter().enumerate() {
             let dst = &mut ev[g * n..(g + 1) * n];
+            dst.fill(0.0);
             for &(j, p) in group {
                 let src = &v_old[j * n..(j + 1) * n];
                 for (a, &b) in dst.iter_mut().zip(src) {
@@ -155,22 +167,54 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 }
             }
         }
-        for (mid, slot) in plan.combo_slot.iter().enumerate() {
-            if let Some(s) = slot {
-                let (head, tail) = ev.split_at_mut((ng + s) * n);
-                let dst = &mut tail[..n];
-                for &g in &plan.masks[mid] {
-                    let src = &head[g as usize * n..(g as usize + 1) * n];
-                    for (a, &b) in dst.iter_mut().zip(src) {
-                        *a += b;
-                    }
+        for (s, (_, base, add)) in plan.combo_build.iter().enumerate() {
+            let (head, tail) = ev.split_at_mut((ng + s) * n);
+            let dst = &mut tail[..n];
+            match base {
+                Some(b) => dst.copy_from_slice(&head[(ng + b) * n..(ng + b + 1) * n]),
+                None => dst.fill(0.0),
+            }
+            for &g in add {
+                let src = &head[g as usize * n..(g as usize + 1) * n];
+                for (a, &b) in dst.iter_mut().zip(src) {
+                    *a += b;
                 }
             }
         }
-        let mut x = vec![0.0; d];
+        let linear = self.kind == Interpolation::Linear;
+        let strides = self.grid.strides();
+        let interp = |cells: &[u32], ts: &[f64], vals: &[f64]| {
+            if linear {
+                eval_linear(strides, cells, ts, vals)
+            } else {
+                eval_positions(self.grid, self.kind, cells, ts, vals)
+            }
+        };
+        let axes = self.grid.axes();
+        let shape = self.grid.shape();
+        // Node coordinates by an odometer over the multi-index (no divisions).
+        let mut idx = vec![0usize; d];
+        let mut x: Vec<f64> = axes.iter().map(|a| a.points()[0]).collect();
         let mut q = vec![0.0; m];
         let mut residual: f64 = 0.0;
+        let mut pos = 0usize;
         for k in 0..n {
+            if k > 0 {
+                let mut a = d - 1;
+                loop {
+                    idx[a] += 1;
+                    if idx[a] < shape[a] {
+                        x[a] = axes[a].points()[idx[a]];
+                        break;
+                    }
+                    idx[a] = 0;
+                    x[a] = axes[a].points()[0];
+                    if a == 0 {
+                        break;
+                    }
+                    a -= 1;
+                }
+            }
             if !plan.node_ok[k] {
                 out[k] = 0.0;
                 if let Some((p, _)) = policy.as_mut() {
@@ -179,24 +223,24 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 residual = residual.max(v_old[i * n + k].abs());
                 continue;
             }
-            self.grid.node_into(k, &mut x);
             for (u, qu) in q.iter_mut().enumerate() {
                 let r = self.problem.reward(&x, u, i);
                 let ku = k * m + u;
                 let mid = plan.mask_id[ku] as usize;
                 let mut acc = 0.0;
                 if mid != 0 {
-                    let cells = &plan.cells[ku * d..(ku + 1) * d];
-                    let ts = &plan.ts[ku * d..(ku + 1) * d];
+                    let cells = &plan.cells[pos * d..(pos + 1) * d];
+                    let ts = &plan.ts[pos * d..(pos + 1) * d];
+                    pos += 1;
                     match plan.combo_slot[mid] {
                         Some(s) => {
                             let vals = &ev[(ng + s) * n..(ng + s + 1) * n];
-                            acc = eval_positions(self.grid, self.kind, cells, ts, vals);
+                            acc = interp(cells, ts, vals);
                         }
                         None => {
                             for &g in &plan.masks[mid] {
                                 let vals = &ev[g as usize * n..(g as usize + 1) * n];
-                                acc += eval_positions(self.grid, self.kind, cells, ts, vals);
+                                acc += interp(cells, ts, vals);
                             }
                         }
                     }
@@ -216,6 +260,11 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         }
         residual
     }
+}
+
+/// Whether sorted list `a` is a subset of sorted list `b`.
+fn is_subset(a: &[u32], b: &[u32]) -> bool {
+    a.iter().all(|g| b.binary_search(g).is_ok())
 }
 
 fn build_row<P: Problem>(
@@ -246,8 +295,10 @@ fn build_row<P: Problem>(
     let mut mask_count: Vec<usize> = vec![0];
     let mut node_ok = vec![false; n];
     let mut mask_id = vec![0u32; n * m];
-    let mut cells = vec![0u32; n * m * d];
-    let mut ts = vec![0.0f64; n * m * d];
+    let mut cells: Vec<u32> = Vec::new();
+    let mut ts: Vec<f64> = Vec::new();
+    let mut pos_cells = vec![0u32; d];
+    let mut pos_ts = vec![0.0f64; d];
     let mut x = vec![0.0; d];
     let mut next = vec![0.0; d];
     let mut admits: Vec<u32> = Vec::with_capacity(groups.len());
@@ -268,8 +319,8 @@ fn build_row<P: Problem>(
                 }
                 for a in 0..d {
                     let (c, t) = grid.axes()[a].locate(next[a]);
-                    cells[ku * d + a] = c as u32;
-                    ts[ku * d + a] = t;
+                    pos_cells[a] = c as u32;
+                    pos_ts[a] = t;
                 }
             }
             let id = match mask_index.get(&admits) {
@@ -284,6 +335,10 @@ fn build_row<P: Problem>(
             };
             mask_count[id as usize] += 1;
             mask_id[ku] = id;
+            if id != 0 {
+                cells.extend_from_slice(&pos_cells);
+                ts.extend_from_slice(&pos_ts);
+            }
         }
     }
     // Materialize a combination when interpolating its groups one by one would cost more
@@ -292,25 +347,44 @@ fn build_row<P: Problem>(
         Interpolation::Linear => 1usize << d,
         Interpolation::Cubic => 1usize << (2 * d),
     };
-    let mut n_combos = 0;
-    let combo_slot = masks
-        .iter()
-        .zip(&mask_count)
-        .map(|(mask, &count)| {
-            let s = mask.len();
-            if s >= 2 && count * (s - 1) * corner_cost > n * s {
-                n_combos += 1;
-                Some(n_combos - 1)
-            } else {
-                None
-            }
+    // Build order: smaller masks first, each from its largest materialized subset.
+    let mut chosen: Vec<usize> = (0..masks.len())
+        .filter(|&mid| {
+            let s = masks[mid].len();
+            s >= 2 && mask_count[mid] * (s - 1) * corner_cost > n * s
         })
         .collect();
+    chosen.sort_by_key(|&mid| (masks[mid].len(), mid));
+    let mut combo_slot: Vec<Option<usize>> = vec![None; masks.len()];
+    let mut combo_build: Vec<(usize, Option<usize>, Vec<u32>)> = Vec::with_capacity(chosen.len());
+    for &mid in &chosen {
+        let mask = &masks[mid];
+        let base = combo_build
+            .iter()
+            .enumerate()
+            .filter(|(_, (m2, _, _))| is_subset(&masks[*m2], mask))
+            .max_by_key(|(slot, (m2, _, _))| (masks[*m2].len(), usize::MAX - slot))
+            .map(|(slot, (m2, _, _))| (slot, *m2));
+        let add = match base {
+            Some((_, m2)) => mask
+                .iter()
+                .copied()
+                .filter(|g| masks[m2].binary_search(g).is_err())
+                .collect(),
+            None => mask.clone(),
+        };
+        combo_slot[mid] = Some(combo_build.len());
+        combo_build.push((mid, base.map(|b| b.0), add));
+    }
+    let n_combos = combo_build.len();
+    cells.shrink_to_fit();
+    ts.shrink_to_fit();
     RowPlan {
         groups,
         masks,
         combo_slot,
         n_combos,
+        combo_build,
         node_ok,
         mask_id,
         cells,

@@ -1,0 +1,84 @@
+//! Criterion benchmarks: interpolation, one Bellman sweep (fast and reference) on the
+//! paper-sized synthetic problem, one Monte Carlo batch.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use sdcoc::grid::Interpolation;
+use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
+use sdcoc::solver::{FastBellman, reference};
+use sdcoc::test_problems::{RandomWalk, Synthetic};
+use std::hint::black_box;
+
+fn interpolation(c: &mut Criterion) {
+    let p = Synthetic::paper_size(1);
+    let grid = p.grid().unwrap_or_else(|e| panic!("{e}"));
+    let v: Vec<f64> = (0..grid.n_nodes())
+        .map(|k| (k as f64 * 0.1).sin())
+        .collect();
+    let x = [0.437, 5.21, 312.7];
+    c.bench_function("interpolate_linear_3d", |b| {
+        b.iter(|| grid.interpolate(black_box(&v), black_box(&x), Interpolation::Linear))
+    });
+    c.bench_function("interpolate_cubic_3d", |b| {
+        b.iter(|| grid.interpolate(black_box(&v), black_box(&x), Interpolation::Cubic))
+    });
+}
+
+fn sweeps(c: &mut Criterion) {
+    let p = Synthetic::paper_size(1);
+    let grid = p.grid().unwrap_or_else(|e| panic!("{e}"));
+    let chain = p.chain().unwrap_or_else(|e| panic!("{e}"));
+    let n = grid.n_nodes() * chain.n_states();
+    let fast = FastBellman::new(&p, &grid, &chain, Interpolation::Linear, 0.99)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut v = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    for _ in 0..5 {
+        fast.apply(&v, &mut w);
+        std::mem::swap(&mut v, &mut w);
+    }
+    let mut g = c.benchmark_group("bellman_sweep_paper_size");
+    g.sample_size(10);
+    g.bench_function("fast", |b| b.iter(|| fast.apply(black_box(&v), &mut w)));
+    g.bench_function("reference", |b| {
+        b.iter(|| {
+            reference::bellman(
+                &p,
+                &grid,
+                &chain,
+                Interpolation::Linear,
+                0.99,
+                black_box(&v),
+                &mut w,
+            )
+        })
+    });
+    g.finish();
+}
+
+fn monte_carlo(c: &mut Criterion) {
+    let rw = RandomWalk::new(50).unwrap_or_else(|e| panic!("{e}"));
+    let chain = rw.chain();
+    let init = InitialDisturbance::Distribution(vec![0.5, 0.5]);
+    let cfg = MonteCarloConfig {
+        runs: 200,
+        seed: 1,
+        ..Default::default()
+    };
+    c.bench_function("monte_carlo_random_walk_200_runs", |b| {
+        b.iter(|| {
+            simulate(
+                &rw,
+                &|_: &[f64], _, _| 0,
+                Disturbance::Chain {
+                    chain: &chain,
+                    initial: &init,
+                },
+                &[25.0],
+                &cfg,
+            )
+        })
+    });
+}
+
+criterion_group!(benches, interpolation, sweeps, monte_carlo);
+criterion_main!(benches);
