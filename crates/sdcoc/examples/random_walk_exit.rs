@@ -1,6 +1,11 @@
 //! Expected exit time of the symmetric random walk on `{0..N}` by value iteration and Monte
 //! Carlo. Prints one JSON object.
 //!
+//! `values[k]` is the value `E[sum_{t < tau} delta^t]` from `k` (averaged over the first step's
+//! direction), equal to `k (N - k)` at `delta = 1`; `monte_carlo_mean[k]` is the mean
+//! (undiscounted) exit time of 2000 simulated runs from `k` under the policy, so the two agree
+//! only at `delta = 1`.
+//!
 //! `cargo run --release -p sdcoc --example random_walk_exit -- --n 10 --delta 1`
 
 use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};

@@ -62,7 +62,7 @@ impl Axis {
 
     /// `n` evenly spaced points from `lo` to `hi` inclusive (`n >= 2`, `lo < hi`).
     pub fn uniform(lo: f64, hi: f64, n: usize) -> Result<Self> {
-        if n < 2 || !(lo < hi) {
+        if n < 2 || lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
             return Err(Error::InvalidParameter {
                 name: "uniform axis".into(),
                 value: format!("lo = {lo}, hi = {hi}, n = {n}"),
@@ -106,7 +106,7 @@ impl Axis {
     pub fn locate(&self, x: f64) -> (usize, f64) {
         let p = &self.points;
         let n = p.len();
-        if !(x > p[0]) {
+        if x.is_nan() || x <= p[0] {
             return (0, 0.0);
         }
         if x >= p[n - 1] {

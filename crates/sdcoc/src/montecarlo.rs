@@ -104,8 +104,8 @@ pub enum RunEnd {
 pub struct RunOutcome {
     /// The exit time `tau` (steps).
     pub exit_time: usize,
-    /// The discounted reward actually earned, `sum_{t < tau} delta^t r_t`, at `delta = 1`:
-    /// the plain sum of rewards.
+    /// The sum of the rewards earned, `sum_{t < tau} r_t` (undiscounted; equals `tau` for the
+    /// default reward 1).
     pub total_reward: f64,
     /// How it ended.
     pub end: RunEnd,
@@ -200,7 +200,10 @@ pub fn simulate<P: Problem, C: Controller + ?Sized>(
                 }
                 InitialDisturbance::Distribution(p) => {
                     let sum: f64 = p.iter().sum();
-                    if p.len() != nw || p.iter().any(|v| !(*v >= 0.0)) || (sum - 1.0).abs() > 1e-9 {
+                    if p.len() != nw
+                        || p.iter().any(|v| v.is_nan() || *v < 0.0)
+                        || (sum - 1.0).abs() > 1e-9
+                    {
                         return Err(Error::InvalidParameter {
                             name: "initial distribution".into(),
                             value: format!("{p:?}"),

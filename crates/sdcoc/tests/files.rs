@@ -1,5 +1,7 @@
 //! Solution files, NumPy export, checkpoints and warm starts.
 
+#![allow(clippy::unwrap_used)]
+
 use approx::assert_relative_eq;
 use sdcoc::solver::{Config, NoObserver, Start, Termination, ValueIteration};
 use sdcoc::test_problems::{RandomWalk, Synthetic};
@@ -63,7 +65,7 @@ fn npy_export_reads_back() {
     sol.write_npy(dir.path()).unwrap();
     let v: ndarray::ArrayD<f64> = ndarray_npy::read_npy(dir.path().join("value.npy")).unwrap();
     assert_eq!(v.shape(), &[6, 4, 3, 6]);
-    assert_relative_eq!(v[[2, 1, 0, 3]], sol.value_at(2, 3 + 6 * (0 + 3 * 1)));
+    assert_relative_eq!(v[[2, 1, 0, 3]], sol.value_at(2, 18 + 3));
     let pol: ndarray::ArrayD<i64> = ndarray_npy::read_npy(dir.path().join("policy.npy")).unwrap();
     assert_eq!(pol.len(), sol.policy.len());
     let ax: ndarray::Array1<f64> = ndarray_npy::read_npy(dir.path().join("axis_2.npy")).unwrap();

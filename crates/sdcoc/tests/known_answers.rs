@@ -1,6 +1,8 @@
 //! Known answers: random walk, deterministic drift, two-state disturbance; Monte Carlo
 //! agreement and thread-count independence.
 
+#![allow(clippy::unwrap_used)]
+
 use approx::assert_relative_eq;
 use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, RunEnd, simulate};
 use sdcoc::policy::{NO_CONTROL, Policy};

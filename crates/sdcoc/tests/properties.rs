@@ -1,5 +1,7 @@
 //! Property tests: fast == reference, bounds of V, interpolation, contraction and monotonicity.
 
+#![allow(clippy::unwrap_used)]
+
 use proptest::prelude::*;
 use sdcoc::grid::{Axis, Grid, Interpolation};
 use sdcoc::problem::{Problem, Transition};

@@ -302,12 +302,12 @@ fn build_row<P: Problem>(
     let mut x = vec![0.0; d];
     let mut next = vec![0.0; d];
     let mut admits: Vec<u32> = Vec::with_capacity(groups.len());
-    for k in 0..n {
+    for (k, ok) in node_ok.iter_mut().enumerate() {
         grid.node_into(k, &mut x);
         if !problem.admissible(&x, i) {
             continue;
         }
-        node_ok[k] = true;
+        *ok = true;
         for u in 0..m {
             let ku = k * m + u;
             admits.clear();

@@ -224,10 +224,8 @@ impl ValueIteration {
         let mut v_new = vec![0.0; size];
         let mut termination = Termination::MaxIterations;
         let mut iteration = residuals.len();
-        if let Some(&last) = residuals.last() {
-            if last <= cfg.epsilon {
-                termination = Termination::Converged;
-            }
+        if residuals.last().is_some_and(|&last| last <= cfg.epsilon) {
+            termination = Termination::Converged;
         }
         while termination != Termination::Converged && iteration < cfg.max_iterations {
             let ti = Instant::now();
@@ -266,17 +264,18 @@ impl ValueIteration {
             if residual <= cfg.epsilon {
                 termination = Termination::Converged;
             }
-            if cfg.checkpoint_every > 0 && iteration % cfg.checkpoint_every == 0 {
-                if let Some(path) = &cfg.checkpoint_path {
-                    save_checkpoint(
-                        path,
-                        grid.n_nodes(),
-                        problem.n_disturbances(),
-                        &v,
-                        &residuals,
-                        &iteration_seconds,
-                    )?;
-                }
+            if let Some(path) = &cfg.checkpoint_path
+                && cfg.checkpoint_every > 0
+                && iteration % cfg.checkpoint_every == 0
+            {
+                save_checkpoint(
+                    path,
+                    grid.n_nodes(),
+                    problem.n_disturbances(),
+                    &v,
+                    &residuals,
+                    &iteration_seconds,
+                )?;
             }
         }
         // Policy table: greedy on the final value.
