@@ -33,7 +33,7 @@ fn sweeps(c: &mut Criterion) {
     let mut v = vec![0.0; n];
     let mut w = vec![0.0; n];
     for _ in 0..5 {
-        fast.apply(&v, &mut w);
+        fast.apply(&v, &mut w).unwrap_or_else(|e| panic!("{e}"));
         std::mem::swap(&mut v, &mut w);
     }
     let mut g = c.benchmark_group("bellman_sweep_paper_size");

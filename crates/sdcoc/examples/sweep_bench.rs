@@ -33,12 +33,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut v = vec![0.0; n];
     let mut w = vec![0.0; n];
     for _ in 0..5 {
-        fast.apply(&v, &mut w);
+        fast.apply(&v, &mut w)?;
         std::mem::swap(&mut v, &mut w);
     }
     let t = Instant::now();
     for _ in 0..fast_sweeps {
-        fast.apply(&v, &mut w);
+        fast.apply(&v, &mut w)?;
     }
     let fast_s = t.elapsed().as_secs_f64() / fast_sweeps as f64;
     let mut r = vec![0.0; n];

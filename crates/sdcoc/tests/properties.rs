@@ -80,7 +80,7 @@ proptest! {
         let mut a = vec![0.0; n];
         let mut b = vec![0.0; n];
         let fast = FastBellman::new(&p, &grid, &chain, kind, delta).unwrap();
-        let ra = fast.apply(&v, &mut a);
+        let ra = fast.apply(&v, &mut a).unwrap();
         let rb = reference::bellman(&p, &grid, &chain, kind, delta, &v, &mut b).unwrap();
         for (x, y) in a.iter().zip(&b) {
             prop_assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "{x} vs {y}");
@@ -89,7 +89,7 @@ proptest! {
         // and without grouping of admissibility
         let own = OwnKeys(p.clone());
         let fast = FastBellman::new(&own, &grid, &chain, kind, delta).unwrap();
-        fast.apply(&v, &mut a);
+        fast.apply(&v, &mut a).unwrap();
         for (x, y) in a.iter().zip(&b) {
             prop_assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()));
         }
@@ -104,7 +104,7 @@ proptest! {
         let mut v = vec![0.0; n];
         let mut w = vec![0.0; n];
         for _ in 0..60 {
-            fast.apply(&v, &mut w);
+            fast.apply(&v, &mut w).unwrap();
             std::mem::swap(&mut v, &mut w);
             for &x in &v {
                 prop_assert!(x >= 0.0 && x <= 1.0 / (1.0 - delta) + 1e-9);
@@ -122,8 +122,8 @@ proptest! {
         let bump = random_values(n, seed.wrapping_add(1), 1.0);
         let v2: Vec<f64> = v1.iter().zip(&bump).map(|(a, b)| a + b).collect();
         let (mut t1, mut t2) = (vec![0.0; n], vec![0.0; n]);
-        fast.apply(&v1, &mut t1);
-        fast.apply(&v2, &mut t2);
+        fast.apply(&v1, &mut t1).unwrap();
+        fast.apply(&v2, &mut t2).unwrap();
         let dist = v1.iter().zip(&v2).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         let tdist = t1.iter().zip(&t2).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         prop_assert!(tdist <= delta * dist + 1e-12);

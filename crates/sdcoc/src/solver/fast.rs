@@ -22,7 +22,7 @@ use super::validate;
 use crate::grid::{Grid, Interpolation, eval_linear, eval_positions};
 use crate::policy::choose;
 use crate::problem::{Problem, Transition};
-use crate::{Result, TransitionMatrix};
+use crate::{Error, Result, TransitionMatrix};
 use rayon::prelude::*;
 use std::collections::HashMap;
 
@@ -97,9 +97,21 @@ impl<'a, P: Problem> FastBellman<'a, P> {
     }
 
     /// One sweep: `v_new = T(v_old)`, both laid out `[w][node]`; returns
-    /// `max |v_new - v_old|`.
-    pub fn apply(&self, v_old: &[f64], v_new: &mut [f64]) -> f64 {
-        self.sweep(v_old, v_new, None)
+    /// `max |v_new - v_old|` (NaN if a value is not finite).
+    pub fn apply(&self, v_old: &[f64], v_new: &mut [f64]) -> Result<f64> {
+        self.check_len(v_old.len(), v_new.len(), None)?;
+        Ok(self.sweep(v_old, v_new, None))
+    }
+
+    fn check_len(&self, a: usize, b: usize, c: Option<usize>) -> Result<()> {
+        let size = self.grid.n_nodes() * self.plans.len();
+        if a != size || b != size || c.is_some_and(|c| c != size) {
+            return Err(Error::Mismatch(format!(
+                "value arrays have {a}, {b}{} entries, expected {size} ([w][node])",
+                c.map(|c| format!(", {c}")).unwrap_or_default()
+            )));
+        }
+        Ok(())
     }
 
     /// One sweep that also writes the greedy policy table (`[w][node]`, tie-break of
@@ -111,8 +123,9 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         v_new: &mut [f64],
         policy: &mut [u32],
         policy_epsilon: f64,
-    ) -> f64 {
-        self.sweep(v_old, v_new, Some((policy, policy_epsilon)))
+    ) -> Result<f64> {
+        self.check_len(v_old.len(), v_new.len(), Some(policy.len()))?;
+        Ok(self.sweep(v_old, v_new, Some((policy, policy_epsilon))))
     }
 
     fn sweep(&self, v_old: &[f64], v_new: &mut [f64], policy: Option<(&mut [u32], f64)>) -> f64 {
@@ -127,7 +140,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 .map_init(Vec::new, |buf, (i, (out, plan))| {
                     self.row(i, plan, v_old, out, None, buf)
                 })
-                .reduce(|| 0.0, f64::max),
+                .reduce(|| 0.0, nan_max),
             Some((pol, eps)) => v_new
                 .par_chunks_mut(n)
                 .zip(pol.par_chunks_mut(n))
@@ -136,7 +149,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 .map_init(Vec::new, |buf, (i, ((out, p), plan))| {
                     self.row(i, plan, v_old, out, Some((p, eps)), buf)
                 })
-                .reduce(|| 0.0, f64::max),
+                .reduce(|| 0.0, nan_max),
         }
     }
 
@@ -259,6 +272,15 @@ impl<'a, P: Problem> FastBellman<'a, P> {
             return f64::NAN;
         }
         residual
+    }
+}
+
+/// `max` that propagates NaN (`f64::max` drops it).
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
     }
 }
 

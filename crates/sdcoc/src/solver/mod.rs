@@ -230,7 +230,7 @@ impl ValueIteration {
         while termination != Termination::Converged && iteration < cfg.max_iterations {
             let ti = Instant::now();
             let residual = match &op {
-                Op::Fast(f) => in_pool(&pool, || f.apply(&v, &mut v_new)),
+                Op::Fast(f) => in_pool(&pool, || f.apply(&v, &mut v_new))?,
                 Op::Reference {
                     problem,
                     grid,
@@ -288,7 +288,7 @@ impl ValueIteration {
         };
         in_pool(&pool, || {
             fast.apply_with_policy(&v, &mut v_new, &mut policy, cfg.policy_epsilon)
-        });
+        })?;
         Ok(Solution {
             grid: grid.clone(),
             chain: chain.clone(),

@@ -21,6 +21,14 @@ pub fn bellman<P: Problem>(
 ) -> Result<f64> {
     validate(problem, grid, chain)?;
     let n = grid.n_nodes();
+    let size = n * chain.n_states();
+    if v_old.len() != size || v_new.len() != size {
+        return Err(crate::Error::Mismatch(format!(
+            "value arrays have {} and {} entries, expected {size} ([w][node])",
+            v_old.len(),
+            v_new.len()
+        )));
+    }
     let d = grid.dim();
     let mut x = vec![0.0; d];
     let mut next = vec![0.0; d];
