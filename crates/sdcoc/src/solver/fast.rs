@@ -172,11 +172,33 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         ev.resize((ng + plan.n_combos) * n, 0.0);
         for (g, group) in plan.groups.iter().enumerate() {
             let dst = &mut ev[g * n..(g + 1) * n];
-            dst.fill(0.0);
-            for &(j, p) in group {
-                let src = &v_old[j * n..(j + 1) * n];
-                for (a, &b) in dst.iter_mut().zip(src) {
-                    *a += p * b;
+            // Two chain entries per pass over the grid; the sums are in the order of `j`.
+            for (c, pair) in group.chunks(2).enumerate() {
+                let (j1, p1) = pair[0];
+                let s1 = &v_old[j1 * n..(j1 + 1) * n];
+                match (c, pair.get(1)) {
+                    (0, None) => {
+                        for (a, &b) in dst.iter_mut().zip(s1) {
+                            *a = p1 * b;
+                        }
+                    }
+                    (0, Some(&(j2, p2))) => {
+                        let s2 = &v_old[j2 * n..(j2 + 1) * n];
+                        for ((a, &b1), &b2) in dst.iter_mut().zip(s1).zip(s2) {
+                            *a = p1 * b1 + p2 * b2;
+                        }
+                    }
+                    (_, None) => {
+                        for (a, &b) in dst.iter_mut().zip(s1) {
+                            *a += p1 * b;
+                        }
+                    }
+                    (_, Some(&(j2, p2))) => {
+                        let s2 = &v_old[j2 * n..(j2 + 1) * n];
+                        for ((a, &b1), &b2) in dst.iter_mut().zip(s1).zip(s2) {
+                            *a = *a + p1 * b1 + p2 * b2;
+                        }
+                    }
                 }
             }
         }
