@@ -36,11 +36,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         fast.apply(&v, &mut w)?;
         std::mem::swap(&mut v, &mut w);
     }
-    let t = Instant::now();
+    // Each fast sweep timed alone; the machine may be shared, so report the median and the
+    // minimum too.
+    let mut times = Vec::with_capacity(fast_sweeps);
     for _ in 0..fast_sweeps {
+        let t = Instant::now();
         fast.apply(&v, &mut w)?;
+        times.push(t.elapsed().as_secs_f64());
     }
-    let fast_s = t.elapsed().as_secs_f64() / fast_sweeps as f64;
+    let fast_s = times.iter().sum::<f64>() / fast_sweeps as f64;
+    times.sort_by(f64::total_cmp);
+    let fast_median = times[times.len() / 2];
+    let fast_min = times[0];
     let mut r = vec![0.0; n];
     let t = Instant::now();
     for _ in 0..reference_sweeps {
@@ -61,8 +68,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "plan_setup_seconds": setup,
         "plan_bytes": fast.plan_bytes(),
         "fast_sweep_seconds": fast_s,
+        "fast_sweep_seconds_median": fast_median,
+        "fast_sweep_seconds_min": fast_min,
         "reference_sweep_seconds": ref_s,
         "ratio": ref_s / fast_s,
+        "ratio_median": ref_s / fast_median,
         "max_abs_difference": max_diff,
     });
     println!("{out}");

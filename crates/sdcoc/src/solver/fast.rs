@@ -30,10 +30,9 @@ use std::collections::HashMap;
 struct RowPlan {
     /// Local groups: the `(j, p_ij)` of each group, in increasing `j`.
     groups: Vec<Vec<(usize, f64)>>,
-    /// Distinct masks: the local groups each admits. Mask 0 is the empty mask.
-    masks: Vec<Vec<u32>>,
-    /// For each mask, the slot of its materialized sum (`None`: interpolate group by group).
-    combo_slot: Vec<Option<usize>>,
+    /// For each mask, the slots of the expected-value buffer to interpolate and add: its
+    /// materialized sum (slot `n_groups + s`) or its groups one by one.
+    sources: Vec<Vec<u32>>,
     /// Number of materialized combinations.
     n_combos: usize,
     /// For each materialized combination (by slot): its mask id, the slot of the largest
@@ -267,17 +266,9 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                     let cells = &plan.cells[pos * d..(pos + 1) * d];
                     let ts = &plan.ts[pos * d..(pos + 1) * d];
                     pos += 1;
-                    match plan.combo_slot[mid] {
-                        Some(s) => {
-                            let vals = &ev[(ng + s) * n..(ng + s + 1) * n];
-                            acc = interp(cells, ts, vals);
-                        }
-                        None => {
-                            for &g in &plan.masks[mid] {
-                                let vals = &ev[g as usize * n..(g as usize + 1) * n];
-                                acc += interp(cells, ts, vals);
-                            }
-                        }
+                    for &s in &plan.sources[mid] {
+                        let s = s as usize;
+                        acc += interp(cells, ts, &ev[s * n..(s + 1) * n]);
                     }
                 }
                 *qu = r + self.delta * acc;
@@ -421,12 +412,20 @@ fn build_row<P: Problem>(
         combo_build.push((mid, base.map(|b| b.0), add));
     }
     let n_combos = combo_build.len();
+    let ng = groups.len() as u32;
+    let sources = masks
+        .iter()
+        .zip(&combo_slot)
+        .map(|(mask, slot)| match slot {
+            Some(s) => vec![ng + *s as u32],
+            None => mask.clone(),
+        })
+        .collect();
     cells.shrink_to_fit();
     ts.shrink_to_fit();
     RowPlan {
         groups,
-        masks,
-        combo_slot,
+        sources,
         n_combos,
         combo_build,
         node_ok,
