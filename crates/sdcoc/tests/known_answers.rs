@@ -336,3 +336,76 @@ fn synthetic_reports_exit_reason() {
         RunEnd::Exit(sdcoc::test_problems::NEGATIVE_POWER)
     );
 }
+
+#[test]
+fn cubic_is_exact_on_integer_nodes() {
+    let rw = RandomWalk::new(9).unwrap();
+    let sol = solve(
+        &rw,
+        &rw.grid(),
+        &rw.chain(),
+        Config {
+            interpolation: sdcoc::Interpolation::Cubic,
+            ..Config::default()
+        },
+    );
+    for k in 0..=9 {
+        let v = 0.5 * (sol.value_at(0, k) + sol.value_at(1, k));
+        assert_relative_eq!(v, rw.expected_exit_time(k), epsilon = 1e-7);
+    }
+}
+
+#[test]
+fn policy_epsilon_optimal_set_and_tie_break() {
+    let dd = DeterministicDrift::new(8).unwrap();
+    let (grid, chain) = (dd.grid(), dd.chain());
+    let sol = solve(&dd, &grid, &chain, Config::default());
+    let policy = Policy::from_solution(&dd, &sol).unwrap();
+    // far from the end the slow drift is strictly better
+    assert_eq!(policy.epsilon_optimal(&[0.3], 0, 1e-9), vec![0]);
+    let mut q = [0.0; 2];
+    // on a node the successor is a node: Q is exact (off the grid it interpolates a step)
+    policy.q_values(&[0.25], 0, &mut q);
+    assert_relative_eq!(q[0], dd.exit_time(0.25), epsilon = 1e-9);
+    assert!(q[0] > q[1] + 0.5);
+    // one step from the end both controls exit: a tie, broken toward the neutral control
+    assert_eq!(policy.epsilon_optimal(&[0.9], 0, 1e-9), vec![0, 1]);
+    assert_eq!(policy.control(&[0.9], 0), 0);
+    // a wide epsilon admits both
+    assert_eq!(policy.epsilon_optimal(&[0.3], 0, 10.0), vec![0, 1]);
+    // on the grid, the table agrees with the lookahead
+    for k in 0..grid.n_nodes() {
+        let x = grid.node(k);
+        if dd.exit_time(x[0]) > 0.0 {
+            assert_eq!(sol.policy[k] as usize, policy.control(&x, 0));
+        }
+    }
+}
+
+#[test]
+fn synthetic_policy_table_matches_lookahead() {
+    let p = Synthetic::new([4, 4, 7], 3, 2, 4, 9).unwrap();
+    let (grid, chain) = (p.grid().unwrap(), p.chain().unwrap());
+    let sol = solve(
+        &p,
+        &grid,
+        &chain,
+        Config {
+            delta: 0.95,
+            ..Config::default()
+        },
+    );
+    let policy = Policy::from_solution(&p, &sol).unwrap();
+    let n = grid.n_nodes();
+    for w in 0..chain.n_states() {
+        for k in 0..n {
+            let x = grid.node(k);
+            let u = sol.policy[w * n + k];
+            if sdcoc::Problem::admissible(&p, &x, w) {
+                assert_eq!(u as usize, policy.control(&x, w), "w {w} node {k}");
+            } else {
+                assert_eq!(u, NO_CONTROL);
+            }
+        }
+    }
+}
