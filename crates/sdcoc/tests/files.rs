@@ -100,6 +100,18 @@ fn checkpoint_and_resume_equal_uninterrupted() {
     assert_eq!(resumed.iterations, full.iterations);
     assert_eq!(resumed.residuals, full.residuals);
     assert_eq!(resumed.value, full.value);
+    // a checkpoint of another delta is refused
+    let e = ValueIteration::new(
+        Config {
+            delta: 0.9,
+            ..Config::default()
+        }
+        .check()
+        .unwrap(),
+    )
+    .run_from(&rw, &grid, &chain, Start::Checkpoint(&ck), &mut NoObserver)
+    .unwrap_err();
+    assert!(e.to_string().contains("delta"), "{e}");
     // a checkpoint of another problem is refused
     let other = RandomWalk::new(4).unwrap();
     let e = ValueIteration::new(Config::default().check().unwrap())

@@ -205,7 +205,7 @@ impl ValueIteration {
             }
             Start::Checkpoint(path) => {
                 let (v0, res, secs) =
-                    load_checkpoint(path, grid.n_nodes(), problem.n_disturbances())?;
+                    load_checkpoint(path, cfg, grid.n_nodes(), problem.n_disturbances())?;
                 residuals = res;
                 iteration_seconds = secs;
                 v0
@@ -270,6 +270,7 @@ impl ValueIteration {
             {
                 save_checkpoint(
                     path,
+                    cfg,
                     grid.n_nodes(),
                     problem.n_disturbances(),
                     &v,
@@ -314,6 +315,7 @@ fn in_pool<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Se
 
 fn save_checkpoint(
     path: &Path,
+    cfg: &Config,
     n_nodes: usize,
     n_w: usize,
     v: &[f64],
@@ -326,6 +328,8 @@ fn save_checkpoint(
         "n_nodes": n_nodes,
         "n_disturbances": n_w,
         "iterations": residuals.len(),
+        "delta": cfg.delta,
+        "interpolation": cfg.interpolation,
     });
     write_container(
         path,
@@ -341,6 +345,7 @@ fn save_checkpoint(
 
 fn load_checkpoint(
     path: &Path,
+    cfg: &Config,
     n_nodes: usize,
     n_w: usize,
 ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
@@ -355,6 +360,23 @@ fn load_checkpoint(
             reason: format!(
                 "checkpoint is for {:?} nodes x {:?} disturbances, the problem has {n_nodes} x {n_w}",
                 got.0, got.1
+            ),
+        });
+    }
+    // The residual history only continues the same iteration: same delta and interpolation
+    // (to warm-start under other settings, load the value and use `Start::Value`).
+    let delta = c.meta.get("delta").and_then(|v| v.as_f64());
+    let interp: Option<crate::grid::Interpolation> = c
+        .meta
+        .get("interpolation")
+        .and_then(|v| serde_json::from_value(v.clone()).ok());
+    if delta != Some(cfg.delta) || interp != Some(cfg.interpolation) {
+        return Err(Error::Format {
+            path: path.to_path_buf(),
+            reason: format!(
+                "checkpoint was written with delta = {delta:?}, interpolation = {interp:?}; \
+                 this run has delta = {}, interpolation = {:?}",
+                cfg.delta, cfg.interpolation
             ),
         });
     }
