@@ -205,7 +205,7 @@ impl ValueIteration {
             }
             Start::Checkpoint(path) => {
                 let (v0, res, secs) =
-                    load_checkpoint(path, grid.n_nodes(), problem.n_disturbances())?;
+                    load_checkpoint(path, cfg, grid.n_nodes(), problem.n_disturbances())?;
                 residuals = res;
                 iteration_seconds = secs;
                 v0
@@ -224,15 +224,13 @@ impl ValueIteration {
         let mut v_new = vec![0.0; size];
         let mut termination = Termination::MaxIterations;
         let mut iteration = residuals.len();
-        if let Some(&last) = residuals.last() {
-            if last <= cfg.epsilon {
-                termination = Termination::Converged;
-            }
+        if residuals.last().is_some_and(|&last| last <= cfg.epsilon) {
+            termination = Termination::Converged;
         }
         while termination != Termination::Converged && iteration < cfg.max_iterations {
             let ti = Instant::now();
             let residual = match &op {
-                Op::Fast(f) => in_pool(&pool, || f.apply(&v, &mut v_new)),
+                Op::Fast(f) => in_pool(&pool, || f.apply(&v, &mut v_new))?,
                 Op::Reference {
                     problem,
                     grid,
@@ -266,17 +264,19 @@ impl ValueIteration {
             if residual <= cfg.epsilon {
                 termination = Termination::Converged;
             }
-            if cfg.checkpoint_every > 0 && iteration % cfg.checkpoint_every == 0 {
-                if let Some(path) = &cfg.checkpoint_path {
-                    save_checkpoint(
-                        path,
-                        grid.n_nodes(),
-                        problem.n_disturbances(),
-                        &v,
-                        &residuals,
-                        &iteration_seconds,
-                    )?;
-                }
+            if let Some(path) = &cfg.checkpoint_path
+                && cfg.checkpoint_every > 0
+                && iteration % cfg.checkpoint_every == 0
+            {
+                save_checkpoint(
+                    path,
+                    cfg,
+                    grid.n_nodes(),
+                    problem.n_disturbances(),
+                    &v,
+                    &residuals,
+                    &iteration_seconds,
+                )?;
             }
         }
         // Policy table: greedy on the final value.
@@ -289,7 +289,7 @@ impl ValueIteration {
         };
         in_pool(&pool, || {
             fast.apply_with_policy(&v, &mut v_new, &mut policy, cfg.policy_epsilon)
-        });
+        })?;
         Ok(Solution {
             grid: grid.clone(),
             chain: chain.clone(),
@@ -315,6 +315,7 @@ fn in_pool<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Se
 
 fn save_checkpoint(
     path: &Path,
+    cfg: &Config,
     n_nodes: usize,
     n_w: usize,
     v: &[f64],
@@ -327,6 +328,8 @@ fn save_checkpoint(
         "n_nodes": n_nodes,
         "n_disturbances": n_w,
         "iterations": residuals.len(),
+        "delta": cfg.delta,
+        "interpolation": cfg.interpolation,
     });
     write_container(
         path,
@@ -342,6 +345,7 @@ fn save_checkpoint(
 
 fn load_checkpoint(
     path: &Path,
+    cfg: &Config,
     n_nodes: usize,
     n_w: usize,
 ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
@@ -356,6 +360,23 @@ fn load_checkpoint(
             reason: format!(
                 "checkpoint is for {:?} nodes x {:?} disturbances, the problem has {n_nodes} x {n_w}",
                 got.0, got.1
+            ),
+        });
+    }
+    // The residual history only continues the same iteration: same delta and interpolation
+    // (to warm-start under other settings, load the value and use `Start::Value`).
+    let delta = c.meta.get("delta").and_then(|v| v.as_f64());
+    let interp: Option<crate::grid::Interpolation> = c
+        .meta
+        .get("interpolation")
+        .and_then(|v| serde_json::from_value(v.clone()).ok());
+    if delta != Some(cfg.delta) || interp != Some(cfg.interpolation) {
+        return Err(Error::Format {
+            path: path.to_path_buf(),
+            reason: format!(
+                "checkpoint was written with delta = {delta:?}, interpolation = {interp:?}; \
+                 this run has delta = {}, interpolation = {:?}",
+                cfg.delta, cfg.interpolation
             ),
         });
     }
