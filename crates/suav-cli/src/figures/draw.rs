@@ -425,6 +425,7 @@ where
                 // plotters joins thick polylines with mitres, which spike at the sharp corners
                 // of a dense, noisy series: such series are drawn one pixel wide.
                 let style = color.stroke_width(if pts.len() > 400 { 1 } else { 3 });
+                let few = (pts.len() < 20 && *dash == Dash::Solid).then(|| pts.clone());
                 let anno = match dash {
                     Dash::Solid => chart.draw_series(LineSeries::new(pts, style)).map_err(e)?,
                     Dash::Dashed => chart
@@ -451,6 +452,13 @@ where
                             c.stroke_width(3),
                         )
                     });
+                }
+                // A series of a few points (a flight that ends at once) gets markers, so that
+                // even a single sample is visible.
+                if let Some(few) = few {
+                    chart
+                        .draw_series(few.into_iter().map(|q| Circle::new(q, 7, color.filled())))
+                        .map_err(e)?;
                 }
             }
             Layer::Band {
