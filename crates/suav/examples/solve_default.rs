@@ -28,7 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &setup.grid,
         &setup.transitions,
         &mut |r: &sdcoc::solver::IterationRecord| {
-            if r.iteration % 100 == 0 {
+            if r.iteration.is_multiple_of(100) {
                 println!(
                     "it {} residual {:.3e} {:.4}s",
                     r.iteration, r.residual, r.seconds

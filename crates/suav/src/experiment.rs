@@ -159,10 +159,10 @@ impl GridConfig {
         if self.p_fc_points < 2 {
             return Err(bad("grid.p_fc_points", self.p_fc_points, "an integer >= 2"));
         }
-        if let Some(m) = self.p_fc_max_w {
-            if !(m.is_finite() && m > 0.0) {
-                return Err(bad("grid.p_fc_max_w", m, "a number > 0 (or unset)"));
-            }
+        if let Some(m) = self.p_fc_max_w
+            && !(m.is_finite() && m > 0.0)
+        {
+            return Err(bad("grid.p_fc_max_w", m, "a number > 0 (or unset)"));
         }
         Ok(())
     }
