@@ -70,7 +70,7 @@ fn is_separator(line: &str) -> bool {
         .all(|c| !c.trim().is_empty() && c.trim().chars().all(|ch| matches!(ch, '-' | ':' | ' ')))
 }
 
-/// Converts the markdown of `summary.md` to HTML: headings (one level down), tables,
+/// Converts the markdown of `summary.md` to HTML: headings (two levels down), tables,
 /// paragraphs and bullet lists. Enough for the tables the tool writes, not general markdown.
 pub fn markdown_to_html(md: &str) -> String {
     let mut html = String::new();
@@ -113,7 +113,7 @@ pub fn markdown_to_html(md: &str) -> String {
             flush(&mut para, &mut html);
             let level = 1 + h.chars().take_while(|&c| c == '#').count();
             let text = h.trim_start_matches('#');
-            let lv = (level + 1).min(6);
+            let lv = (level + 2).min(6);
             let _ = writeln!(html, "<h{lv}>{}</h{lv}>", inline(text));
         } else if let Some(item) = t.strip_prefix("- ").or_else(|| t.strip_prefix("* ")) {
             flush(&mut para, &mut html);
@@ -393,7 +393,7 @@ mod tests {
     fn tables_and_headings_convert() {
         let md = "# Title\n\nSome `x` text.\n\n| a | b |\n|---|--:|\n| 1 | **2** |\n";
         let h = markdown_to_html(md);
-        assert!(h.contains("<h2>Title</h2>"));
+        assert!(h.contains("<h3>Title</h3>"));
         assert!(h.contains("<th>a</th><th>b</th>"));
         assert!(h.contains("<td>1</td><td><b>2</b></td>"));
         assert!(h.contains("<code>x</code>"));

@@ -46,7 +46,7 @@ fn expected() -> Vec<(String, (u32, u32))> {
         ("fig02_polarization".into(), size_of(2)),
         ("fig03_climb_angle".into(), size_of(1)),
         ("fig04_motor_power".into(), size_of(1)),
-        ("fig05_convergence".into(), size_of(1)),
+        ("fig05_convergence".into(), size_of(2)),
     ];
     let kinds = [
         ("pm_gamma", 2),

@@ -51,8 +51,11 @@ pub(crate) fn convergence(dir: &Path) -> Result<Spec> {
             dir.display()
         );
     }
-    let mut panel = Panel::new("", "iteration n", "residual max |V_n − V_n−1|");
+    let ylab = "residual max |V_n − V_n−1|";
+    let mut panel = Panel::new("All iterations", "iteration n", ylab);
     panel.log_y = true;
+    // The discounted solves end long before delta = 1: a second panel shows their range.
+    let mut zoom_end: f64 = 0.0;
     for (k, (label, p)) in src.iter().enumerate() {
         let c = super::read_columns(p, &["iteration", "residual"])?;
         let pts: Vec<(f64, f64)> = c[0].iter().copied().zip(c[1].iter().copied()).collect();
@@ -61,10 +64,25 @@ pub(crate) fn convergence(dir: &Path) -> Result<Spec> {
         } else {
             Dash::Solid
         };
+        if !label.starts_with("δ = 1 ") {
+            zoom_end = zoom_end.max(pts.last().map_or(0.0, |q| q.0));
+        }
         panel = panel.line(label, pts, colors::CYCLE[k % colors::CYCLE.len()], dash);
     }
-    let panels = vec![panel];
-    let csv = lines_csv(&panels)?;
+    let csv = lines_csv(std::slice::from_ref(&panel))?;
+    let mut panels = vec![panel.clone()];
+    if zoom_end > 0.0 {
+        let end = zoom_end * 1.05;
+        let mut zoom = panel;
+        zoom.title = format!("First {} iterations", end.round());
+        zoom.x_range = Some((0.0, end));
+        for l in &mut zoom.layers {
+            if let super::draw::Layer::Line { points, .. } = l {
+                points.retain(|q| q.0 <= end);
+            }
+        }
+        panels.push(zoom);
+    }
     Ok(Spec {
         plot: Plot::new(
             "fig05_convergence",
@@ -73,9 +91,10 @@ pub(crate) fn convergence(dir: &Path) -> Result<Spec> {
             csv,
         ),
         caption: "Residual max |V_n − V_{n−1}| of the value iteration against the iteration, log \
-                  scale, for each discount factor δ: solid lines the level-flight solves of \
+                  scale, for each discount factor δ (top: all iterations; bottom: the range of the \
+                  discounted solves): solid lines the level-flight solves of \
                   Table 2 (γ = 0), dashed lines the full (P_M, γ) solves. Smaller δ converges \
-                  faster (geometric rate δ). Paper Fig. 5."
+                  faster (geometric rate δ)."
             .into(),
         paper_figure: Some("Fig. 5".into()),
     })

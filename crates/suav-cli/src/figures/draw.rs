@@ -551,6 +551,8 @@ pub mod colors {
     pub const GREY: RGBColor = RGBColor(90, 90, 90);
     /// Black.
     pub const BLACK: RGBColor = RGBColor(0, 0, 0);
+    /// Brown.
+    pub const BROWN: RGBColor = RGBColor(140, 80, 30);
     /// A cycle of series colours.
-    pub const CYCLE: [RGBColor; 7] = [BLUE, RED, GREEN, ORANGE, PURPLE, SKY, BLACK];
+    pub const CYCLE: [RGBColor; 8] = [BLUE, RED, GREEN, ORANGE, PURPLE, SKY, BLACK, BROWN];
 }

@@ -33,7 +33,7 @@ pub(crate) fn climb_angle(dir: &Path) -> Result<Spec> {
     Ok(Spec {
         plot: Plot::new("fig03_climb_angle", "Mission climb angle", panels, csv),
         caption: format!(
-            "Climb angle γ of the mission against time (from {}/mission.csv). Paper Fig. 3.",
+            "Climb angle γ of the mission against time (from {}/mission.csv).",
             rel(dir, &sol)
         ),
         paper_figure: Some("Fig. 3".into()),
@@ -63,7 +63,7 @@ pub(crate) fn motor_power(dir: &Path) -> Result<Spec> {
         plot: Plot::new("fig04_motor_power", "Mission motor power", panels, csv),
         caption: format!(
             "Motor power P_M of the mission against time (eqs. 4-8, from {}/mission.csv); the \
-             dashed line is its mean, {mean:.2} W. Paper Fig. 4.",
+             dashed line is its mean, {mean:.2} W.",
             rel(dir, &sol)
         ),
         paper_figure: Some("Fig. 4".into()),

@@ -40,7 +40,7 @@ pub(crate) fn polarization(dir: &Path) -> Result<Spec> {
         ),
         caption: "Polarization curve of one cell: voltage against current density, the nonlinear \
                   model (eq. 13) and its linearization (eq. 14, valid above 0.1 A/cm²), and the \
-                  stack power of both. Paper Fig. 2 (voltage only)."
+                  stack power of both (the paper shows the voltage only)."
             .into(),
         paper_figure: Some("Fig. 2".into()),
     })

@@ -53,7 +53,7 @@ pub(crate) fn cross_sections(dir: &Path) -> Result<Vec<Spec>> {
         .display()
         .to_string();
     let mut out = Vec::new();
-    for (side, p_fc) in [("left", 0.0), ("right", nearest)] {
+    for (side, p_fc, paper_pfc) in [("left", 0.0, 0.0), ("right", nearest, PAPER_PFC_W)] {
         let mut cells = Vec::with_capacity(RES.0 * RES.1);
         let mut w_csv = csv::Writer::from_writer(Vec::new());
         w_csv.write_record([
@@ -119,8 +119,8 @@ pub(crate) fn cross_sections(dir: &Path) -> Result<Vec<Spec>> {
                 "Cross-section of the control policy u*(x, w) of {rel} over (SOC, M_FR) at \
                  P_FC = {p_fc:.1} W, for the mission's mean motor power P_M = {p_m:.2} W at γ = 0 \
                  (the chain state whose cell holds it: P_M = {:.1} W, γ = {:.1}°), evaluated on a \
-                 {}×{} raster by the one-step lookahead of the solved value function. Paper \
-                 Fig. 6 ({side}; the paper uses P_M = 132.52 W and P_FC = 0 W / 302.1 W).",
+                 {}×{} raster by the one-step lookahead of the solved value function. The paper's \
+                 Fig. 6 {side} panel uses P_M = 132.52 W and P_FC = {paper_pfc} W.",
                 op.p_m_w, op.gamma_deg, RES.0, RES.1
             ),
             paper_figure: Some("Fig. 6".into()),

@@ -407,6 +407,7 @@ fn exit_times(folder: &Path, c: &Context_, name: &str) -> Result<Spec> {
         Dash::Dashed,
     );
     panel.y_range = Some((0.0, top * 1.12 + 0.5));
+    panel.x_range = Some((lo - 0.04 * (hi - lo), hi + 0.04 * (hi - lo)));
     let mut wr = csv::Writer::from_writer(Vec::new());
     wr.write_record(["bin_lo_s", "bin_hi_s", "count"])?;
     for (a, b, n) in &bins {
