@@ -54,7 +54,7 @@ pub(crate) fn cross_sections(dir: &Path) -> Result<Vec<Spec>> {
         .to_string();
     let mut out = Vec::new();
     for (side, p_fc, paper_pfc) in [("left", 0.0, 0.0), ("right", nearest, PAPER_PFC_W)] {
-        let mut cells = Vec::with_capacity(RES.0 * RES.1);
+        let mut cells: Vec<(f64, f64, f64, f64, usize)> = Vec::with_capacity(RES.0 * RES.1);
         let mut w_csv = csv::Writer::from_writer(Vec::new());
         w_csv.write_record([
             "soc",
@@ -72,13 +72,21 @@ pub(crate) fn cross_sections(dir: &Path) -> Result<Vec<Spec>> {
                 let soc = s0 + (i as f64 + 0.5) * ds;
                 let m = f0 + (j as f64 + 0.5) * df;
                 let c = policy.control(&[soc, m, p_fc], w);
-                cells.push((
-                    s0 + i as f64 * ds,
-                    f0 + j as f64 * df,
-                    s0 + (i + 1) as f64 * ds,
-                    f0 + (j + 1) as f64 * df,
-                    c,
-                ));
+                // Runs of one control along M_FR are one rectangle (a smaller SVG).
+                let top = f0 + (j + 1) as f64 * df;
+                match cells.last_mut() {
+                    // For j > 0 the last rectangle is of this SOC column.
+                    Some(last) if j > 0 && last.4 == c => {
+                        last.3 = top;
+                    }
+                    _ => cells.push((
+                        s0 + i as f64 * ds,
+                        f0 + j as f64 * df,
+                        s0 + (i + 1) as f64 * ds,
+                        top,
+                        c,
+                    )),
+                }
                 let u = suav::problem::CONTROLS.get(c).copied().unwrap_or(0);
                 w_csv.write_record([
                     format!("{soc}"),
