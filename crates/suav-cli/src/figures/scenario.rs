@@ -102,16 +102,23 @@ pub(crate) fn figures(dir: &Path, tag: &str, name: &str) -> Vec<Item> {
         None => format!("scenario_{safe}_{kind}{suffix}"),
     };
     let paper = |k: u32| {
-        base.map(|b| {
-            if suffix.is_empty() {
-                format!("Fig. {}", b + k)
-            } else {
-                format!(
-                    "Fig. {} (δ = {} variant)",
-                    b + k,
-                    tag.trim_start_matches("delta_")
-                )
-            }
+        let (b, what) = match (base, name) {
+            (Some(b), _) => (b, String::new()),
+            // The paper's Figs. 11-14 are of scenario II; here they are drawn from II+.
+            (None, "II") => (11, "scenario II as printed".to_string()),
+            _ => return None,
+        };
+        let mut notes = Vec::new();
+        if !what.is_empty() {
+            notes.push(what);
+        }
+        if !suffix.is_empty() {
+            notes.push(format!("δ = {} variant", tag.trim_start_matches("delta_")));
+        }
+        Some(if notes.is_empty() {
+            format!("Fig. {}", b + k)
+        } else {
+            format!("Fig. {}, {}", b + k, notes.join(", "))
         })
     };
     let ctx = context(dir, tag, name, &folder);
