@@ -13,7 +13,8 @@
 //! Folder layout: `polarization.csv`, `mission/` (mission.csv, chain.json),
 //! `solve_delta_<d>/` (solution folders), `scenarios/delta_<d>/<name>/` (runs.csv,
 //! trajectory.csv, soc_bands.csv, simulation.json), `table2/delta_<d>/` (solution folders of
-//! the level-flight chain), `summary.json`, `summary.md`.
+//! the level-flight chain), `summary.json`, `summary.md`, `figures/` and `report.html`
+//! (the last two as `suav report --from` draws them).
 
 use super::simulate::Loaded;
 use super::solve::{solve_setup, termination_text, write_solution_dir};
@@ -338,6 +339,15 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     )?;
     let md = summary_markdown(&summary);
     write_atomic(&out.join("summary.md"), md.as_bytes())?;
+    // Figures and the report, from the files just written (as `suav report --from` does).
+    let figures = crate::figures::render_all(out).context("drawing the figures")?;
+    crate::report::write_report(out, &figures).context("writing report.html")?;
+    say(&format!(
+        "{} figures in {}, report {}",
+        figures.iter().filter(|f| f.missing.is_none()).count(),
+        crate::figures::figures_dir(out).display(),
+        out.join("report.html").display()
+    ));
     if !a.quiet {
         println!("{md}");
         eprintln!(
