@@ -119,7 +119,9 @@ impl RunOutcome {
 }
 
 /// One run's trajectory: `x_t` (flattened, `dim` per step), `w_t` and `u_t` for
-/// `t = 0..len`; `x` and `w` also hold the final state (one more entry than `u`).
+/// `t = 0..len`; when the run ends on an inadmissible `(x, w)` or is censored, `x` and `w` also
+/// hold that final state (one more entry than `u`); when it ends on a [`Transition::Exit`] step
+/// they hold as many entries as `u`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Trajectory {
     /// States, `dim` values per time step.

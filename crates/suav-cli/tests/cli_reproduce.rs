@@ -166,9 +166,8 @@ fn undiscounted_policy_flies_at_least_as_long_as_its_prediction_says() {
             e["ci95_s"][0].as_f64().unwrap(),
             e["ci95_s"][1].as_f64().unwrap(),
         );
-        let half = (hi - lo) / 2.0;
         assert!(
-            (p - (lo + hi) / 2.0).abs() <= half * 1.5 + 0.03 * p,
+            (lo..=hi).contains(&p),
             "{name}: predicted {p}, 95% CI [{lo}, {hi}]"
         );
     }

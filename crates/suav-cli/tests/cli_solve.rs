@@ -208,3 +208,25 @@ fn bad_solver_settings_name_the_key() {
         .failure()
         .stderr(predicate::str::contains("magic"));
 }
+
+#[test]
+fn simulate_rejects_impossible_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let sol = dir.path().join("sol");
+    solve(&sol, &[]);
+    for (flag, value, key) in [
+        ("--soc0", "nan", "--soc0"),
+        ("--mfr0", "nan", "simulation.m_fr0_g"),
+        ("--pfc0", "inf", "simulation.p_fc0_w"),
+        ("--runs", "0", "simulation.runs"),
+    ] {
+        suav()
+            .args(["simulate", "--solution"])
+            .arg(&sol)
+            .args([flag, value, "--out"])
+            .arg(dir.path().join("sim"))
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(key));
+    }
+}

@@ -60,7 +60,62 @@ impl Config {
         self.mission.check()?;
         self.grid.check()?;
         self.solver.check()?;
-        self.simulation.check()
+        self.simulation.check()?;
+        self.check_consistency()
+    }
+
+    /// Checks that the sections agree: the chain's sampling interval is the model's time step,
+    /// and the state grid covers the admissible set (a successor outside the grid would be
+    /// given the value of the grid's edge).
+    pub fn check_consistency(&self) -> Result<()> {
+        let l = &self.params.limits;
+        if (self.mission.time_step_s - l.time_step_s).abs() > 1e-12 * l.time_step_s {
+            return Err(Error::InvalidParameter {
+                name: "mission.time_step_s".into(),
+                value: self.mission.time_step_s.to_string(),
+                expected: format!(
+                    "params.limits.time_step_s = {} (the chain's transitions are per model step)",
+                    l.time_step_s
+                ),
+            });
+        }
+        let g = &self.grid;
+        let covers = |name: &str, lo: f64, hi: f64, min: f64, max: f64| -> Result<()> {
+            if lo > min + 1e-12 {
+                return Err(Error::InvalidParameter {
+                    name: format!("grid.{name}.min"),
+                    value: lo.to_string(),
+                    expected: format!("at most the admissible set's lower bound {min}"),
+                });
+            }
+            if hi < max - 1e-12 {
+                return Err(Error::InvalidParameter {
+                    name: format!("grid.{name}.max"),
+                    value: hi.to_string(),
+                    expected: format!("at least the admissible set's upper bound {max}"),
+                });
+            }
+            Ok(())
+        };
+        covers("soc", g.soc.min, g.soc.max, l.soc_min, l.soc_max)?;
+        covers(
+            "fuel_g",
+            g.fuel_g.min,
+            g.fuel_g.max,
+            l.fuel_min_g,
+            l.fuel_max_g,
+        )?;
+        if let Some(p) = g.p_fc_max_w {
+            let need = crate::components::fuel_cell::max_load_power_w(&self.params.fuel_cell, 0.0);
+            if p < need - 1e-9 {
+                return Err(Error::InvalidParameter {
+                    name: "grid.p_fc_max_w".into(),
+                    value: p.to_string(),
+                    expected: format!("at least P_FC,max(0) = {need} W (or unset)"),
+                });
+            }
+        }
+        Ok(())
     }
 }
 
@@ -105,6 +160,22 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn sections_must_agree() {
+        let err = Config::from_toml_str("[grid.soc]\nmin = 0.3\nmax = 0.8\npoints = 6\n", "x")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("grid.soc.min"), "{err}");
+        let err = Config::from_toml_str("[mission]\ntime_step_s = 2.0\n", "x")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("mission.time_step_s"), "{err}");
+        let err = Config::from_toml_str("[grid]\np_fc_max_w = 500.0\n", "x")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("grid.p_fc_max_w"), "{err}");
     }
 
     #[test]

@@ -337,11 +337,20 @@ pub fn states_of_samples(
             if of_cell[c] != usize::MAX {
                 of_cell[c]
             } else {
-                // Nearest occupied cell by index distance.
+                // The nearest occupied cell, by the number of bins apart along the axes.
+                let mc = chain.grid().multi_index(c);
                 cells
                     .iter()
                     .enumerate()
-                    .min_by_key(|&(_, &k)| k.abs_diff(c))
+                    .min_by_key(|&(_, &k)| {
+                        chain
+                            .grid()
+                            .multi_index(k)
+                            .iter()
+                            .zip(&mc)
+                            .map(|(a, b)| a.abs_diff(*b))
+                            .sum::<usize>()
+                    })
                     .map_or(0, |(i, _)| i)
             }
         })

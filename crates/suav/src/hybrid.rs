@@ -12,6 +12,14 @@
 //! A battery demand that cannot be met (negative discriminant of (23) or `I_B > I_B,max`) ends
 //! the flight in that step, as does a fuel cell load outside `[0, P_FC,max(gamma)]`
 //! (paper-notes). The admissible set (33) is checked on the successor with the next `w`.
+//!
+//! **Convention.** Such an impossible step is an exit of the step (`Transition::Exit` in the
+//! solver), not a point outside `G`: the second in which the demand appears still counts
+//! (`V = 1` there, not 0), exactly like a step that leaves `G`. Folding battery feasibility
+//! into `G` would make admissibility depend on `P_M` as well as `gamma` and defeat the solver's
+//! grouping of disturbances by admissibility; the difference is one second of a flight, and on
+//! the default mission (P_M at most 381 W against about 1100 W that the battery can deliver)
+//! the limit is never reached.
 
 use crate::components::{Limit, battery, fuel_cell, hydrogen};
 use crate::params::SuavParams;
@@ -57,11 +65,13 @@ pub enum ExitCause {
     BatteryPower,
     /// The battery current would exceed `I_B,max`.
     BatteryCurrent,
+    /// A quantity of the step is not a finite number (a NaN or infinite state or demand).
+    NonFinite,
 }
 
 impl ExitCause {
     /// All causes, in the order of their codes.
-    pub const ALL: [ExitCause; 8] = [
+    pub const ALL: [ExitCause; 9] = [
         ExitCause::SocLow,
         ExitCause::SocHigh,
         ExitCause::FuelLow,
@@ -70,6 +80,7 @@ impl ExitCause {
         ExitCause::FcPowerAboveMax,
         ExitCause::BatteryPower,
         ExitCause::BatteryCurrent,
+        ExitCause::NonFinite,
     ];
 
     /// A stable identifier for output files.
@@ -83,6 +94,7 @@ impl ExitCause {
             ExitCause::FcPowerAboveMax => "fc_power_above_max",
             ExitCause::BatteryPower => "battery_power",
             ExitCause::BatteryCurrent => "battery_current",
+            ExitCause::NonFinite => "non_finite",
         }
     }
 
@@ -97,7 +109,8 @@ impl ExitCause {
             Limit::BatteryCurrent { .. } => ExitCause::BatteryCurrent,
             Limit::NegativeFuelCellLoad { .. } => ExitCause::FcPowerNegative,
             Limit::FuelCellOverload { .. } => ExitCause::FcPowerAboveMax,
-            _ => ExitCause::BatteryPower,
+            Limit::BatteryPower { .. } => ExitCause::BatteryPower,
+            _ => ExitCause::NonFinite,
         }
     }
 }
@@ -142,6 +155,9 @@ impl HybridModel {
     /// Whether `(x, w)` lies in the admissible set `G` (eq. 33), or the first bound violated.
     pub fn check_admissible(&self, x: &State, gamma_deg: f64) -> Result<(), ExitCause> {
         let l = &self.params.limits;
+        if !(x.soc.is_finite() && x.m_fr_g.is_finite() && x.p_fc_w.is_finite()) {
+            return Err(ExitCause::NonFinite);
+        }
         if x.soc < l.soc_min {
             return Err(ExitCause::SocLow);
         }

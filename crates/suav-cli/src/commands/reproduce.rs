@@ -135,6 +135,9 @@ pub struct Table2Row {
     pub converged: bool,
     /// Solve time [s].
     pub seconds: f64,
+    /// Where the iteration started: `zero` (V_0 = 0, as in the paper) or `warm: delta = d`
+    /// (from the value at another discount factor, a lower bound of this one).
+    pub start: String,
     /// Mean exit time from SOC_0 = 0.21 (the flyable stand-in for 0.2) [s].
     pub mean_exit_soc0_0_2_s: f64,
     /// Its 95% interval [s].
@@ -201,6 +204,11 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         c.solver.delta = delta;
         let dir = out.join(format!("solve_{}", tag(delta)));
         std::fs::create_dir_all(&dir)?;
+        let start = if warm.is_some() {
+            "warm: delta = 0.95"
+        } else {
+            "zero"
+        };
         let sol = solve_with_warm_start(&c, &setup, &dir, warm.as_deref(), a.quiet)?;
         write_solution_dir(&dir, &c, &setup, &sol)?;
         say(&format!(
@@ -212,6 +220,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         solves.push(json!({
             "delta": delta, "iterations": sol.iterations, "seconds": sol.seconds,
             "final_residual": sol.final_residual(), "converged": sol.termination == sdcoc::Termination::Converged,
+            "start": start,
             "dir": format!("solve_{}", tag(delta)),
         }));
         let loaded = Loaded {
@@ -236,7 +245,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             std::fs::create_dir_all(&sdir)?;
             let predicted =
                 experiment::predicted_value_s(&loaded.problem, &loaded.solution, x0, &init);
-            super::simulate::write_simulation(&sdir, &loaded, &r, x0, predicted, false)?;
+            super::simulate::write_simulation(&sdir, &loaded, &r, x0, Some(predicted), false)?;
             let entry = scenario_entry(&c, name, soc0, delta, note, &r, predicted, rel);
             write_bands(&sdir, &c, &r)?;
             say(&format!(
@@ -271,6 +280,11 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             iterations: sol.iterations,
             converged: sol.termination == sdcoc::Termination::Converged,
             seconds: sol.seconds,
+            start: if start.is_some() {
+                "warm: delta = 0.99".to_string()
+            } else {
+                "zero".to_string()
+            },
             mean_exit_soc0_0_2_s: 0.0,
             ci95_soc0_0_2_s: [0.0; 2],
             mean_exit_soc0_0_2_as_printed_s: 0.0,
@@ -503,12 +517,16 @@ pub fn summary_markdown(s: &Value) -> String {
             };
             let _ = writeln!(
                 md,
-                "| {d} | {}{} | {} | {:.2} | {} | {:.0} | {} | {:.0} | {} |",
+                "| {d} | {}{}{} | {} | {:.2} | {} | {:.0} | {} | {:.0} | {} |",
                 r["iterations"],
                 if r["converged"].as_bool() == Some(false) {
                     " (not converged)"
                 } else {
                     ""
+                },
+                match r["start"].as_str() {
+                    Some(s) if s != "zero" => format!(" ({s})"),
+                    _ => String::new(),
                 },
                 pv("iterations", 0),
                 f(&r["seconds"]),

@@ -122,12 +122,20 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     if let Some(s) = a.seed {
         l.cfg.simulation.seed = s;
     }
-    let x0 = [
-        a.soc0,
-        a.mfr0.unwrap_or(l.cfg.simulation.m_fr0_g),
-        a.pfc0.unwrap_or(l.cfg.simulation.p_fc0_w),
-    ];
-    l.cfg.simulation.check()?;
+    if let Some(m) = a.mfr0 {
+        l.cfg.simulation.m_fr0_g = m;
+    }
+    if let Some(p) = a.pfc0 {
+        l.cfg.simulation.p_fc0_w = p;
+    }
+    if !a.soc0.is_finite() {
+        bail!("--soc0 {}: expected a finite number", a.soc0);
+    }
+    l.cfg
+        .simulation
+        .check()
+        .context("checking the simulation settings")?;
+    let x0 = [a.soc0, l.cfg.simulation.m_fr0_g, l.cfg.simulation.p_fc0_w];
     let result = if a.replay {
         let samples = read_mission_samples(&a.solution.join("mission.csv"))?;
         let reps = l.cfg.simulation.max_steps.div_ceil(samples.len()).max(1);
@@ -148,7 +156,10 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .with_context(|| format!("creating output folder {}", a.out.display()))?;
     let occ = experiment::occupancy(&l.chain);
     let init: Vec<f64> = l.cells.iter().map(|&c| occ[c]).collect();
-    let predicted = experiment::predicted_value_s(&l.problem, &l.solution, x0, &init);
+    // A replay starts from the mission's first sample, not from the chain's occupancy: the
+    // solver's prediction for that start is not computed.
+    let predicted =
+        (!a.replay).then(|| experiment::predicted_value_s(&l.problem, &l.solution, x0, &init));
     write_simulation(&a.out, &l, &result, x0, predicted, a.replay)?;
     let dt = l.cfg.params.limits.time_step_s;
     println!(
@@ -167,8 +178,8 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             String::new()
         }
     );
-    if l.solution.config.delta == 1.0 {
-        println!("  predicted by the solver, V(x0) over the w0 distribution: {predicted:.1} s");
+    if let (Some(p), true) = (predicted, l.solution.config.delta == 1.0) {
+        println!("  predicted by the solver, V(x0) over the w0 distribution: {p:.1} s");
     }
     if result.exit_s.iter().all(|&t| t <= dt) {
         println!(
@@ -185,7 +196,7 @@ pub fn write_simulation(
     l: &Loaded,
     r: &ClosedLoop,
     x0: [f64; 3],
-    predicted: f64,
+    predicted: Option<f64>,
     replay: bool,
 ) -> Result<()> {
     let mut runs = csv::Writer::from_writer(Vec::new());

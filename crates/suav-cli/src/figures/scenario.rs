@@ -490,8 +490,8 @@ fn soc_band(folder: &Path, c: &Context_, name: &str) -> Result<Spec> {
         ),
         caption: format!(
             "Median and quartiles of the SOC over the Monte Carlo runs still flying, against \
-             time, scenario {} (δ = {}, {}): the band shows the turnpike (the SOC the policy \
-             holds) better than one run. Beyond the paper.{} Data: scenarios/{}/{}/soc_bands.csv.",
+             time, scenario {} (δ = {}, {}): the band shows the SOC level the policy \
+             holds (a turnpike, where there is one) better than one run. Beyond the paper.{} Data: scenarios/{}/{}/soc_bands.csv.",
             c.name, c.delta_text, c.x0_text, c.note, c.tag, c.name
         ),
         paper_figure: None,

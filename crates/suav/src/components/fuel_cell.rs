@@ -142,7 +142,12 @@ pub fn stack_current_a(fc: &FuelCell, load_w: f64, gamma_deg: f64) -> Result<f64
     let n = f64::from(fc.n_cells);
     let r = cell_resistance_ohm(fc, gamma_deg);
     let b = n * (fc.u_oc_v - fc.kappa_aux_v);
-    let disc = b * b - 4.0 * n * r * (load + fc.bias_power_w);
+    // At exactly P_FC,max the discriminant is 0 up to rounding: clamp a tiny negative value so
+    // a load that `max_load_power_w` accepts is never refused.
+    let mut disc = b * b - 4.0 * n * r * (load + fc.bias_power_w);
+    if disc < 0.0 && disc > -1e-12 * b * b {
+        disc = 0.0;
+    }
     if disc < 0.0 {
         return Err(Limit::FuelCellOverload {
             load_w: load,
