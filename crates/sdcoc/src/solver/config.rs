@@ -16,6 +16,10 @@ pub enum Method {
     /// The paper's nested loops, literally (for each `x_k, w_i, u, j`: interpolate);
     /// single-threaded, for tests and benchmarks.
     Reference,
+    /// Gauss-Seidel sweeps in drift order with the self-loop removed analytically
+    /// ([`super::gauss_seidel`]); same fixed point, far fewer sweeps when the drift is slow
+    /// (`delta = 1`). Single-threaded.
+    GaussSeidel,
 }
 
 /// Value iteration settings. Every field has a default (`Config::default()`); validate with

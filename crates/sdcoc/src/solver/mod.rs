@@ -20,12 +20,16 @@
 //! assert!((v2 - 8.0).abs() < 1e-8);
 //! ```
 
+pub mod bounds;
 mod config;
 pub mod fast;
+pub mod gauss_seidel;
 pub mod reference;
 
+pub use bounds::Bounds;
 pub use config::{CheckedConfig, Config, Method};
 pub use fast::FastBellman;
+pub use gauss_seidel::GaussSeidelPlan;
 
 use crate::grid::Grid;
 use crate::io::{read_container, write_container};
@@ -91,6 +95,89 @@ pub enum Start<'a> {
 
 /// Magic bytes of checkpoint files.
 pub const CHECKPOINT_MAGIC: [u8; 8] = *b"SDCOCCKP";
+
+/// A solution with what the solver certifies about it.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The solution (value, policy, residuals).
+    pub solution: Solution,
+    /// Certified bounds `lower <= V* <= upper` around the value (see [`bounds`]); `None`
+    /// where not available (cubic interpolation, negative rewards).
+    pub bounds: Option<Bounds>,
+    /// Work in full-grid sweep equivalents (Gauss-Seidel passes over one layer count as a
+    /// fraction of a sweep; plain value iteration: its iterations).
+    pub sweeps: f64,
+    /// Seconds of the solve proper (plan, iterations), without the policy table and bounds.
+    pub solve_seconds: f64,
+}
+
+/// The states with infinite value at `delta = 1`: some control keeps the state admissible
+/// forever with probability one (see [`GaussSeidelPlan::closed_states`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InfiniteValue {
+    /// How many `(x_k, w_i)` grid points.
+    pub count: usize,
+    /// An example: `(w_i, node k)`.
+    pub example: (usize, usize),
+    /// The example's coordinates.
+    pub example_x: Vec<f64>,
+}
+
+/// Checks, before solving at `delta = 1`, whether some states have infinite value (the
+/// problem must have linear interpolation and rewards `> 0` for the check to be exact;
+/// otherwise `None` is returned). `Ok(None)`: every value is finite.
+pub fn find_infinite_value<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    chain: &TransitionMatrix,
+    interpolation: crate::grid::Interpolation,
+) -> Result<Option<InfiniteValue>> {
+    let plan = GaussSeidelPlan::new(problem, grid, chain, interpolation)?;
+    Ok(infinite_from_plan(&plan, grid))
+}
+
+fn infinite_from_plan(plan: &GaussSeidelPlan, grid: &Grid) -> Option<InfiniteValue> {
+    if plan.r_min() <= 0.0 || plan.interpolation() != crate::grid::Interpolation::Linear {
+        return None;
+    }
+    let closed = plan.closed_states();
+    let first = *closed.first()?;
+    let nw = plan.n_disturbances();
+    let (k, i) = (first / nw, first % nw);
+    Some(InfiniteValue {
+        count: closed.len(),
+        example: (i, k),
+        example_x: grid.node(k),
+    })
+}
+
+fn infinite_error(inf: &InfiniteValue) -> Error {
+    Error::InvalidInput(format!(
+        "the value is infinite at delta = 1 on {} grid points (e.g. w = {}, x = {:?}): \
+         some control keeps the state admissible forever; use delta < 1",
+        inf.count, inf.example.0, inf.example_x
+    ))
+}
+
+/// Smallest reward over admissible state-control pairs (`+inf` if none).
+fn min_reward<P: Problem>(problem: &P, grid: &Grid) -> f64 {
+    use rayon::prelude::*;
+    (0..grid.n_nodes())
+        .into_par_iter()
+        .map(|k| {
+            let x = grid.node(k);
+            let mut r = f64::INFINITY;
+            for i in 0..problem.n_disturbances() {
+                if problem.admissible(&x, i) {
+                    for u in 0..problem.n_controls() {
+                        r = r.min(problem.reward(&x, u, i));
+                    }
+                }
+            }
+            r
+        })
+        .reduce(|| f64::INFINITY, f64::min)
+}
 
 /// Value iteration with validated settings.
 #[derive(Debug, Clone)]
@@ -173,6 +260,32 @@ impl ValueIteration {
         start: Start<'_>,
         observer: &mut O,
     ) -> Result<Solution> {
+        self.run_inner(problem, grid, chain, start, observer, false)
+            .map(|r| r.solution)
+    }
+
+    /// Like [`ValueIteration::run_from`], and also certifies bounds on the value (one or two
+    /// more sweeps; see [`bounds`]).
+    pub fn solve<P: Problem, O: Observer>(
+        &self,
+        problem: &P,
+        grid: &Grid,
+        chain: &TransitionMatrix,
+        start: Start<'_>,
+        observer: &mut O,
+    ) -> Result<Report> {
+        self.run_inner(problem, grid, chain, start, observer, true)
+    }
+
+    fn run_inner<P: Problem, O: Observer>(
+        &self,
+        problem: &P,
+        grid: &Grid,
+        chain: &TransitionMatrix,
+        start: Start<'_>,
+        observer: &mut O,
+        want_bounds: bool,
+    ) -> Result<Report> {
         let t0 = Instant::now();
         let pool = match self.cfg.config().threads {
             None => None,
@@ -211,8 +324,28 @@ impl ValueIteration {
                 v0
             }
         };
+        let from_zero = matches!(start, Start::Zero);
+        if cfg.method == Method::GaussSeidel {
+            if matches!(start, Start::Checkpoint(_)) {
+                return Err(Error::InvalidParameter {
+                    name: "method".into(),
+                    value: "gauss_seidel".into(),
+                    reason: "does not resume from checkpoints (use Start::Value)".into(),
+                });
+            }
+            return self.run_gauss_seidel(
+                problem,
+                grid,
+                chain,
+                &pool,
+                (!from_zero).then_some(v.as_slice()),
+                observer,
+                want_bounds,
+                t0,
+            );
+        }
         let op = match cfg.method {
-            Method::Fast => Op::Fast(in_pool(&pool, || {
+            Method::Fast | Method::GaussSeidel => Op::Fast(in_pool(&pool, || {
                 FastBellman::new(problem, grid, chain, cfg.interpolation, cfg.delta)
             })?),
             Method::Reference => Op::Reference {
@@ -279,6 +412,7 @@ impl ValueIteration {
                 )?;
             }
         }
+        let solve_seconds = t0.elapsed().as_secs_f64();
         // Policy table: greedy on the final value.
         let mut policy = vec![NO_CONTROL; size];
         let fast = match op {
@@ -290,7 +424,16 @@ impl ValueIteration {
         in_pool(&pool, || {
             fast.apply_with_policy(&v, &mut v_new, &mut policy, cfg.policy_epsilon)
         })?;
-        Ok(Solution {
+        let bounds = if want_bounds && cfg.interpolation == crate::grid::Interpolation::Linear {
+            let r_min = in_pool(&pool, || min_reward(problem, grid));
+            Some(in_pool(&pool, || {
+                bounds::certify(&fast, &v, &v_new, r_min)
+            })?)
+        } else {
+            None
+        };
+        let sweeps = residuals.len() as f64;
+        let solution = Solution {
             grid: grid.clone(),
             chain: chain.clone(),
             config: cfg.clone(),
@@ -302,6 +445,90 @@ impl ValueIteration {
             seconds: t0.elapsed().as_secs_f64(),
             termination,
             crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        };
+        Ok(Report {
+            solution,
+            bounds,
+            sweeps,
+            solve_seconds,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run_gauss_seidel<P: Problem, O: Observer>(
+        &self,
+        problem: &P,
+        grid: &Grid,
+        chain: &TransitionMatrix,
+        pool: &Option<rayon::ThreadPool>,
+        v0: Option<&[f64]>,
+        observer: &mut O,
+        want_bounds: bool,
+        t0: Instant,
+    ) -> Result<Report> {
+        let cfg = self.cfg.config();
+        let plan = in_pool(pool, || {
+            GaussSeidelPlan::new(problem, grid, chain, cfg.interpolation)
+        })?;
+        if cfg.delta == 1.0
+            && let Some(inf) = infinite_from_plan(&plan, grid)
+        {
+            return Err(infinite_error(&inf));
+        }
+        let mut last = Instant::now();
+        let mut pass_seconds = Vec::new();
+        let out = plan.solve(cfg.delta, cfg.epsilon, cfg.max_iterations, v0, |it, res| {
+            let now = Instant::now();
+            let seconds = (now - last).as_secs_f64();
+            pass_seconds.push(seconds);
+            observer.observe(&IterationRecord {
+                iteration: it,
+                residual: res,
+                seconds,
+            });
+            last = now;
+        })?;
+        let solve_seconds = t0.elapsed().as_secs_f64();
+        let size = out.value.len();
+        let fast = in_pool(pool, || {
+            FastBellman::new(problem, grid, chain, cfg.interpolation, cfg.delta)
+        })?;
+        let mut policy = vec![NO_CONTROL; size];
+        let mut tv = vec![0.0; size];
+        in_pool(pool, || {
+            fast.apply_with_policy(&out.value, &mut tv, &mut policy, cfg.policy_epsilon)
+        })?;
+        let bounds = if want_bounds && cfg.interpolation == crate::grid::Interpolation::Linear {
+            let b = in_pool(pool, || {
+                bounds::certify(&fast, &out.value, &tv, plan.r_min())
+            })?;
+            (v0.is_none() || b.lower_violation == 0.0).then_some(b)
+        } else {
+            None
+        };
+        let n_pass = out.residuals.len();
+        let solution = Solution {
+            grid: grid.clone(),
+            chain: chain.clone(),
+            config: cfg.clone(),
+            value: out.value,
+            policy,
+            iterations: n_pass,
+            iteration_seconds: pass_seconds,
+            residuals: out.residuals,
+            seconds: t0.elapsed().as_secs_f64(),
+            termination: if out.converged {
+                Termination::Converged
+            } else {
+                Termination::MaxIterations
+            },
+            crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        };
+        Ok(Report {
+            solution,
+            bounds,
+            sweeps: out.sweeps,
+            solve_seconds,
         })
     }
 }

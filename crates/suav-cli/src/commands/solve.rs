@@ -53,8 +53,9 @@ pub fn parse_method(s: &str) -> Result<Method, String> {
     match s {
         "fast" => Ok(Method::Fast),
         "reference" => Ok(Method::Reference),
+        "gauss_seidel" | "gauss-seidel" | "gs" => Ok(Method::GaussSeidel),
         _ => Err(format!(
-            "unknown method `{s}`: expected `fast` or `reference`"
+            "unknown method `{s}`: expected `fast`, `reference` or `gauss_seidel`"
         )),
     }
 }

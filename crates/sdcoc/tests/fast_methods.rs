@@ -1,0 +1,219 @@
+//! The faster solution methods (Gauss-Seidel) reach the fixed point of plain value iteration;
+//! certified bounds contain it; states with infinite value are reported; results do not
+//! depend on the thread count.
+
+#![allow(clippy::unwrap_used)]
+
+use proptest::prelude::*;
+use sdcoc::grid::{Axis, Grid, Interpolation};
+use sdcoc::problem::{ExitReason, Problem, Transition};
+use sdcoc::solver::{
+    Config, GaussSeidelPlan, Method, NoObserver, Report, Start, ValueIteration, find_infinite_value,
+};
+use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic, TwoStateStorm};
+use sdcoc::{Termination, TransitionMatrix};
+
+fn solve<P: Problem>(
+    p: &P,
+    grid: &Grid,
+    chain: &TransitionMatrix,
+    method: Method,
+    delta: f64,
+    threads: Option<usize>,
+) -> Report {
+    let cfg = Config {
+        delta,
+        epsilon: 1e-12,
+        method,
+        threads,
+        max_iterations: 2_000_000,
+        ..Config::default()
+    }
+    .check()
+    .unwrap();
+    ValueIteration::new(cfg)
+        .solve(p, grid, chain, Start::Zero, &mut NoObserver)
+        .unwrap()
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+fn vmax(a: &[f64]) -> f64 {
+    a.iter().copied().fold(0.0, f64::max)
+}
+
+/// Gauss-Seidel vs plain value iteration, and the bounds around both.
+fn check_same<P: Problem>(p: &P, grid: &Grid, chain: &TransitionMatrix, delta: f64) {
+    let vi = solve(p, grid, chain, Method::Fast, delta, None);
+    let gs = solve(p, grid, chain, Method::GaussSeidel, delta, None);
+    assert_eq!(vi.solution.termination, Termination::Converged);
+    assert_eq!(gs.solution.termination, Termination::Converged);
+    let scale = vmax(&vi.solution.value).max(1.0);
+    let d = max_diff(&vi.solution.value, &gs.solution.value);
+    assert!(
+        d <= 1e-8 * scale,
+        "max |V_gs - V_vi| = {d:e} (scale {scale})"
+    );
+    for rep in [&vi, &gs] {
+        let b = rep.bounds.unwrap();
+        assert!(b.verified, "{b:?}");
+        // The other method's value lies within this one's bounds (up to its own error).
+        for (&l, &other) in rep.solution.value.iter().zip(&vi.solution.value) {
+            let lo = b.lower(l);
+            let hi = b.upper(l);
+            let tol = 1e-9 * scale;
+            assert!(
+                lo <= other + tol && other <= hi + tol,
+                "{lo} <= {other} <= {hi}"
+            );
+        }
+    }
+}
+
+#[test]
+fn gauss_seidel_random_walk() {
+    let rw = RandomWalk::new(12).unwrap();
+    for delta in [0.9, 1.0] {
+        check_same(&rw, &rw.grid(), &rw.chain(), delta);
+    }
+    // Known answer at delta = 1.
+    let gs = solve(&rw, &rw.grid(), &rw.chain(), Method::GaussSeidel, 1.0, None);
+    let v3 = 0.5 * (gs.solution.value_at(0, 3) + gs.solution.value_at(1, 3));
+    assert!((v3 - rw.expected_exit_time(3)).abs() < 1e-8);
+}
+
+#[test]
+fn gauss_seidel_drift_and_storm() {
+    let dd = DeterministicDrift::new(40).unwrap();
+    check_same(&dd, &dd.grid(), &dd.chain(), 1.0);
+    check_same(&dd, &dd.grid(), &dd.chain(), 0.95);
+    let st = TwoStateStorm::new(0.9, 0.7, 20).unwrap();
+    check_same(&st, &st.grid(), &st.chain(), 1.0);
+}
+
+#[test]
+fn gauss_seidel_synthetic_delta_one() {
+    let p = Synthetic::new([3, 4, 5], 3, 2, 3, 7).unwrap();
+    check_same(&p, &p.grid().unwrap(), &p.chain().unwrap(), 1.0);
+}
+
+#[test]
+fn gauss_seidel_independent_of_threads() {
+    let p = Synthetic::new([4, 5, 6], 3, 2, 3, 11).unwrap();
+    let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
+    let a = solve(&p, &g, &c, Method::GaussSeidel, 0.98, Some(1));
+    let b = solve(&p, &g, &c, Method::GaussSeidel, 0.98, Some(2));
+    assert_eq!(a.solution.value, b.solution.value);
+    assert_eq!(a.solution.policy, b.solution.policy);
+    assert_eq!(a.bounds, b.bounds);
+}
+
+#[test]
+fn gauss_seidel_variants_agree() {
+    let p = Synthetic::new([3, 4, 5], 3, 2, 3, 3).unwrap();
+    let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
+    let vi = solve(&p, &g, &c, Method::Fast, 0.97, None);
+    for (blocks, extrapolate, guess) in [
+        (false, false, false),
+        (true, false, false),
+        (true, true, true),
+    ] {
+        let mut plan = GaussSeidelPlan::new(&p, &g, &c, Interpolation::Linear).unwrap();
+        plan.set_node_blocks(blocks);
+        plan.set_extrapolation(extrapolate);
+        plan.set_layer_guess(guess);
+        let out = plan.solve(0.97, 1e-12, 1_000_000, None, |_, _| {}).unwrap();
+        assert!(out.converged);
+        let d = max_diff(&out.value, &vi.solution.value);
+        assert!(d < 1e-8 * vmax(&vi.solution.value).max(1.0), "{d:e}");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    #[test]
+    fn gauss_seidel_equals_value_iteration(
+        a in 2usize..4, b in 2usize..5, c in 2usize..6,
+        loads in 1usize..4, bounds in 1usize..3, nnz in 1usize..4,
+        seed in any::<u64>(), delta in 0.5f64..0.99,
+    ) {
+        let p = Synthetic::new([a, b, c], loads, bounds, nnz, seed).unwrap();
+        check_same(&p, &p.grid().unwrap(), &p.chain().unwrap(), delta);
+    }
+}
+
+/// On a line `0..=10`: control 0 drifts down by 0.5, control 1 stays put but only at
+/// `x >= 5` (an exit below); below 0 is inadmissible.
+struct SafeHaven {
+    stay_allowed: bool,
+}
+
+impl Problem for SafeHaven {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn n_controls(&self) -> usize {
+        2
+    }
+    fn neutral_control(&self) -> usize {
+        0
+    }
+    fn n_disturbances(&self) -> usize {
+        1
+    }
+    fn step(&self, x: &[f64], u: usize, _w: usize, next: &mut [f64]) -> Transition {
+        if u == 1 {
+            if self.stay_allowed && x[0] >= 5.0 {
+                next[0] = x[0];
+                return Transition::Next;
+            }
+            return Transition::Exit(ExitReason::INADMISSIBLE);
+        }
+        next[0] = x[0] - 0.5;
+        Transition::Next
+    }
+    fn admissible(&self, x: &[f64], _w: usize) -> bool {
+        x[0] >= 0.0
+    }
+}
+
+#[test]
+fn infinite_value_is_reported() {
+    let grid = Grid::new(vec![Axis::uniform(0.0, 10.0, 11).unwrap()]).unwrap();
+    let chain = TransitionMatrix::from_rows(vec![vec![(0, 1.0)]]).unwrap();
+    let p = SafeHaven { stay_allowed: true };
+    let inf = find_infinite_value(&p, &grid, &chain, Interpolation::Linear)
+        .unwrap()
+        .unwrap();
+    assert_eq!(inf.count, 6); // x = 5..=10
+    assert!(inf.example_x[0] >= 5.0);
+    let cfg = Config {
+        method: Method::GaussSeidel,
+        ..Config::default()
+    }
+    .check()
+    .unwrap();
+    let err = ValueIteration::new(cfg)
+        .run(&p, &grid, &chain, &mut NoObserver)
+        .unwrap_err();
+    assert!(err.to_string().contains("infinite"), "{err}");
+    // Discounted, it is finite and Gauss-Seidel solves it: V = 1 / (1 - delta) where safe.
+    let gs = solve(&p, &grid, &chain, Method::GaussSeidel, 0.9, None);
+    assert!((gs.solution.value_at(0, 7) - 10.0).abs() < 1e-9);
+    // Without the safe control every value is finite.
+    let q = SafeHaven {
+        stay_allowed: false,
+    };
+    assert!(
+        find_infinite_value(&q, &grid, &chain, Interpolation::Linear)
+            .unwrap()
+            .is_none()
+    );
+    check_same(&q, &grid, &chain, 1.0);
+}
