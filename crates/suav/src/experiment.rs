@@ -68,8 +68,14 @@ pub struct SolverConfig {
     pub epsilon: f64,
     /// Iteration cap; reaching it is reported as not converged. Default 200000.
     pub max_iterations: usize,
-    /// Bellman operator: `fast` (default) or `reference` (the paper's nested loops).
+    /// Method for `delta < 1`: `fast` (default; plain value iteration with the factored
+    /// expectation, the paper's iteration), `reference` (the paper's nested loops, literally)
+    /// or `gauss_seidel`.
     pub method: Method,
+    /// Method for `delta = 1`: `gauss_seidel` (default; same fixed point, sweeps along the
+    /// drift with the self-loop removed, thousands of times fewer sweeps than plain value
+    /// iteration), `fast` or `reference`.
+    pub undiscounted_method: Method,
     /// Tolerance of the epsilon-optimal control set of the policy (Section 4). Default 1e-9.
     pub policy_epsilon: f64,
     /// Write a checkpoint every this many iterations (0: never). Default 0.
@@ -83,6 +89,7 @@ impl Default for SolverConfig {
             epsilon: 1e-10,
             max_iterations: 200_000,
             method: Method::Fast,
+            undiscounted_method: Method::GaussSeidel,
             policy_epsilon: 1e-9,
             checkpoint_every: 0,
         }
@@ -98,7 +105,11 @@ impl SolverConfig {
             max_iterations: self.max_iterations,
             interpolation: Interpolation::Linear,
             policy_epsilon: self.policy_epsilon,
-            method: self.method,
+            method: if self.delta == 1.0 {
+                self.undiscounted_method
+            } else {
+                self.method
+            },
             ..sdcoc::solver::Config::default()
         }
     }

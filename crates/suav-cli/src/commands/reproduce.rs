@@ -84,13 +84,13 @@ pub fn paper_numbers() -> Value {
     })
 }
 
-/// The settings `--quick` changes: a coarser state grid, fewer runs, a looser tolerance.
+/// The settings `--quick` changes: a coarser state grid (7 x 8 x 21) and 20 runs instead of
+/// 100.
 pub fn quick(cfg: &mut suav::Config) {
     cfg.grid.soc.points = 7;
     cfg.grid.fuel_g.points = 8;
     cfg.grid.p_fc_points = 21;
     cfg.simulation.runs = 20;
-    cfg.solver.epsilon = cfg.solver.epsilon.max(1e-6);
 }
 
 /// One scenario's entry of `summary.json`.
@@ -135,9 +135,9 @@ pub struct Table2Row {
     pub converged: bool,
     /// Solve time [s].
     pub seconds: f64,
-    /// Where the iteration started: `zero` (V_0 = 0, as in the paper) or `warm: delta = d`
-    /// (from the value at another discount factor, a lower bound of this one).
-    pub start: String,
+    /// The solution method (iterations of Gauss-Seidel are sweeps, not comparable one to one
+    /// with the paper's value iterations).
+    pub method: sdcoc::solver::Method,
     /// Mean exit time from SOC_0 = 0.21 (the flyable stand-in for 0.2) [s].
     pub mean_exit_soc0_0_2_s: f64,
     /// Its 95% interval [s].
@@ -198,18 +198,13 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     let init = setup.initial_distribution();
     let mut scenarios = Vec::new();
     let mut solves = Vec::new();
-    let mut warm: Option<Vec<f64>> = None;
     for delta in [0.95, 1.0] {
         let mut c = cfg.clone();
         c.solver.delta = delta;
         let dir = out.join(format!("solve_{}", tag(delta)));
         std::fs::create_dir_all(&dir)?;
-        let start = if warm.is_some() {
-            "warm: delta = 0.95"
-        } else {
-            "zero"
-        };
-        let sol = solve_with_warm_start(&c, &setup, &dir, warm.as_deref(), a.quiet)?;
+        let label = format!("solve delta={delta}");
+        let sol = solve_setup(&c, &setup, &dir, false, &label, a.quiet)?;
         write_solution_dir(&dir, &c, &setup, &sol)?;
         say(&format!(
             "policy delta = {delta}: {} after {} iterations ({:.1} s)",
@@ -220,7 +215,6 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         solves.push(json!({
             "delta": delta, "iterations": sol.iterations, "seconds": sol.seconds,
             "final_residual": sol.final_residual(), "converged": sol.termination == sdcoc::Termination::Converged,
-            "start": start,
             "dir": format!("solve_{}", tag(delta)),
         }));
         let loaded = Loaded {
@@ -254,7 +248,6 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             ));
             scenarios.push(entry);
         }
-        warm = Some(loaded.solution.value);
     }
 
     // Table 2: level flight, several discount factors.
@@ -263,28 +256,22 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     let setup0 = Setup::build(&c0).context("building the level-flight mission")?;
     let init0 = setup0.initial_distribution();
     let mut table2 = Vec::new();
-    let mut warm0: Option<Vec<f64>> = None;
     for delta in TABLE2_DELTAS {
         let mut c = c0.clone();
         c.solver.delta = delta;
         let dir = out.join("table2").join(tag(delta));
         std::fs::create_dir_all(&dir)?;
-        // Table 2 times each solve from V_0 = 0, as the paper does; delta = 1 starts from the
-        // delta = 0.99 value (a lower bound), since from zero it needs tens of thousands of
-        // sweeps.
-        let start = if delta == 1.0 { warm0.as_deref() } else { None };
-        let sol = solve_with_warm_start(&c, &setup0, &dir, start, a.quiet)?;
+        // Every solve starts from V_0 = 0, as in the paper; the method is the configuration's
+        // (plain value iteration for delta < 1, Gauss-Seidel for delta = 1 by default).
+        let label = format!("solve delta={delta} (gamma = 0)");
+        let sol = solve_setup(&c, &setup0, &dir, false, &label, a.quiet)?;
         write_solution_dir(&dir, &c, &setup0, &sol)?;
         let mut row = Table2Row {
             delta,
             iterations: sol.iterations,
             converged: sol.termination == sdcoc::Termination::Converged,
             seconds: sol.seconds,
-            start: if start.is_some() {
-                "warm: delta = 0.99".to_string()
-            } else {
-                "zero".to_string()
-            },
+            method: sol.config.method,
             mean_exit_soc0_0_2_s: 0.0,
             ci95_soc0_0_2_s: [0.0; 2],
             mean_exit_soc0_0_2_as_printed_s: 0.0,
@@ -309,9 +296,6 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             "table 2, delta = {delta}: {} iterations, {:.2} s, exit {:.0} s (SOC_0 0.21) / {:.0} s (0.8)",
             row.iterations, row.seconds, row.mean_exit_soc0_0_2_s, row.mean_exit_soc0_0_8_s
         ));
-        if delta == 0.99 {
-            warm0 = Some(sol.value.clone());
-        }
         table2.push(row);
     }
 
@@ -371,34 +355,6 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// Solves `setup` with `cfg`, from `warm` when given (a lower bound of the value: the fixed
-/// point is the same).
-fn solve_with_warm_start(
-    cfg: &suav::Config,
-    setup: &Setup,
-    dir: &Path,
-    warm: Option<&[f64]>,
-    quiet: bool,
-) -> Result<sdcoc::Solution> {
-    let label = format!("solve delta={}", cfg.solver.delta);
-    match warm {
-        None => solve_setup(cfg, setup, dir, false, &label, quiet),
-        Some(v) => {
-            let vi = sdcoc::ValueIteration::new(cfg.solver.to_sdcoc().check()?);
-            let mut progress = super::progress::SolveProgress::new(&label, quiet);
-            let sol = vi.run_from(
-                &setup.problem,
-                &setup.grid,
-                &setup.transitions,
-                sdcoc::solver::Start::Value(v),
-                &mut progress,
-            )?;
-            progress.finish();
-            Ok(sol)
-        }
-    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -524,8 +480,8 @@ pub fn summary_markdown(s: &Value) -> String {
                 } else {
                     ""
                 },
-                match r["start"].as_str() {
-                    Some(s) if s != "zero" => format!(" ({s})"),
+                match r["method"].as_str() {
+                    Some(m) if m != "fast" => format!(" ({m} sweeps)"),
                     _ => String::new(),
                 },
                 pv("iterations", 0),

@@ -28,7 +28,8 @@ pub struct SolveArgs {
     /// Stop at max |V_n - V_{n-1}| <= epsilon (default: the configuration's, 1e-10).
     #[arg(long)]
     pub epsilon: Option<f64>,
-    /// Bellman operator: fast or reference.
+    /// Solution method, for every delta: fast, reference or gauss_seidel (default: the
+    /// configuration's, fast for delta < 1 and gauss_seidel for delta = 1).
     #[arg(long, value_parser = parse_method)]
     pub method: Option<Method>,
     /// Iteration cap (default: the configuration's).
@@ -71,6 +72,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
     }
     if let Some(m) = a.method {
         cfg.solver.method = m;
+        cfg.solver.undiscounted_method = m;
     }
     if let Some(n) = a.max_iterations {
         cfg.solver.max_iterations = n;
