@@ -94,7 +94,11 @@ pub(crate) fn convergence(dir: &Path) -> Result<Spec> {
                   scale, for each discount factor δ (top: all iterations; bottom: the range of the \
                   discounted solves): solid lines the level-flight solves of \
                   Table 2 (γ = 0), dashed lines the full (P_M, γ) solves. Smaller δ converges \
-                  faster (geometric rate δ)."
+                  faster (geometric rate δ). The δ = 1 solves use the configured undiscounted \
+                  method (Gauss-Seidel by default): its iterations are sweeps over one fuel \
+                  layer at a time, from low fuel upward, so its residual restarts at each new \
+                  layer (the sawtooth); plain value iteration at δ = 1 needs about 20 000 \
+                  sweeps (docs/performance.md)."
             .into(),
         paper_figure: Some("Fig. 5".into()),
     })
