@@ -36,6 +36,8 @@ enum Command {
     Reproduce(commands::reproduce::ReproduceArgs),
     /// Redraw the figures and report.html of an earlier run folder, without solving.
     Report(commands::report::ReportArgs),
+    /// Time one Bellman sweep (reference vs fast) and a full solve per method and delta.
+    Bench(commands::bench::BenchArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -49,6 +51,7 @@ fn main() -> std::process::ExitCode {
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Report(a) => commands::report::run(a),
         Command::Reproduce(a) => commands::reproduce::run(a),
+        Command::Bench(a) => commands::bench::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -533,6 +533,28 @@ impl ValueIteration {
     }
 }
 
+/// Runs `f` in a pool of `threads` threads (`None`: rayon's global pool), as the solver does
+/// for [`Config::threads`]; for benchmarks of the operators outside a solve.
+pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R> {
+    match threads {
+        None => Ok(f()),
+        Some(t) => Ok(rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .map_err(|e| Error::InvalidParameter {
+                name: "threads".into(),
+                value: t.to_string(),
+                reason: format!("cannot build a thread pool: {e}"),
+            })?
+            .install(f)),
+    }
+}
+
+/// The number of threads of the current pool (rayon's global pool outside one).
+pub fn current_threads() -> usize {
+    rayon::current_num_threads()
+}
+
 fn in_pool<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Send) -> R {
     match pool {
         Some(p) => p.install(f),

@@ -1,0 +1,233 @@
+//! `suav bench`: on the paper's grid with the default mission's chain, the time of one
+//! Bellman sweep of the reference (literal nested loops) and of the fast path, then a full
+//! solve per method at `delta` 0.95, 0.99 and 1 with sweeps, seconds, residual, certified
+//! bound gap, difference to plain value iteration and peak memory.
+//!
+//! `--json` prints one object:
+//! `{"sweep": {"reference_s", "fast_s", "ratio", ...}, "solves": [{"method", "delta",
+//! "sweeps", "seconds", "residual", "bound_gap", "max_abs_diff_vs_vi", ...}], "grid": {...},
+//! "threads"}`.
+
+use anyhow::Result;
+use clap::Args;
+use sdcoc::solver::{
+    Config, FastBellman, Method, NoObserver, Report, Start, ValueIteration, reference,
+};
+// Solves run inside the bench's pool (`Config::threads` unset: the current pool).
+use serde_json::{Value, json};
+use std::time::Instant;
+use suav::experiment::Setup;
+
+/// Arguments of `suav bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Fewer repetitions of the sweep timing, and plain value iteration at delta = 0.95 only.
+    #[arg(long)]
+    pub quick: bool,
+    /// Also run plain value iteration at delta = 1 (slow: about 20 000 sweeps, many minutes).
+    #[arg(long)]
+    pub vi_delta_one: bool,
+    /// Halve the SOC and P_FC grid steps this many times (0: the paper's 13 x 15 x 51).
+    #[arg(long, default_value_t = 0)]
+    pub refine: u32,
+    /// Termination tolerance of every solve (default 1e-10, the paper's).
+    #[arg(long, default_value_t = 1e-10)]
+    pub epsilon: f64,
+    /// Number of threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// Peak resident memory of this process so far [MiB] (Linux `VmHWM`; `None` elsewhere).
+fn peak_rss_mib() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn finite_or_null(x: f64) -> Value {
+    if x.is_finite() { json!(x) } else { Value::Null }
+}
+
+fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::Fast => "value_iteration",
+        Method::Reference => "reference",
+        Method::GaussSeidel => "gauss_seidel",
+    }
+}
+
+/// Runs `suav bench`.
+pub fn run(a: BenchArgs) -> Result<()> {
+    let threads = a.threads;
+    sdcoc::solver::with_threads(threads, move || bench(a))?
+}
+
+fn bench(a: BenchArgs) -> Result<()> {
+    let mut cfg = suav::Config::default();
+    for _ in 0..a.refine {
+        cfg.grid.soc.points = 2 * cfg.grid.soc.points - 1;
+        cfg.grid.p_fc_points = 2 * cfg.grid.p_fc_points - 1;
+    }
+    let t0 = Instant::now();
+    let setup = Setup::build(&cfg)?;
+    let setup_s = t0.elapsed().as_secs_f64();
+    let (problem, grid, chain) = (&setup.problem, &setup.grid, &setup.transitions);
+    let n = grid.n_nodes();
+    let nw = chain.n_states();
+    let size = n * nw;
+    let say = |s: String| {
+        if !a.json {
+            eprintln!("{s}");
+        }
+    };
+    say(format!(
+        "grid {:?} ({} nodes) x {} disturbances ({} chain entries); setup {:.2} s",
+        grid.shape(),
+        n,
+        nw,
+        chain.nnz(),
+        setup_s
+    ));
+
+    // One sweep: reference vs fast, from a non-trivial value.
+    let v: Vec<f64> = (0..size).map(|s| 1.0 + (s % 97) as f64).collect();
+    let mut out = vec![0.0; size];
+    let kind = sdcoc::Interpolation::Linear;
+    let reps_ref = if a.quick { 1 } else { 3 };
+    let mut t_ref = Vec::new();
+    for _ in 0..reps_ref {
+        let t = Instant::now();
+        reference::bellman(problem, grid, chain, kind, 0.95, &v, &mut out)?;
+        t_ref.push(t.elapsed().as_secs_f64());
+    }
+    let reference_s = median(t_ref);
+    let t = Instant::now();
+    let fast = FastBellman::new(problem, grid, chain, kind, 0.95)?;
+    let plan_s = t.elapsed().as_secs_f64();
+    let mut t_fast = Vec::new();
+    for _ in 0..if a.quick { 5 } else { 21 } {
+        let t = Instant::now();
+        fast.apply(&v, &mut out)?;
+        t_fast.push(t.elapsed().as_secs_f64());
+    }
+    let fast_s = median(t_fast);
+    let plan_mib = fast.plan_bytes() as f64 / (1024.0 * 1024.0);
+    drop(fast);
+    say(format!(
+        "one sweep: reference {reference_s:.3} s, fast {:.2} ms (plan {plan_s:.2} s, {plan_mib:.1} MiB): ratio {:.0}",
+        fast_s * 1e3,
+        reference_s / fast_s
+    ));
+
+    // Full solves.
+    let mut runs: Vec<(Method, f64)> = vec![
+        (Method::Fast, 0.95),
+        (Method::GaussSeidel, 0.95),
+        (Method::GaussSeidel, 0.99),
+        (Method::GaussSeidel, 1.0),
+    ];
+    if !a.quick {
+        runs.insert(2, (Method::Fast, 0.99));
+    }
+    if a.vi_delta_one {
+        runs.push((Method::Fast, 1.0));
+    }
+    // Plain value iteration first at each delta, so that the others can be compared to it.
+    runs.sort_by(|x, y| {
+        x.1.total_cmp(&y.1)
+            .then((x.0 != Method::Fast).cmp(&(y.0 != Method::Fast)))
+    });
+    let mut vi_values: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut solves = Vec::new();
+    for (method, delta) in runs {
+        let c = Config {
+            delta,
+            epsilon: a.epsilon,
+            method,
+            max_iterations: 1_000_000,
+            ..Config::default()
+        }
+        .check()?;
+        let t = Instant::now();
+        let rep: Report =
+            ValueIteration::new(c).solve(problem, grid, chain, Start::Zero, &mut NoObserver)?;
+        let seconds = t.elapsed().as_secs_f64();
+        let sol = &rep.solution;
+        let diff = vi_values.iter().find(|(d, _)| *d == delta).map(|(_, vi)| {
+            vi.iter()
+                .zip(&sol.value)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        });
+        if method == Method::Fast {
+            vi_values.push((delta, sol.value.clone()));
+        }
+        let vmax = sol.value.iter().copied().fold(0.0, f64::max);
+        let (gap, jres) = rep
+            .bounds
+            .map_or((f64::NAN, f64::NAN), |b| (b.rel_gap, b.jacobi_residual));
+        say(format!(
+            "{:>16} delta {delta:<5} sweeps {:>9.1} ({} iterations/passes) {seconds:>8.2} s \
+             residual {:.2e} jacobi {:.2e} gap {:.2e} max V {vmax:.2} diff vs VI {} peak {:.0} MiB",
+            method_name(method),
+            rep.sweeps,
+            sol.iterations,
+            sol.final_residual(),
+            jres,
+            gap,
+            diff.map_or("-".to_string(), |d| format!("{d:.2e}")),
+            peak_rss_mib().unwrap_or(f64::NAN),
+        ));
+        solves.push(json!({
+            "method": method_name(method),
+            "delta": delta,
+            "sweeps": rep.sweeps,
+            "iterations": sol.iterations,
+            "seconds": seconds,
+            "solve_seconds": rep.solve_seconds,
+            "converged": sol.termination == sdcoc::Termination::Converged,
+            "residual": finite_or_null(sol.final_residual()),
+            "jacobi_residual": finite_or_null(jres),
+            "bound_gap": finite_or_null(gap),
+            "bounds_verified": rep.bounds.is_some_and(|b| b.verified),
+            "max_value": vmax,
+            "max_abs_diff_vs_vi": diff,
+            "peak_rss_mib": peak_rss_mib(),
+        }));
+    }
+    if a.json {
+        let obj = json!({
+            "sweep": {
+                "reference_s": reference_s,
+                "fast_s": fast_s,
+                "ratio": reference_s / fast_s,
+                "fast_plan_s": plan_s,
+                "fast_plan_mib": plan_mib,
+            },
+            "solves": solves,
+            "grid": {
+                "shape": grid.shape(),
+                "nodes": n,
+                "disturbances": nw,
+                "chain_nnz": chain.nnz(),
+                "states": size,
+                "refine": a.refine,
+            },
+            "epsilon": a.epsilon,
+            "threads": sdcoc::solver::current_threads(),
+            "setup_s": setup_s,
+        });
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+    }
+    Ok(())
+}
