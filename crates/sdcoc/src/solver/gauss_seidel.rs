@@ -97,6 +97,8 @@ pub struct GaussSeidelPlan {
     extrapolate: bool,
     /// Initial guess of each layer from the layers below (default on).
     guess: bool,
+    /// Linear interpolation in three dimensions (specialized backup).
+    lin3: bool,
 }
 
 /// Per-axis interpolation weights at a successor.
@@ -291,6 +293,7 @@ impl GaussSeidelPlan {
             block: false,
             extrapolate: true,
             guess: true,
+            lin3: kind == Interpolation::Linear && d == 3,
         })
     }
 
@@ -529,6 +532,9 @@ impl GaussSeidelPlan {
         let mk = self.mask[e];
         if mk == NONE {
             return r;
+        }
+        if mk == FULL && self.lin3 {
+            return self.q_lin3(k, i, e, r, delta, v, ev);
         }
         let aw = self.axis_weights(e);
         let mut sum = 0.0;
@@ -772,6 +778,52 @@ impl GaussSeidelPlan {
             self.resum(&[k as u32], v, ev);
         }
         residual
+    }
+
+    /// [`Self::q`] for a full mask, linear interpolation in three dimensions (the common case,
+    /// without the generic per-axis weights).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn q_lin3(
+        &self,
+        k: usize,
+        i: usize,
+        e: usize,
+        r: f64,
+        delta: f64,
+        v: &[f64],
+        ev: &[f64],
+    ) -> f64 {
+        let nw = self.n_w;
+        let (s0, s1) = (self.strides[0], self.strides[1]);
+        let c = &self.cells[e * 3..e * 3 + 3];
+        let t = &self.ts[e * 3..e * 3 + 3];
+        let base = c[0] as usize * s0 + c[1] as usize * s1 + c[2] as usize;
+        let (t0, t1, t2) = (t[0], t[1], t[2]);
+        let f = |node: usize| ev[node * nw + i];
+        let l = |node: usize| (1.0 - t2) * f(node) + t2 * f(node + 1);
+        let a = (1.0 - t1) * l(base) + t1 * l(base + s1);
+        let b = (1.0 - t1) * l(base + s0) + t1 * l(base + s0 + s1);
+        let sum = (1.0 - t0) * a + t0 * b;
+        // Weight of node k among the corners (0 if it is not one).
+        let mut self_w = 0.0;
+        if k >= base {
+            let off = k - base;
+            let (b0, rem) = if off >= s0 { (1, off - s0) } else { (0, off) };
+            let (b1, b2) = if rem >= s1 { (1, rem - s1) } else { (0, rem) };
+            if b2 <= 1 && b0 * s0 + b1 * s1 + b2 == off {
+                let w0 = if b0 == 1 { t0 } else { 1.0 - t0 };
+                let w1 = if b1 == 1 { t1 } else { 1.0 - t1 };
+                let w2 = if b2 == 1 { t2 } else { 1.0 - t2 };
+                self_w = w0 * w1 * w2 * self.p_self[i];
+            }
+        }
+        let a = delta * self_w;
+        if self_w > 0.0 && a < 1.0 {
+            (r + delta * (sum - self_w * v[k * nw + i])) / (1.0 - a)
+        } else {
+            r + delta * sum
+        }
     }
 
     /// One in-place pass over `nodes` (w in the given direction at each node); returns the

@@ -130,17 +130,20 @@ fn bench(a: BenchArgs) -> Result<()> {
     ));
 
     // Full solves.
-    let mut runs: Vec<(Method, f64)> = vec![
-        (Method::Fast, 0.95),
-        (Method::GaussSeidel, 0.95),
-        (Method::GaussSeidel, 0.99),
-        (Method::GaussSeidel, 1.0),
+    let eps = a.epsilon;
+    let mut runs: Vec<(Method, f64, f64)> = vec![
+        (Method::Fast, 0.95, eps),
+        (Method::GaussSeidel, 0.95, eps),
+        (Method::GaussSeidel, 0.99, eps),
+        (Method::GaussSeidel, 1.0, eps),
+        // Enough for a certified relative gap of about 1e-6 at delta = 1.
+        (Method::GaussSeidel, 1.0, 1e-7),
     ];
     if !a.quick {
-        runs.insert(2, (Method::Fast, 0.99));
+        runs.insert(2, (Method::Fast, 0.99, eps));
     }
     if a.vi_delta_one {
-        runs.push((Method::Fast, 1.0));
+        runs.push((Method::Fast, 1.0, eps));
     }
     // Plain value iteration first at each delta, so that the others can be compared to it.
     runs.sort_by(|x, y| {
@@ -149,10 +152,10 @@ fn bench(a: BenchArgs) -> Result<()> {
     });
     let mut vi_values: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut solves = Vec::new();
-    for (method, delta) in runs {
+    for (method, delta, epsilon) in runs {
         let c = Config {
             delta,
-            epsilon: a.epsilon,
+            epsilon,
             method,
             max_iterations: 1_000_000,
             ..Config::default()
@@ -169,7 +172,7 @@ fn bench(a: BenchArgs) -> Result<()> {
                 .map(|(x, y)| (x - y).abs())
                 .fold(0.0, f64::max)
         });
-        if method == Method::Fast {
+        if method == Method::Fast && epsilon == eps {
             vi_values.push((delta, sol.value.clone()));
         }
         let vmax = sol.value.iter().copied().fold(0.0, f64::max);
@@ -177,7 +180,7 @@ fn bench(a: BenchArgs) -> Result<()> {
             .bounds
             .map_or((f64::NAN, f64::NAN), |b| (b.rel_gap, b.jacobi_residual));
         say(format!(
-            "{:>16} delta {delta:<5} sweeps {:>9.1} ({} iterations/passes) {seconds:>8.2} s \
+            "{:>16} delta {delta:<5} eps {epsilon:.0e} sweeps {:>9.1} ({} iterations/passes) {seconds:>8.2} s \
              residual {:.2e} jacobi {:.2e} gap {:.2e} max V {vmax:.2} diff vs VI {} peak {:.0} MiB",
             method_name(method),
             rep.sweeps,
@@ -191,6 +194,7 @@ fn bench(a: BenchArgs) -> Result<()> {
         solves.push(json!({
             "method": method_name(method),
             "delta": delta,
+            "epsilon": epsilon,
             "sweeps": rep.sweeps,
             "iterations": sol.iterations,
             "seconds": seconds,
