@@ -1,5 +1,5 @@
 //! Criterion benchmarks: interpolation, one Bellman sweep (fast and reference) on the
-//! paper-sized synthetic problem, one Monte Carlo batch.
+//! paper-sized synthetic problem, the Gauss-Seidel plan and solve, one Monte Carlo batch.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sdcoc::grid::Interpolation;
@@ -55,6 +55,24 @@ fn sweeps(c: &mut Criterion) {
     g.finish();
 }
 
+fn gauss_seidel(c: &mut Criterion) {
+    use sdcoc::solver::GaussSeidelPlan;
+    let p = Synthetic::new([13, 15, 21], 6, 3, 5, 1).unwrap_or_else(|e| panic!("{e}"));
+    let grid = p.grid().unwrap_or_else(|e| panic!("{e}"));
+    let chain = p.chain().unwrap_or_else(|e| panic!("{e}"));
+    let plan = GaussSeidelPlan::new(&p, &grid, &chain, Interpolation::Linear)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut g = c.benchmark_group("gauss_seidel_synthetic_13x15x21x18");
+    g.sample_size(10);
+    g.bench_function("plan", |b| {
+        b.iter(|| GaussSeidelPlan::new(&p, &grid, &chain, Interpolation::Linear))
+    });
+    g.bench_function("solve_delta_0.95", |b| {
+        b.iter(|| plan.solve(0.95, 1e-10, 1_000_000, None, |_, _| {}))
+    });
+    g.finish();
+}
+
 fn monte_carlo(c: &mut Criterion) {
     let rw = RandomWalk::new(50).unwrap_or_else(|e| panic!("{e}"));
     let chain = rw.chain();
@@ -80,5 +98,5 @@ fn monte_carlo(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, interpolation, sweeps, monte_carlo);
+criterion_group!(benches, interpolation, sweeps, gauss_seidel, monte_carlo);
 criterion_main!(benches);

@@ -45,6 +45,9 @@
 //! when the chain or the dynamics mix fast, where a parallel Jacobi sweep
 //! ([`super::Method::Fast`]) converges in a few sweeps anyway.
 
+// Index loops address several parallel arrays (values, plan, policy) by the same index.
+#![allow(clippy::needless_range_loop)]
+
 use super::validate;
 use crate::grid::{Grid, Interpolation, MAX_DIM};
 use crate::problem::{Problem, Transition};
@@ -1107,7 +1110,7 @@ struct BlockScratch {
 fn solve_dominant(mat: &mut [f64], rhs: &mut [f64], n: usize) -> bool {
     for p in 0..n {
         let piv = mat[p * n + p];
-        if !(piv > 1e-12) {
+        if piv.is_nan() || piv <= 1e-12 {
             return false;
         }
         let (top, bottom) = mat.split_at_mut((p + 1) * n);
