@@ -18,7 +18,11 @@ pub enum Method {
     Reference,
     /// Gauss-Seidel sweeps in drift order with the self-loop removed analytically
     /// ([`super::gauss_seidel`]); same fixed point, far fewer sweeps when the drift is slow
-    /// (`delta = 1`). Single-threaded.
+    /// (`delta = 1`). Single-threaded. Its iterations are passes over one layer (the solution's
+    /// `residuals` are the largest change of each pass, `epsilon` applies per layer); the
+    /// Jacobi residual `max |T V - V|` of the result and certified bounds are in
+    /// [`super::Report::bounds`]. At `delta = 1` it first checks that no state has infinite
+    /// value ([`super::find_infinite_value`]).
     GaussSeidel,
 }
 
