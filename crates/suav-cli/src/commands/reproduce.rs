@@ -204,8 +204,10 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         let dir = out.join(format!("solve_{}", tag(delta)));
         std::fs::create_dir_all(&dir)?;
         let label = format!("solve delta={delta}");
-        let sol = solve_setup(&c, &setup, &dir, false, &label, a.quiet)?;
-        write_solution_dir(&dir, &c, &setup, &sol)?;
+        let report = solve_setup(&c, &setup, &dir, false, &label, a.quiet)?;
+        write_solution_dir(&dir, &c, &setup, &report)?;
+        let bounds = report.bounds;
+        let sol = report.solution;
         say(&format!(
             "policy delta = {delta}: {} after {} iterations ({:.1} s)",
             termination_text(&sol),
@@ -215,6 +217,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         solves.push(json!({
             "delta": delta, "iterations": sol.iterations, "seconds": sol.seconds,
             "final_residual": sol.final_residual(), "converged": sol.termination == sdcoc::Termination::Converged,
+            "method": sol.config.method, "certified_rel_gap": bounds.map(|b| b.rel_gap),
             "dir": format!("solve_{}", tag(delta)),
         }));
         let loaded = Loaded {
@@ -264,8 +267,9 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         // Every solve starts from V_0 = 0, as in the paper; the method is the configuration's
         // (plain value iteration for delta < 1, Gauss-Seidel for delta = 1 by default).
         let label = format!("solve delta={delta} (gamma = 0)");
-        let sol = solve_setup(&c, &setup0, &dir, false, &label, a.quiet)?;
-        write_solution_dir(&dir, &c, &setup0, &sol)?;
+        let report = solve_setup(&c, &setup0, &dir, false, &label, a.quiet)?;
+        write_solution_dir(&dir, &c, &setup0, &report)?;
+        let sol = report.solution;
         let mut row = Table2Row {
             delta,
             iterations: sol.iterations,
@@ -481,7 +485,7 @@ pub fn summary_markdown(s: &Value) -> String {
                     ""
                 },
                 match r["method"].as_str() {
-                    Some(m) if m != "fast" => format!(" ({m} sweeps)"),
+                    Some(m) if m != "fast" => format!(" ({m} passes over one fuel layer)"),
                     _ => String::new(),
                 },
                 pv("iterations", 0),

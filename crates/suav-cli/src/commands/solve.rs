@@ -85,16 +85,22 @@ pub fn run(a: SolveArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("creating output folder {}", a.out.display()))?;
     let label = format!("solve delta={}", cfg.solver.delta);
-    let sol = solve_setup(&cfg, &setup, &a.out, a.resume, &label, a.quiet)?;
-    write_solution_dir(&a.out, &cfg, &setup, &sol)?;
+    let report = solve_setup(&cfg, &setup, &a.out, a.resume, &label, a.quiet)?;
+    write_solution_dir(&a.out, &cfg, &setup, &report)?;
+    let sol = &report.solution;
     if !a.quiet {
         eprintln!(
-            "{}: {} after {} iterations, residual {:.3e}, {:.2} s; wrote {}",
+            "{}: {} after {} iterations, residual {:.3e}, {:.2} s{}; wrote {}",
             label,
-            termination_text(&sol),
+            termination_text(sol),
             sol.iterations,
             sol.final_residual(),
             sol.seconds,
+            report.bounds.map_or(String::new(), |b| format!(
+                ", certified relative gap {:.1e}{}",
+                b.rel_gap,
+                if b.verified { "" } else { " (NOT verified)" }
+            )),
             a.out.display()
         );
     }
@@ -118,7 +124,7 @@ pub fn solve_setup(
     resume: bool,
     label: &str,
     quiet: bool,
-) -> Result<sdcoc::Solution> {
+) -> Result<sdcoc::solver::Report> {
     let checkpoint = dir.join("checkpoint.sdcoc");
     let mut scfg = cfg.solver.to_sdcoc();
     if cfg.solver.checkpoint_every > 0 {
@@ -132,8 +138,8 @@ pub fn solve_setup(
     } else {
         sdcoc::solver::Start::Zero
     };
-    let sol = vi
-        .run_from(
+    let report = vi
+        .solve(
             &setup.problem,
             &setup.grid,
             &setup.transitions,
@@ -142,7 +148,7 @@ pub fn solve_setup(
         )
         .context("value iteration")?;
     progress.finish();
-    Ok(sol)
+    Ok(report)
 }
 
 /// Writes a solution folder (see the module docs).
@@ -150,8 +156,9 @@ pub fn write_solution_dir(
     dir: &Path,
     cfg: &suav::Config,
     setup: &Setup,
-    sol: &sdcoc::Solution,
+    report: &sdcoc::solver::Report,
 ) -> Result<()> {
+    let sol = &report.solution;
     sol.save(&dir.join("solution.sdcoc"))
         .context("writing the solution")?;
     sol.write_npy(dir).context("writing the .npy arrays")?;
@@ -204,6 +211,8 @@ pub fn write_solution_dir(
         "seconds": sol.seconds,
         "termination": sol.termination,
         "converged": sol.termination == sdcoc::Termination::Converged,
+        "sweeps": report.sweeps,
+        "bounds": report.bounds,
         "mission": setup.mission.summary(),
     });
     write_atomic(
