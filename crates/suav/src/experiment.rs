@@ -636,3 +636,51 @@ pub fn soc_quantiles_by_time(result: &ClosedLoop, dt: f64, every_s: f64) -> Vec<
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn small() -> Config {
+        let mut cfg = Config::default();
+        cfg.mission.repetitions = 1;
+        cfg.grid.soc.points = 4;
+        cfg.grid.fuel_g.points = 3;
+        cfg.grid.p_fc_points = 5;
+        cfg
+    }
+
+    #[test]
+    fn setup_uses_the_occupied_cells_only() {
+        let s = Setup::build(&small()).unwrap();
+        assert_eq!(s.cells.len(), s.chain.occupied_cells());
+        assert_eq!(s.transitions.n_states(), s.cells.len());
+        for &c in &s.cells {
+            assert!(s.chain.cells()[c].count > 0);
+        }
+        let init = s.initial_distribution();
+        assert_relative_eq!(init.iter().sum::<f64>(), 1.0, epsilon = 1e-12);
+        // Every mission sample falls in one of the solver's states, and the state's cell
+        // contains the sample.
+        let states = s.sample_states();
+        assert_eq!(states.len(), s.mission.len());
+        for (k, &i) in states.iter().enumerate() {
+            let w = [s.mission.motor_power_w[k], s.mission.gamma_deg[k]];
+            assert_eq!(s.chain.grid().cell_of_clamped(&w), Some(s.cells[i]));
+        }
+        assert_eq!(s.grid.n_nodes(), 4 * 3 * 5);
+        assert_relative_eq!(s.grid.axes()[2].max(), 795.0, epsilon = 1e-9);
+    }
+
+    #[test]
+    fn undiscounted_solves_use_their_own_method() {
+        let c = SolverConfig {
+            delta: 1.0,
+            ..SolverConfig::default()
+        };
+        assert_eq!(c.to_sdcoc().method, Method::GaussSeidel);
+        let c = SolverConfig::default();
+        assert_eq!(c.to_sdcoc().method, Method::Fast);
+    }
+}
