@@ -288,8 +288,7 @@ impl Setup {
     /// mission's samples (the empirical occupancy, close to the chain's stationary law).
     /// Laid out over [`Setup::cells`].
     pub fn initial_distribution(&self) -> Vec<f64> {
-        let occ = occupancy(&self.chain);
-        self.cells.iter().map(|&c| occ[c]).collect()
+        initial_distribution(&self.chain, &self.cells)
     }
 
     /// The solver state of each mission sample.
@@ -393,6 +392,13 @@ pub fn occupied_subchain(chain: &EstimatedChain) -> Result<(Vec<usize>, Transiti
         rows.push(row);
     }
     Ok((cells, TransitionMatrix::from_rows(rows)?))
+}
+
+/// The distribution simulated runs draw `w_0` from, over the solver's states `cells`: each
+/// cell's share of the chain's samples.
+pub fn initial_distribution(chain: &EstimatedChain, cells: &[usize]) -> Vec<f64> {
+    let occ = occupancy(chain);
+    cells.iter().map(|&c| occ[c]).collect()
 }
 
 /// The cells' share of a chain's samples.

@@ -136,6 +136,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .check()
         .context("checking the simulation settings")?;
     let x0 = [a.soc0, l.cfg.simulation.m_fr0_g, l.cfg.simulation.p_fc0_w];
+    let init = experiment::initial_distribution(&l.chain, &l.cells);
     let result = if a.replay {
         let samples = read_mission_samples(&a.solution.join("mission.csv"))?;
         let reps = l.cfg.simulation.max_steps.div_ceil(samples.len()).max(1);
@@ -148,14 +149,10 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         let states = experiment::states_of_samples(&l.chain, &l.cells, &seq);
         experiment::replay(&l.problem, &l.solution, x0, &seq, &states)?
     } else {
-        let occ = experiment::occupancy(&l.chain);
-        let init: Vec<f64> = l.cells.iter().map(|&c| occ[c]).collect();
         experiment::closed_loop(&l.problem, &l.solution, x0, &init, &l.cfg.simulation, true)?
     };
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("creating output folder {}", a.out.display()))?;
-    let occ = experiment::occupancy(&l.chain);
-    let init: Vec<f64> = l.cells.iter().map(|&c| occ[c]).collect();
     // A replay starts from the mission's first sample, not from the chain's occupancy: the
     // solver's prediction for that start is not computed.
     let predicted =
