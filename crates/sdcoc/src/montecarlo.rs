@@ -273,29 +273,117 @@ fn run_one<P: Problem, C: Controller + ?Sized>(
     run: u64,
 ) -> (RunOutcome, Option<Trajectory>) {
     let mut rng = run_rng(cfg.seed, run);
+    let w0 = match disturbance {
+        Disturbance::Chain { initial, .. } => Some(initial_state(initial, &mut rng)),
+        Disturbance::Replay(seq) => seq.first().copied(),
+    };
+    let next_w = |t: usize, w: usize| match disturbance {
+        Disturbance::Chain { chain, .. } => Some(sample_next(chain.row(w), &mut rng)),
+        Disturbance::Replay(seq) => seq.get(t).copied(),
+    };
+    let mut control = |x: &[f64], w: usize, t: usize| controller.control(x, w, t);
+    run_core(
+        problem,
+        &mut control,
+        w0,
+        next_w,
+        x0,
+        cfg.max_steps,
+        cfg.record_trajectories,
+    )
+}
+
+/// Draws `w_0` (a fixed state, or from the distribution with one uniform draw).
+fn initial_state<R: Rng + ?Sized>(initial: &InitialDisturbance, rng: &mut R) -> usize {
+    match initial {
+        InitialDisturbance::State(w) => *w,
+        InitialDisturbance::Distribution(p) => {
+            let row: Vec<(usize, f64)> = p.iter().copied().enumerate().collect();
+            sample_next(&row, rng)
+        }
+    }
+}
+
+/// The disturbance sequence `w_0, ..., w_{len-1}` that run `run` of [`simulate`] with
+/// [`Disturbance::Chain`] and seed `seed` draws: replaying it with [`run_sequence`] or
+/// [`Disturbance::Replay`] gives that run's outcome exactly (the random stream is used for
+/// nothing else). This is how several controllers are flown on the same sequences. The
+/// inputs are not checked here: `initial` must be valid for `chain` (as [`simulate`] checks).
+///
+/// ```
+/// use sdcoc::montecarlo::{disturbance_sequence, InitialDisturbance};
+/// use sdcoc::TransitionMatrix;
+/// let chain = TransitionMatrix::from_rows(vec![vec![(1, 1.0)], vec![(0, 1.0)]]).unwrap();
+/// let seq = disturbance_sequence(&chain, &InitialDisturbance::State(0), 1, 0, 5);
+/// assert_eq!(seq, vec![0, 1, 0, 1, 0]);
+/// ```
+pub fn disturbance_sequence(
+    chain: &TransitionMatrix,
+    initial: &InitialDisturbance,
+    seed: u64,
+    run: u64,
+    len: usize,
+) -> Vec<usize> {
+    let mut rng = run_rng(seed, run);
+    let mut seq = Vec::with_capacity(len);
+    if len == 0 {
+        return seq;
+    }
+    let mut w = initial_state(initial, &mut rng);
+    seq.push(w);
+    while seq.len() < len {
+        w = sample_next(chain.row(w), &mut rng);
+        seq.push(w);
+    }
+    seq
+}
+
+/// One run on a given disturbance sequence with a controller that may keep state between
+/// steps (a hysteresis, an integrator): `control(x_t, w_t, t)` is called once per step, in
+/// order. The run follows the rules of [`simulate`] with [`Disturbance::Replay`]: censored at
+/// `max_steps` or at the end of `sequence`. Disturbance indices are not checked here; an index
+/// out of the problem's range is the problem's to handle.
+pub fn run_sequence<P: Problem, C: FnMut(&[f64], usize, usize) -> usize>(
+    problem: &P,
+    mut control: C,
+    sequence: &[usize],
+    x0: &[f64],
+    max_steps: usize,
+    record_trajectory: bool,
+) -> (RunOutcome, Option<Trajectory>) {
+    run_core(
+        problem,
+        &mut control,
+        sequence.first().copied(),
+        |t, _| sequence.get(t).copied(),
+        x0,
+        max_steps,
+        record_trajectory,
+    )
+}
+
+/// The loop of one run: `w0` the first disturbance (`None`: an empty replay, censored at 0),
+/// `next_w(t, w_{t-1})` the disturbance at `t >= 1` (`None`: the sequence ended, censored).
+fn run_core<P: Problem, C: FnMut(&[f64], usize, usize) -> usize + ?Sized>(
+    problem: &P,
+    control: &mut C,
+    w0: Option<usize>,
+    mut next_w: impl FnMut(usize, usize) -> Option<usize>,
+    x0: &[f64],
+    max_steps: usize,
+    record: bool,
+) -> (RunOutcome, Option<Trajectory>) {
+    let mut traj = record.then(Trajectory::default);
+    let Some(mut w) = w0 else {
+        let o = RunOutcome {
+            exit_time: 0,
+            total_reward: 0.0,
+            end: RunEnd::Censored,
+        };
+        return (o, traj);
+    };
     let mut x = x0.to_vec();
     let mut next = vec![0.0; x.len()];
-    let mut w = match disturbance {
-        Disturbance::Chain { initial, .. } => match initial {
-            InitialDisturbance::State(w) => *w,
-            InitialDisturbance::Distribution(p) => {
-                let row: Vec<(usize, f64)> = p.iter().copied().enumerate().collect();
-                sample_next(&row, &mut rng)
-            }
-        },
-        Disturbance::Replay(seq) => match seq.first() {
-            Some(&w) => w,
-            None => {
-                let o = RunOutcome {
-                    exit_time: 0,
-                    total_reward: 0.0,
-                    end: RunEnd::Censored,
-                };
-                return (o, cfg.record_trajectories.then(Trajectory::default));
-            }
-        },
-    };
-    let mut traj = cfg.record_trajectories.then(Trajectory::default);
     let mut total = 0.0;
     let mut t = 0usize;
     let end = loop {
@@ -306,10 +394,10 @@ fn run_one<P: Problem, C: Controller + ?Sized>(
         if !problem.admissible(&x, w) {
             break RunEnd::Inadmissible(problem.inadmissibility_reason(&x, w));
         }
-        if t >= cfg.max_steps {
+        if t >= max_steps {
             break RunEnd::Censored;
         }
-        let u = controller.control(&x, w, t);
+        let u = control(&x, w, t);
         if let Some(tr) = traj.as_mut() {
             tr.u.push(u);
         }
@@ -320,12 +408,9 @@ fn run_one<P: Problem, C: Controller + ?Sized>(
             break RunEnd::Exit(reason);
         }
         std::mem::swap(&mut x, &mut next);
-        w = match disturbance {
-            Disturbance::Chain { chain, .. } => sample_next(chain.row(w), &mut rng),
-            Disturbance::Replay(seq) => match seq.get(t) {
-                Some(&w) => w,
-                None => break RunEnd::Censored,
-            },
+        w = match next_w(t, w) {
+            Some(w) => w,
+            None => break RunEnd::Censored,
         };
     };
     (
@@ -354,5 +439,35 @@ mod tests {
         assert_eq!(counts[1] + counts[2] + counts[4], 0);
         assert_relative_eq!(counts[3] as f64 / 20000.0, 0.5, epsilon = 0.02);
         assert_relative_eq!(counts[0] as f64 / 20000.0, 0.2, epsilon = 0.02);
+    }
+
+    /// A chain-driven run and the replay of its `disturbance_sequence` are the same run.
+    #[test]
+    fn replayed_sequence_reproduces_the_chain_run() {
+        use crate::test_problems::RandomWalk;
+        let rw = RandomWalk::new(6).unwrap();
+        let chain = rw.chain();
+        let init = InitialDisturbance::Distribution(vec![0.3, 0.7]);
+        let cfg = MonteCarloConfig {
+            runs: 50,
+            seed: 11,
+            max_steps: 500,
+            record_trajectories: false,
+        };
+        let ctl = |_: &[f64], _: usize, _: usize| 0;
+        let d = Disturbance::Chain {
+            chain: &chain,
+            initial: &init,
+        };
+        let mc = simulate(&rw, &ctl, d, &[3.0], &cfg).unwrap();
+        let mut differ = 0;
+        for (r, want) in mc.runs.iter().enumerate() {
+            let seq = disturbance_sequence(&chain, &init, 11, r as u64, 501);
+            let (got, _) = run_sequence(&rw, ctl, &seq, &[3.0], 500, false);
+            assert_eq!(&got, want, "run {r}");
+            differ += usize::from(got.exit_time != mc.runs[0].exit_time);
+        }
+        // The runs are not all alike (the check above is not vacuous).
+        assert!(differ > 0);
     }
 }
