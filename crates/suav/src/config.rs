@@ -31,6 +31,8 @@ pub struct Config {
     pub solver: SolverConfig,
     /// Closed-loop Monte Carlo settings (Section 5.3).
     pub simulation: SimulationConfig,
+    /// The baseline strategies of `suav compare`.
+    pub compare: crate::compare::CompareConfig,
 }
 
 impl Config {
@@ -61,6 +63,7 @@ impl Config {
         self.grid.check()?;
         self.solver.check()?;
         self.simulation.check()?;
+        self.compare.check()?;
         self.check_consistency()
     }
 

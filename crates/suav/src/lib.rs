@@ -12,6 +12,8 @@
 //! assert!((max_load_power_w(&p.fuel_cell, 0.0) - 795.0).abs() < 1.0);
 //! ```
 
+pub mod clairvoyant;
+pub mod compare;
 pub mod components;
 pub mod config;
 pub mod derived;
@@ -21,6 +23,7 @@ pub mod hybrid;
 pub mod mission;
 pub mod params;
 pub mod problem;
+pub mod strategies;
 
 pub use config::Config;
 pub use error::{Error, Result};

@@ -1,0 +1,365 @@
+//! Strategies compared on the same missions, the same random streams and the same model
+//! (the systematic comparison that the paper's Section 6 leaves to future work).
+//!
+//! Run `r` of a scenario draws its disturbance sequence once, exactly as run `r` of
+//! [`crate::experiment::closed_loop`] would (seed `simulation.seed`, ChaCha stream `r`; see
+//! [`sdcoc::montecarlo::disturbance_sequence`]), and every strategy flies that sequence from
+//! the scenario's `x_0`. So the SDCOC rows reproduce the scenario runs of `suav reproduce`
+//! exactly, and differences between strategies are not sampling noise of the disturbance.
+//! Beside the strategies, [`crate::clairvoyant::ClairvoyantBound`] bounds from above what any
+//! control sequence could fly on each sequence.
+
+use crate::clairvoyant::ClairvoyantBound;
+use crate::experiment::SimulationConfig;
+use crate::problem::SuavProblem;
+use crate::strategies::{Baseline, SocTrackingConfig, ThermostatConfig, ceiling_w};
+use crate::{Error, Result};
+use rayon::prelude::*;
+use sdcoc::TransitionMatrix;
+use sdcoc::montecarlo::{InitialDisturbance, RunOutcome, disturbance_sequence, run_sequence};
+use sdcoc::policy::Policy;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Settings of the comparison (`[compare]` in the configuration file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct CompareConfig {
+    /// The thermostat strategy.
+    pub thermostat: ThermostatConfig,
+    /// The SOC-tracking strategy.
+    pub soc_tracking: SocTrackingConfig,
+}
+
+impl CompareConfig {
+    /// Checks the settings.
+    pub fn check(&self) -> Result<()> {
+        let t = &self.thermostat;
+        let bad = |name: &str, value: f64, expected: &str| Error::InvalidParameter {
+            name: name.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        };
+        if !(t.soc_low.is_finite() && (0.0..1.0).contains(&t.soc_low)) {
+            return Err(bad(
+                "compare.thermostat.soc_low",
+                t.soc_low,
+                "a number in [0, 1)",
+            ));
+        }
+        if !(t.soc_high.is_finite() && t.soc_high > t.soc_low && t.soc_high <= 1.0) {
+            return Err(bad(
+                "compare.thermostat.soc_high",
+                t.soc_high,
+                &format!("a number in (soc_low = {}, 1]", t.soc_low),
+            ));
+        }
+        for (name, v) in [
+            (
+                "compare.thermostat.high_power_fraction",
+                t.high_power_fraction,
+            ),
+            (
+                "compare.thermostat.low_power_fraction",
+                t.low_power_fraction,
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(name, v, "a number >= 0"));
+            }
+        }
+        if t.low_power_fraction > t.high_power_fraction {
+            return Err(bad(
+                "compare.thermostat.low_power_fraction",
+                t.low_power_fraction,
+                &format!("at most high_power_fraction = {}", t.high_power_fraction),
+            ));
+        }
+        let s = &self.soc_tracking;
+        if !(s.target_soc.is_finite() && (0.0..=1.0).contains(&s.target_soc)) {
+            return Err(bad(
+                "compare.soc_tracking.target_soc",
+                s.target_soc,
+                "a number in [0, 1]",
+            ));
+        }
+        if !(s.gain_w.is_finite() && s.gain_w >= 0.0) {
+            return Err(bad(
+                "compare.soc_tracking.gain_w",
+                s.gain_w,
+                "a number >= 0 [W]",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One run's results: per scenario, each contender's outcome and number of sign changes of
+/// `u`, and the clairvoyant bound [steps].
+type RunResult = Vec<(Vec<(RunOutcome, usize)>, usize)>;
+
+/// What a contender is.
+pub enum Driver<'a> {
+    /// The lookahead policy of a solution (causal; knows the chain).
+    Policy(Policy<'a, SuavProblem>),
+    /// A rule-based strategy.
+    Baseline(Baseline),
+}
+
+/// One strategy of the comparison.
+pub struct Contender<'a> {
+    /// Its identifier (`sdcoc_delta_1`, `load_following`, ...).
+    pub name: String,
+    /// How it chooses the control.
+    pub driver: Driver<'a>,
+}
+
+/// A scenario: a name and the initial state `(SOC, M_FR, P_FC)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// I, II+, III, ...
+    pub name: String,
+    /// The initial state.
+    pub x0: [f64; 3],
+}
+
+/// One strategy's row of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StrategySummary {
+    /// The strategy.
+    pub name: String,
+    /// Whether it uses only the past and present (all strategies here do; the clairvoyant
+    /// bound, which is not a strategy, does not).
+    pub causal: bool,
+    /// Mean exit time [s].
+    pub mean_exit_s: f64,
+    /// 95% interval of the mean, `mean -+ 1.96 s / sqrt(N)` [s].
+    pub ci95_s: [f64; 2],
+    /// Share of the runs in which it flew longest of all strategies (ties shared).
+    pub win_share: f64,
+    /// Mean of `clairvoyant bound - exit time` over the runs [s].
+    pub mean_gap_to_clairvoyant_s: f64,
+    /// Changes of sign of `u` (ignoring `u = 0`) per hour of flight.
+    pub chatter_per_h: f64,
+    /// Runs per exit cause (`soc_low`, ..., `censored`).
+    pub exit_causes: BTreeMap<String, usize>,
+}
+
+/// One run (one disturbance sequence) of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// The seed of the run's ChaCha stream (`simulation.seed`).
+    pub seed: u64,
+    /// The run's stream number (its index).
+    pub stream: u64,
+    /// Each strategy's exit time [s].
+    pub exit_s: BTreeMap<String, f64>,
+    /// The clairvoyant bound on this sequence [s].
+    pub clairvoyant_s: f64,
+}
+
+/// A scenario's comparison.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioComparison {
+    /// The scenario.
+    pub name: String,
+    /// Its initial SOC.
+    pub soc0: f64,
+    /// Mean of the clairvoyant bound over the runs [s].
+    pub mean_clairvoyant_s: f64,
+    /// One row per strategy, in the order given.
+    pub strategies: Vec<StrategySummary>,
+    /// Every run.
+    pub runs: Vec<RunRecord>,
+}
+
+/// Every contender on the same `sim.runs` sequences per scenario, and the clairvoyant bound
+/// on each. `chain` and `initial` are the solver's transition matrix and `w_0` distribution
+/// over the problem's disturbance states.
+pub fn compare(
+    problem: &SuavProblem,
+    chain: &TransitionMatrix,
+    initial: &[f64],
+    contenders: &[Contender<'_>],
+    scenarios: &[Scenario],
+    sim: &SimulationConfig,
+) -> Result<Vec<ScenarioComparison>> {
+    sim.check()?;
+    if contenders.is_empty() {
+        return Err(Error::InvalidParameter {
+            name: "contenders".into(),
+            value: "[]".into(),
+            expected: "at least one strategy".into(),
+        });
+    }
+    let nw = sdcoc::Problem::n_disturbances(problem);
+    let sum: f64 = initial.iter().sum();
+    if chain.n_states() != nw
+        || initial.len() != nw
+        || initial.iter().any(|p| !(p.is_finite() && *p >= 0.0))
+        || (sum - 1.0).abs() > 1e-9
+    {
+        return Err(Error::InvalidParameter {
+            name: "chain and w0 distribution".into(),
+            value: format!(
+                "{} states, {} probabilities summing to {sum}",
+                chain.n_states(),
+                initial.len()
+            ),
+            expected: format!("{nw} states and {nw} non-negative probabilities summing to 1"),
+        });
+    }
+    let model = problem.model();
+    let ops = problem.operating_points();
+    let ceiling = ceiling_w(model, ops);
+    let bound = ClairvoyantBound::new(model, ops)?;
+    let init = InitialDisturbance::Distribution(initial.to_vec());
+    let dt = model.params.limits.time_step_s;
+    let per_run: Vec<Result<RunResult>> = (0..sim.runs)
+        .into_par_iter()
+        .map(|r| {
+            let seq = disturbance_sequence(chain, &init, sim.seed, r as u64, sim.max_steps + 1);
+            scenarios
+                .iter()
+                .map(|sc| {
+                    let outcomes = contenders
+                        .iter()
+                        .map(|c| fly(c, problem, ops, ceiling, &seq, &sc.x0, sim.max_steps))
+                        .collect();
+                    let x0 = SuavProblem::state(&sc.x0);
+                    let b = bound.exit_bound_steps(&x0, &seq, sim.max_steps)?;
+                    Ok((outcomes, b))
+                })
+                .collect()
+        })
+        .collect();
+    let per_run: Vec<RunResult> = per_run.into_iter().collect::<Result<_>>()?;
+    Ok(scenarios
+        .iter()
+        .enumerate()
+        .map(|(si, sc)| summarize(si, sc, contenders, &per_run, sim.seed, dt))
+        .collect())
+}
+
+/// Flies one contender on one sequence: the outcome and the number of sign changes of `u`.
+fn fly(
+    c: &Contender<'_>,
+    problem: &SuavProblem,
+    ops: &[crate::hybrid::Operating],
+    ceiling: f64,
+    seq: &[usize],
+    x0: &[f64; 3],
+    max_steps: usize,
+) -> (RunOutcome, usize) {
+    let mut changes = 0usize;
+    let mut last = 0i8;
+    let mut count = |u: usize| {
+        let s = crate::problem::CONTROLS[u];
+        if s != 0 {
+            changes += usize::from(last != 0 && s != last);
+            last = s;
+        }
+        u
+    };
+    let outcome = match &c.driver {
+        Driver::Policy(p) => {
+            let ctl = |x: &[f64], w: usize, _t: usize| count(p.control(x, w));
+            run_sequence(problem, ctl, seq, x0, max_steps, false).0
+        }
+        Driver::Baseline(b) => {
+            let mut inner = b.controller(problem.model(), ops, ceiling);
+            let ctl = |x: &[f64], w: usize, t: usize| count(inner(x, w, t));
+            run_sequence(problem, ctl, seq, x0, max_steps, false).0
+        }
+    };
+    (outcome, changes)
+}
+
+fn summarize(
+    si: usize,
+    sc: &Scenario,
+    contenders: &[Contender<'_>],
+    per_run: &[RunResult],
+    seed: u64,
+    dt: f64,
+) -> ScenarioComparison {
+    let n = per_run.len() as f64;
+    let runs: Vec<RunRecord> = per_run
+        .iter()
+        .enumerate()
+        .map(|(r, res)| {
+            let (outcomes, b) = &res[si];
+            RunRecord {
+                seed,
+                stream: r as u64,
+                exit_s: contenders
+                    .iter()
+                    .zip(outcomes)
+                    .map(|(c, (o, _))| (c.name.clone(), o.exit_time as f64 * dt))
+                    .collect(),
+                clairvoyant_s: *b as f64 * dt,
+            }
+        })
+        .collect();
+    let mut wins = vec![0.0; contenders.len()];
+    for res in per_run {
+        let outcomes = &res[si].0;
+        let best = outcomes.iter().map(|(o, _)| o.exit_time).max().unwrap_or(0);
+        let k = outcomes.iter().filter(|(o, _)| o.exit_time == best).count() as f64;
+        for (w, (o, _)) in wins.iter_mut().zip(outcomes) {
+            if o.exit_time == best {
+                *w += 1.0 / k;
+            }
+        }
+    }
+    let strategies = contenders
+        .iter()
+        .enumerate()
+        .map(|(ci, c)| {
+            let exits: Vec<f64> = per_run
+                .iter()
+                .map(|res| res[si].0[ci].0.exit_time as f64 * dt)
+                .collect();
+            let mean = exits.iter().sum::<f64>() / n;
+            let sd = if exits.len() > 1 {
+                (exits.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+            } else {
+                0.0
+            };
+            let half = 1.96 * sd / n.sqrt();
+            let gap = per_run
+                .iter()
+                .map(|res| (res[si].1 as f64 - res[si].0[ci].0.exit_time as f64) * dt)
+                .sum::<f64>()
+                / n;
+            let changes: usize = per_run.iter().map(|res| res[si].0[ci].1).sum();
+            let hours = exits.iter().sum::<f64>() / 3600.0;
+            let mut causes = BTreeMap::new();
+            for res in per_run {
+                let label = crate::experiment::end_label(&res[si].0[ci].0.end);
+                *causes.entry(label.to_string()).or_insert(0) += 1;
+            }
+            StrategySummary {
+                name: c.name.clone(),
+                causal: true,
+                mean_exit_s: mean,
+                ci95_s: [mean - half, mean + half],
+                win_share: wins[ci] / n,
+                mean_gap_to_clairvoyant_s: gap,
+                chatter_per_h: if hours > 0.0 {
+                    changes as f64 / hours
+                } else {
+                    0.0
+                },
+                exit_causes: causes,
+            }
+        })
+        .collect();
+    ScenarioComparison {
+        name: sc.name.clone(),
+        soc0: sc.x0[0],
+        mean_clairvoyant_s: runs.iter().map(|r| r.clairvoyant_s).sum::<f64>() / n,
+        strategies,
+        runs,
+    }
+}
