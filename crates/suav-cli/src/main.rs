@@ -36,6 +36,9 @@ enum Command {
     Reproduce(commands::reproduce::ReproduceArgs),
     /// Redraw the figures and report.html of an earlier run folder, without solving.
     Report(commands::report::ReportArgs),
+    /// Every strategy (SDCOC at delta 0.95 and 1, four baselines) on the same disturbance
+    /// sequences, with the clairvoyant bound.
+    Compare(commands::compare::CompareArgs),
     /// Time one Bellman sweep (reference vs fast) and a full solve per method and delta.
     Bench(commands::bench::BenchArgs),
 }
@@ -52,6 +55,7 @@ fn main() -> std::process::ExitCode {
         Command::Report(a) => commands::report::run(a),
         Command::Reproduce(a) => commands::reproduce::run(a),
         Command::Bench(a) => commands::bench::run(a),
+        Command::Compare(a) => commands::compare::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

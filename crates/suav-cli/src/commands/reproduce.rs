@@ -8,11 +8,14 @@
 //!   flown;
 //! * Table 2: `gamma = 0`, `delta` in 0.99, 0.97, 0.95, 0.93, 0.91 and 1, with iterations,
 //!   seconds and the mean exit time from SOC_0 = 0.2 (flown from 0.21, labelled so) and 0.8;
+//! * the comparison of `suav compare` (the SDCOC policies and four baselines on the scenarios'
+//!   own disturbance sequences, with the clairvoyant bound), in `compare/`;
 //! * `summary.json` and `summary.md`, with the paper's numbers beside this run's.
 //!
 //! Folder layout: `polarization.csv`, `mission/` (mission.csv, chain.json),
 //! `solve_delta_<d>/` (solution folders), `scenarios/delta_<d>/<name>/` (runs.csv,
-//! trajectory.csv, soc_bands.csv, simulation.json), `table2/delta_<d>/` (solution folders of
+//! trajectory.csv, soc_bands.csv, simulation.json), `compare/` (compare.json, compare.md),
+//! `table2/delta_<d>/` (solution folders of
 //! the level-flight chain), `summary.json`, `summary.md`, `figures/` and `report.html`
 //! (the last two as `suav report --from` draws them).
 
@@ -198,6 +201,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     let init = setup.initial_distribution();
     let mut scenarios = Vec::new();
     let mut solves = Vec::new();
+    let mut policies: Vec<(f64, sdcoc::Solution)> = Vec::new();
     for delta in [0.95, 1.0] {
         let mut c = cfg.clone();
         c.solver.delta = delta;
@@ -220,6 +224,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             "method": sol.config.method, "certified_rel_gap": bounds.map(|b| b.rel_gap),
             "dir": format!("solve_{}", tag(delta)),
         }));
+        policies.push((delta, sol.clone()));
         let loaded = Loaded {
             cfg: c.clone(),
             chain: setup.chain.clone(),
@@ -252,6 +257,33 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             scenarios.push(entry);
         }
     }
+
+    // Every strategy on the same sequences as the scenarios above (`suav compare`).
+    let sols: Vec<(f64, &sdcoc::Solution)> = policies.iter().rev().map(|(d, s)| (*d, s)).collect();
+    let comparison = super::compare::write_comparison(&out.join("compare"), &cfg, &setup, &sols)?;
+    for sc in &comparison {
+        let best = sc
+            .strategies
+            .iter()
+            .max_by(|a, b| a.mean_exit_s.total_cmp(&b.mean_exit_s));
+        say(&format!(
+            "  compare {:>3}: longest mean {} ({:.0} s), clairvoyant bound {:.0} s",
+            sc.name,
+            best.map_or("?", |b| b.name.as_str()),
+            best.map_or(f64::NAN, |b| b.mean_exit_s),
+            sc.mean_clairvoyant_s
+        ));
+    }
+    let compare_doc: Value =
+        serde_json::from_slice(&std::fs::read(out.join("compare").join("compare.json"))?)?;
+    let compare_summary = json!({
+        "settings": compare_doc["settings"],
+        "scenarios": comparison.iter().map(|sc| json!({
+            "name": sc.name, "soc0": sc.soc0, "mean_clairvoyant_s": sc.mean_clairvoyant_s,
+            "strategies": sc.strategies,
+        })).collect::<Vec<_>>(),
+        "dir": "compare",
+    });
 
     // Table 2: level flight, several discount factors.
     let mut c0 = cfg.clone();
@@ -318,6 +350,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         "solves": solves,
         "scenarios": scenarios,
         "table2": table2,
+        "compare": compare_summary,
         "paper": paper_numbers(),
         "settings": {
             "quick": a.quick,
@@ -504,5 +537,9 @@ pub fn summary_markdown(s: &Value) -> String {
          (the battery alone carries the first second's motor power). Exit times are the mean over the runs of \
          `settings.simulation.runs` closed-loop flights with w drawn from the chain."
     );
+    if s["compare"].is_object() {
+        md.push('\n');
+        md.push_str(&super::compare::markdown(&s["compare"]));
+    }
     md
 }

@@ -5,9 +5,11 @@
 //! font embedded in the binary (`assets/fonts/`), so nothing depends on system font libraries.
 //!
 //! One file per figure family: [`model`] (Fig. 2), [`mission`] (Figs. 3, 4), [`convergence`]
-//! (Fig. 5), [`policy`] (Fig. 6), [`scenario`] (Figs. 7-18 and the Monte Carlo figures).
+//! (Fig. 5), [`policy`] (Fig. 6), [`scenario`] (Figs. 7-18 and the Monte Carlo figures),
+//! [`compare`] (the exit times of `suav compare`).
 //! [`render_all`] draws every figure whose input is present and lists the others as missing.
 
+pub mod compare;
 pub mod convergence;
 pub mod draw;
 pub mod mission;
@@ -79,6 +81,13 @@ pub fn render_all(dir: &Path) -> Result<Vec<FigureInfo>> {
             policy::cross_sections(dir),
         ),
     ];
+    if compare::compare_json(dir).is_some() {
+        results.push((
+            "compare_exit_times".into(),
+            None,
+            compare::exit_times(dir).map(|s| vec![s]),
+        ));
+    }
     for tag in scenario::delta_tags(dir) {
         for name in scenario::scenario_names(dir, &tag) {
             for (n, paper, r) in scenario::figures(dir, &tag, &name) {
@@ -104,6 +113,14 @@ pub fn render_all(dir: &Path) -> Result<Vec<FigureInfo>> {
         }
     }
     Ok(infos)
+}
+
+/// Draws only the figure of `suav compare` (from `dir/compare.json`) into `dir/figures/`.
+pub fn render_compare(dir: &Path) -> Result<Vec<FigureInfo>> {
+    let spec = compare::exit_times(dir)?;
+    let out = figures_dir(dir);
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    Ok(vec![write_spec(dir, &spec)?])
 }
 
 /// Writes one figure's PNG, SVG and CSV.

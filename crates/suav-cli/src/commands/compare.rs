@@ -1,0 +1,237 @@
+//! `suav compare`: the SDCOC policies (delta = 0.95 and 1) and four rule-based strategies on
+//! the same disturbance sequences per scenario, with the clairvoyant bound on each sequence
+//! (see `suav::compare`, `suav::strategies` and `suav::clairvoyant`).
+//!
+//! Writes `compare.json`, `compare.md`, `solve_delta_<d>/` (the two solutions) and
+//! `figures/compare_exit_times.*` into the output folder.
+
+use super::reproduce::{SCENARIOS, quick};
+use super::solve::{solve_setup, write_solution_dir};
+use crate::io::{load_config, write_atomic};
+use anyhow::{Context, Result};
+use clap::Args;
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use suav::compare::{Contender, Driver, ScenarioComparison};
+use suav::experiment::Setup;
+use suav::strategies::Baseline;
+
+/// Arguments of `suav compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Configuration file (default: the paper's setup).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Runs (disturbance sequences) per scenario (default: the configuration's, 100).
+    #[arg(long)]
+    pub runs: Option<usize>,
+    /// Seed of the random streams (default: the configuration's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// The coarse grid and 20 runs of `suav reproduce --quick`.
+    #[arg(long)]
+    pub quick: bool,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Output folder (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The scenarios compared: those of `suav reproduce` that can be flown (II as printed leaves
+/// `G` in its first second whatever the control, so every strategy "ties" at 1 s).
+pub fn scenarios(cfg: &suav::Config) -> Vec<suav::compare::Scenario> {
+    SCENARIOS
+        .iter()
+        .filter(|(name, _, _)| *name != "II")
+        .map(|&(name, soc0, _)| suav::compare::Scenario {
+            name: name.to_string(),
+            x0: [soc0, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w],
+        })
+        .collect()
+}
+
+/// The identifier of the SDCOC policy at `delta` (`sdcoc_delta_1`, `sdcoc_delta_0_95`).
+pub fn sdcoc_name(delta: f64) -> String {
+    format!("sdcoc_delta_{}", delta.to_string().replace('.', "_"))
+}
+
+/// Runs every strategy on the scenarios and writes `compare.json` and `compare.md` into `dir`;
+/// `solutions` are the SDCOC policies' solutions with their discount factors. Returns the
+/// comparison.
+pub fn write_comparison(
+    dir: &Path,
+    cfg: &suav::Config,
+    setup: &Setup,
+    solutions: &[(f64, &sdcoc::Solution)],
+) -> Result<Vec<ScenarioComparison>> {
+    let t0 = std::time::Instant::now();
+    let mean_pm = setup.mission.summary().mean_motor_power_w;
+    let mut contenders = Vec::new();
+    for &(delta, sol) in solutions {
+        let policy = sdcoc::policy::Policy::from_solution(&setup.problem, sol)
+            .with_context(|| format!("the policy at delta = {delta}"))?;
+        contenders.push(Contender {
+            name: sdcoc_name(delta),
+            driver: Driver::Policy(policy),
+        });
+    }
+    for b in Baseline::all(mean_pm, &cfg.compare.thermostat, &cfg.compare.soc_tracking) {
+        contenders.push(Contender {
+            name: b.name().to_string(),
+            driver: Driver::Baseline(b),
+        });
+    }
+    let result = suav::compare::compare(
+        &setup.problem,
+        &setup.transitions,
+        &setup.initial_distribution(),
+        &contenders,
+        &scenarios(cfg),
+        &cfg.simulation,
+    )
+    .context("comparing the strategies")?;
+    let doc = json!({
+        "scenarios": result,
+        "settings": {
+            "runs": cfg.simulation.runs,
+            "seed": cfg.simulation.seed,
+            "max_steps": cfg.simulation.max_steps,
+            "mean_motor_power_w": mean_pm,
+            "fc_ceiling_w": suav::strategies::ceiling_w(setup.problem.model(), setup.problem.operating_points()),
+            "compare": cfg.compare,
+            "grid": cfg.grid,
+            "seconds": t0.elapsed().as_secs_f64(),
+        },
+    });
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_atomic(&dir.join("compare.json"), &serde_json::to_vec_pretty(&doc)?)?;
+    write_atomic(&dir.join("compare.md"), markdown(&doc).as_bytes())?;
+    Ok(result)
+}
+
+/// `compare.md`: one table per scenario, and which causal strategy flew longest.
+pub fn markdown(doc: &Value) -> String {
+    let mut m = String::from("## Strategies compared on the same disturbance sequences\n\n");
+    let s = &doc["settings"];
+    let _ = writeln!(
+        m,
+        "{} runs per scenario (seed {}, one ChaCha stream per run, every strategy on the same \
+         sequences). Baselines rate-limited like the policy, loads capped at {:.0} W (the lowest \
+         P_FC,max of the chain's climb angles); constant power and the SOC-tracking feed-forward \
+         use the mission's mean motor power, {:.1} W. The clairvoyant bound is an upper bound on \
+         any control sequence that knows the whole sequence in advance (docs/compare.md).\n",
+        s["runs"],
+        s["seed"],
+        s["fc_ceiling_w"].as_f64().unwrap_or(f64::NAN),
+        s["mean_motor_power_w"].as_f64().unwrap_or(f64::NAN)
+    );
+    let num = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    for sc in doc["scenarios"].as_array().into_iter().flatten() {
+        let _ = writeln!(
+            m,
+            "### Scenario {} (SOC_0 = {}): clairvoyant bound {:.0} s on average\n",
+            sc["name"].as_str().unwrap_or("?"),
+            sc["soc0"],
+            num(&sc["mean_clairvoyant_s"])
+        );
+        m.push_str("| strategy | mean exit [s] | 95% interval [s] | wins | gap to clairvoyant [s] | u sign changes per h | exit causes |\n");
+        m.push_str("|---|---|---|---|---|---|---|\n");
+        let rows = sc["strategies"].as_array().cloned().unwrap_or_default();
+        for r in &rows {
+            let causes: Vec<String> = r["exit_causes"]
+                .as_object()
+                .into_iter()
+                .flatten()
+                .map(|(k, v)| format!("{k} {v}"))
+                .collect();
+            let _ = writeln!(
+                m,
+                "| {} | {:.0} | [{:.0}, {:.0}] | {:.0}% | {:.0} | {:.1} | {} |",
+                r["name"].as_str().unwrap_or("?"),
+                num(&r["mean_exit_s"]),
+                num(&r["ci95_s"][0]),
+                num(&r["ci95_s"][1]),
+                100.0 * num(&r["win_share"]),
+                num(&r["mean_gap_to_clairvoyant_s"]),
+                num(&r["chatter_per_h"]),
+                causes.join(", ")
+            );
+        }
+        let best = rows
+            .iter()
+            .max_by(|a, b| num(&a["mean_exit_s"]).total_cmp(&num(&b["mean_exit_s"])));
+        let sd1 = rows.iter().find(|r| r["name"] == "sdcoc_delta_1");
+        if let (Some(best), Some(sd1)) = (best, sd1) {
+            let name = best["name"].as_str().unwrap_or("?");
+            if name == "sdcoc_delta_1" {
+                m.push_str("\nThe SDCOC policy at delta = 1 has the highest mean exit time of the causal strategies.\n\n");
+            } else {
+                let overlap = num(&sd1["ci95_s"][1]) >= num(&best["ci95_s"][0]);
+                let _ = writeln!(
+                    m,
+                    "\n**The SDCOC policy at delta = 1 does not have the highest mean here:** {name} \
+                     flies {:.0} s longer on average ({:.0} s against {:.0} s; the 95% intervals {}). \
+                     docs/compare.md explains why.\n",
+                    num(&best["mean_exit_s"]) - num(&sd1["mean_exit_s"]),
+                    num(&best["mean_exit_s"]),
+                    num(&sd1["mean_exit_s"]),
+                    if overlap { "overlap" } else { "do not overlap" }
+                );
+            }
+        }
+    }
+    m
+}
+
+/// Runs `suav compare`.
+pub fn run(a: CompareArgs) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let mut cfg = load_config(a.config.as_deref())?;
+    if a.quick {
+        quick(&mut cfg);
+    }
+    if let Some(r) = a.runs {
+        cfg.simulation.runs = r;
+    }
+    if let Some(s) = a.seed {
+        cfg.simulation.seed = s;
+    }
+    cfg.validate().context("checking the settings")?;
+    let out = &a.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    let mut solved = Vec::new();
+    for delta in [1.0, 0.95] {
+        let mut c = cfg.clone();
+        c.solver.delta = delta;
+        let dir = out.join(format!("solve_delta_{delta}"));
+        std::fs::create_dir_all(&dir)?;
+        let report = solve_setup(
+            &c,
+            &setup,
+            &dir,
+            false,
+            &format!("solve delta={delta}"),
+            a.quiet,
+        )?;
+        write_solution_dir(&dir, &c, &setup, &report)?;
+        solved.push((delta, report.solution));
+    }
+    let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
+    write_comparison(out, &cfg, &setup, &sols)?;
+    let figures = crate::figures::render_compare(out).context("drawing the figures")?;
+    let md = std::fs::read_to_string(out.join("compare.md"))?;
+    if !a.quiet {
+        println!("{md}");
+        eprintln!(
+            "compare: {:.1} s; wrote {} ({} figure files)",
+            t0.elapsed().as_secs_f64(),
+            out.display(),
+            figures.iter().map(|f| f.files.len()).sum::<usize>()
+        );
+    }
+    Ok(())
+}
