@@ -94,9 +94,13 @@ impl CompareConfig {
     }
 }
 
-/// One run's results: per scenario, each contender's outcome and number of sign changes of
-/// `u`, and the clairvoyant bound [steps].
-type RunResult = Vec<(Vec<(RunOutcome, usize)>, usize)>;
+/// One contender's run: the outcome, the number of sign changes of `u`, and the SOC of the
+/// last state flown.
+type Flight = (RunOutcome, usize, f64);
+
+/// One run's results: per scenario, each contender's flight, and the clairvoyant bound
+/// [steps].
+type RunResult = Vec<(Vec<Flight>, usize)>;
 
 /// What a contender is.
 pub enum Driver<'a> {
@@ -141,6 +145,9 @@ pub struct StrategySummary {
     pub mean_gap_to_clairvoyant_s: f64,
     /// Changes of sign of `u` (ignoring `u = 0`) per hour of flight.
     pub chatter_per_h: f64,
+    /// Mean SOC of the last state flown (the battery energy a strategy leaves unused when the
+    /// hydrogen runs out) [-].
+    pub mean_soc_at_exit: f64,
     /// Runs per exit cause (`soc_low`, ..., `censored`).
     pub exit_causes: BTreeMap<String, usize>,
 }
@@ -241,7 +248,7 @@ pub fn compare(
         .collect())
 }
 
-/// Flies one contender on one sequence: the outcome and the number of sign changes of `u`.
+/// Flies one contender on one sequence.
 fn fly(
     c: &Contender<'_>,
     problem: &SuavProblem,
@@ -250,10 +257,12 @@ fn fly(
     seq: &[usize],
     x0: &[f64; 3],
     max_steps: usize,
-) -> (RunOutcome, usize) {
+) -> Flight {
     let mut changes = 0usize;
     let mut last = 0i8;
-    let mut count = |u: usize| {
+    let mut soc = x0[0];
+    let mut count = |x: &[f64], u: usize| {
+        soc = x[0];
         let s = crate::problem::CONTROLS[u];
         if s != 0 {
             changes += usize::from(last != 0 && s != last);
@@ -263,16 +272,16 @@ fn fly(
     };
     let outcome = match &c.driver {
         Driver::Policy(p) => {
-            let ctl = |x: &[f64], w: usize, _t: usize| count(p.control(x, w));
+            let ctl = |x: &[f64], w: usize, _t: usize| count(x, p.control(x, w));
             run_sequence(problem, ctl, seq, x0, max_steps, false).0
         }
         Driver::Baseline(b) => {
             let mut inner = b.controller(problem.model(), ops, ceiling);
-            let ctl = |x: &[f64], w: usize, t: usize| count(inner(x, w, t));
+            let ctl = |x: &[f64], w: usize, t: usize| count(x, inner(x, w, t));
             run_sequence(problem, ctl, seq, x0, max_steps, false).0
         }
     };
-    (outcome, changes)
+    (outcome, changes, soc)
 }
 
 fn summarize(
@@ -295,7 +304,7 @@ fn summarize(
                 exit_s: contenders
                     .iter()
                     .zip(outcomes)
-                    .map(|(c, (o, _))| (c.name.clone(), o.exit_time as f64 * dt))
+                    .map(|(c, (o, _, _))| (c.name.clone(), o.exit_time as f64 * dt))
                     .collect(),
                 clairvoyant_s: *b as f64 * dt,
             }
@@ -304,9 +313,9 @@ fn summarize(
     let mut wins = vec![0.0; contenders.len()];
     for res in per_run {
         let outcomes = &res[si].0;
-        let best = outcomes.iter().map(|(o, _)| o.exit_time).max().unwrap_or(0);
-        let k = outcomes.iter().filter(|(o, _)| o.exit_time == best).count() as f64;
-        for (w, (o, _)) in wins.iter_mut().zip(outcomes) {
+        let best = outcomes.iter().map(|f| f.0.exit_time).max().unwrap_or(0);
+        let k = outcomes.iter().filter(|f| f.0.exit_time == best).count() as f64;
+        for (w, (o, _, _)) in wins.iter_mut().zip(outcomes) {
             if o.exit_time == best {
                 *w += 1.0 / k;
             }
@@ -346,6 +355,7 @@ fn summarize(
                 ci95_s: [mean - half, mean + half],
                 win_share: wins[ci] / n,
                 mean_gap_to_clairvoyant_s: gap,
+                mean_soc_at_exit: per_run.iter().map(|res| res[si].0[ci].2).sum::<f64>() / n,
                 chatter_per_h: if hours > 0.0 {
                     changes as f64 / hours
                 } else {

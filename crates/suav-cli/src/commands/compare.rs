@@ -137,8 +137,8 @@ pub fn markdown(doc: &Value) -> String {
             sc["soc0"],
             num(&sc["mean_clairvoyant_s"])
         );
-        m.push_str("| strategy | mean exit [s] | 95% interval [s] | wins | gap to clairvoyant [s] | u sign changes per h | exit causes |\n");
-        m.push_str("|---|---|---|---|---|---|---|\n");
+        m.push_str("| strategy | mean exit [s] | 95% interval [s] | wins | gap to clairvoyant [s] | u sign changes per h | SOC at exit | exit causes |\n");
+        m.push_str("|---|---|---|---|---|---|---|---|\n");
         let rows = sc["strategies"].as_array().cloned().unwrap_or_default();
         for r in &rows {
             let causes: Vec<String> = r["exit_causes"]
@@ -149,7 +149,7 @@ pub fn markdown(doc: &Value) -> String {
                 .collect();
             let _ = writeln!(
                 m,
-                "| {} | {:.0} | [{:.0}, {:.0}] | {:.0}% | {:.0} | {:.1} | {} |",
+                "| {} | {:.0} | [{:.0}, {:.0}] | {:.0}% | {:.0} | {:.1} | {:.3} | {} |",
                 r["name"].as_str().unwrap_or("?"),
                 num(&r["mean_exit_s"]),
                 num(&r["ci95_s"][0]),
@@ -157,6 +157,7 @@ pub fn markdown(doc: &Value) -> String {
                 100.0 * num(&r["win_share"]),
                 num(&r["mean_gap_to_clairvoyant_s"]),
                 num(&r["chatter_per_h"]),
+                num(&r["mean_soc_at_exit"]),
                 causes.join(", ")
             );
         }
