@@ -31,6 +31,7 @@
 //! # Ok::<(), sdcoc::Error>(())
 //! ```
 
+pub mod clairvoyant;
 pub mod error;
 pub mod grid;
 pub mod io;

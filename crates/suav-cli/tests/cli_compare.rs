@@ -22,7 +22,16 @@ fn compare_writes_the_table_the_runs_and_the_figure() {
     Command::cargo_bin("suav")
         .unwrap()
         .args([
-            "compare", "--quick", "--runs", "6", "--seed", "5", "--quiet", "--out",
+            "compare",
+            "--quick",
+            "--runs",
+            "6",
+            "--seed",
+            "5",
+            "--grid-dp",
+            "1",
+            "--quiet",
+            "--out",
         ])
         .arg(dir.path())
         .assert()
@@ -58,6 +67,10 @@ fn compare_writes_the_table_the_runs_and_the_figure() {
         }
         let runs = sc["runs"].as_array().unwrap();
         assert_eq!(runs.len(), 6);
+        // The grid estimate, for the first run only.
+        assert!(runs[0]["clairvoyant_grid_dp_s"].as_f64().is_some());
+        assert!(runs[1].get("clairvoyant_grid_dp_s").is_none());
+        assert_eq!(sc["grid_dp"]["runs"], 1);
         for (k, r) in runs.iter().enumerate() {
             assert_eq!(r["seed"], 5);
             assert_eq!(r["stream"], k);
@@ -70,6 +83,7 @@ fn compare_writes_the_table_the_runs_and_the_figure() {
     }
     let md = std::fs::read_to_string(dir.path().join("compare.md")).unwrap();
     assert!(md.contains("### Scenario I (SOC_0 = 0.8)") && md.contains("| soc_tracking |"));
+    assert!(md.contains("Grid dynamic programme over time"));
     for ext in ["png", "svg", "csv"] {
         assert!(
             dir.path()

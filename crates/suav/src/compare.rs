@@ -94,13 +94,23 @@ impl CompareConfig {
     }
 }
 
+/// The optional grid dynamic programme of [`compare`]: the solver's grid, and the number of
+/// runs (the first ones) to compute it for (each costs about one second on the paper's grid).
+#[derive(Debug, Clone, Copy)]
+pub struct GridDp<'a> {
+    /// The state grid.
+    pub grid: &'a sdcoc::Grid,
+    /// Runs to compute it for.
+    pub runs: usize,
+}
+
 /// One contender's run: the outcome, the number of sign changes of `u`, and the SOC of the
 /// last state flown.
 type Flight = (RunOutcome, usize, f64);
 
-/// One run's results: per scenario, each contender's flight, and the clairvoyant bound
-/// [steps].
-type RunResult = Vec<(Vec<Flight>, usize)>;
+/// One run's results: per scenario, each contender's flight, the clairvoyant bound [steps]
+/// and the grid estimate [steps], if computed.
+type RunResult = Vec<(Vec<Flight>, usize, Option<f64>)>;
 
 /// What a contender is.
 pub enum Driver<'a> {
@@ -163,6 +173,28 @@ pub struct RunRecord {
     pub exit_s: BTreeMap<String, f64>,
     /// The clairvoyant bound on this sequence [s].
     pub clairvoyant_s: f64,
+    /// The finite-horizon dynamic programme on the solver's grid for this sequence
+    /// ([`sdcoc::clairvoyant`]), interpolated at `x_0` [s]: an estimate, not a bound; only
+    /// for the runs it was asked for.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub clairvoyant_grid_dp_s: Option<f64>,
+}
+
+/// How the grid dynamic programme compares with the strategies and the bound, over the runs
+/// it was computed for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GridDpSummary {
+    /// Runs with a grid estimate.
+    pub runs: usize,
+    /// Mean of the estimate [s].
+    pub mean_s: f64,
+    /// Runs on which the estimate is below the exit time of the best strategy (where it
+    /// fails as a bound).
+    pub runs_below_best_strategy: usize,
+    /// Runs on which it is above the clairvoyant bound.
+    pub runs_above_bound: usize,
+    /// Mean of `estimate - best strategy's exit time` [s].
+    pub mean_minus_best_strategy_s: f64,
 }
 
 /// A scenario's comparison.
@@ -174,6 +206,10 @@ pub struct ScenarioComparison {
     pub soc0: f64,
     /// Mean of the clairvoyant bound over the runs [s].
     pub mean_clairvoyant_s: f64,
+    /// The grid dynamic programme's estimate against the strategies and the bound, when it
+    /// was computed.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub grid_dp: Option<GridDpSummary>,
     /// One row per strategy, in the order given.
     pub strategies: Vec<StrategySummary>,
     /// Every run.
@@ -182,7 +218,7 @@ pub struct ScenarioComparison {
 
 /// Every contender on the same `sim.runs` sequences per scenario, and the clairvoyant bound
 /// on each. `chain` and `initial` are the solver's transition matrix and `w_0` distribution
-/// over the problem's disturbance states.
+/// over the problem's disturbance states; `grid_dp` optionally adds the grid estimate.
 pub fn compare(
     problem: &SuavProblem,
     chain: &TransitionMatrix,
@@ -190,6 +226,7 @@ pub fn compare(
     contenders: &[Contender<'_>],
     scenarios: &[Scenario],
     sim: &SimulationConfig,
+    grid_dp: Option<GridDp<'_>>,
 ) -> Result<Vec<ScenarioComparison>> {
     sim.check()?;
     if contenders.is_empty() {
@@ -222,11 +259,18 @@ pub fn compare(
     let bound = ClairvoyantBound::new(model, ops)?;
     let init = InitialDisturbance::Distribution(initial.to_vec());
     let dt = model.params.limits.time_step_s;
+    let dp = match grid_dp {
+        Some(g) if g.runs > 0 => Some((
+            sdcoc::clairvoyant::ClairvoyantDp::new(problem, g.grid)?,
+            g.runs,
+        )),
+        _ => None,
+    };
     let per_run: Vec<Result<RunResult>> = (0..sim.runs)
         .into_par_iter()
         .map(|r| {
             let seq = disturbance_sequence(chain, &init, sim.seed, r as u64, sim.max_steps + 1);
-            scenarios
+            let mut res: RunResult = scenarios
                 .iter()
                 .map(|sc| {
                     let outcomes = contenders
@@ -235,9 +279,20 @@ pub fn compare(
                         .collect();
                     let x0 = SuavProblem::state(&sc.x0);
                     let b = bound.exit_bound_steps(&x0, &seq, sim.max_steps)?;
-                    Ok((outcomes, b))
+                    Ok((outcomes, b, None))
                 })
-                .collect()
+                .collect::<Result<_>>()?;
+            if let Some((dp, n)) = &dp
+                && r < *n
+            {
+                // Nothing flies past the bound, so V = 0 beyond it loses nothing.
+                let horizon = res.iter().map(|x| x.1).max().unwrap_or(0).min(seq.len());
+                let v0 = dp.values(&seq[..horizon])?;
+                for (x, sc) in res.iter_mut().zip(scenarios) {
+                    x.2 = Some(dp.value_at(&v0, &sc.x0, seq[0]));
+                }
+            }
+            Ok(res)
         })
         .collect();
     let per_run: Vec<RunResult> = per_run.into_iter().collect::<Result<_>>()?;
@@ -297,7 +352,7 @@ fn summarize(
         .iter()
         .enumerate()
         .map(|(r, res)| {
-            let (outcomes, b) = &res[si];
+            let (outcomes, b, g) = &res[si];
             RunRecord {
                 seed,
                 stream: r as u64,
@@ -307,6 +362,7 @@ fn summarize(
                     .map(|(c, (o, _, _))| (c.name.clone(), o.exit_time as f64 * dt))
                     .collect(),
                 clairvoyant_s: *b as f64 * dt,
+                clairvoyant_grid_dp_s: g.map(|v| v * dt),
             }
         })
         .collect();
@@ -365,9 +421,27 @@ fn summarize(
             }
         })
         .collect();
+    let with_dp: Vec<(f64, f64, f64)> = runs
+        .iter()
+        .filter_map(|r| {
+            let best = r.exit_s.values().copied().fold(0.0, f64::max);
+            r.clairvoyant_grid_dp_s.map(|g| (g, best, r.clairvoyant_s))
+        })
+        .collect();
+    let grid_dp = (!with_dp.is_empty()).then(|| {
+        let m = with_dp.len() as f64;
+        GridDpSummary {
+            runs: with_dp.len(),
+            mean_s: with_dp.iter().map(|x| x.0).sum::<f64>() / m,
+            runs_below_best_strategy: with_dp.iter().filter(|x| x.0 < x.1).count(),
+            runs_above_bound: with_dp.iter().filter(|x| x.0 > x.2).count(),
+            mean_minus_best_strategy_s: with_dp.iter().map(|x| x.0 - x.1).sum::<f64>() / m,
+        }
+    });
     ScenarioComparison {
         name: sc.name.clone(),
         soc0: sc.x0[0],
+        grid_dp,
         mean_clairvoyant_s: runs.iter().map(|r| r.clairvoyant_s).sum::<f64>() / n,
         strategies,
         runs,

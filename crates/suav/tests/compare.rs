@@ -65,6 +65,10 @@ fn bound_dominates_every_strategy_and_sdcoc_rows_are_the_closed_loop_runs() {
         &contenders,
         &scenarios,
         &cfg.simulation,
+        Some(suav::compare::GridDp {
+            grid: &setup.grid,
+            runs: 2,
+        }),
     )
     .unwrap();
     assert_eq!(result.len(), 4);
@@ -92,6 +96,17 @@ fn bound_dominates_every_strategy_and_sdcoc_rows_are_the_closed_loop_runs() {
         let cl = closed_loop(&setup.problem, &sol, spec.x0, &init, &cfg.simulation, false).unwrap();
         let got: Vec<f64> = sc.runs.iter().map(|r| r.exit_s["sdcoc_delta_1"]).collect();
         assert_eq!(got, cl.exit_s, "scenario {}", sc.name);
+    }
+    // The grid estimate is there for the first two runs only, and summarized.
+    for sc in &result {
+        let n = sc
+            .runs
+            .iter()
+            .filter(|r| r.clairvoyant_grid_dp_s.is_some())
+            .count();
+        assert_eq!(n, 2);
+        assert!(sc.runs[0].clairvoyant_grid_dp_s.is_some());
+        assert_eq!(sc.grid_dp.as_ref().unwrap().runs, 2);
     }
     // Scenario II as printed: everyone leaves G in the first second, and so does the bound.
     let ii = &result[3];

@@ -29,6 +29,11 @@ pub struct CompareArgs {
     /// Seed of the random streams (default: the configuration's).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Also run the finite-horizon dynamic programme on the solver's grid for the first N
+    /// sequences (an estimate beside the bound, about 1 s per sequence on the paper's grid;
+    /// docs/compare.md).
+    #[arg(long, default_value_t = 0)]
+    pub grid_dp: usize,
     /// The coarse grid and 20 runs of `suav reproduce --quick`.
     #[arg(long)]
     pub quick: bool,
@@ -66,6 +71,7 @@ pub fn write_comparison(
     cfg: &suav::Config,
     setup: &Setup,
     solutions: &[(f64, &sdcoc::Solution)],
+    grid_dp_runs: usize,
 ) -> Result<Vec<ScenarioComparison>> {
     let t0 = std::time::Instant::now();
     let mean_pm = setup.mission.summary().mean_motor_power_w;
@@ -91,6 +97,10 @@ pub fn write_comparison(
         &contenders,
         &scenarios(cfg),
         &cfg.simulation,
+        Some(suav::compare::GridDp {
+            grid: &setup.grid,
+            runs: grid_dp_runs,
+        }),
     )
     .context("comparing the strategies")?;
     let doc = json!({
@@ -161,6 +171,18 @@ pub fn markdown(doc: &Value) -> String {
                 causes.join(", ")
             );
         }
+        if let Some(g) = sc["grid_dp"].as_object() {
+            let _ = writeln!(
+                m,
+                "\nGrid dynamic programme over time (an estimate, {} runs): mean {:.0} s, {:+.0} s from the \
+                 best strategy on average; below the best strategy's exit on {} runs, above the bound on {}.",
+                g["runs"],
+                num(&g["mean_s"]),
+                num(&g["mean_minus_best_strategy_s"]),
+                g["runs_below_best_strategy"],
+                g["runs_above_bound"]
+            );
+        }
         let best = rows
             .iter()
             .max_by(|a, b| num(&a["mean_exit_s"]).total_cmp(&num(&b["mean_exit_s"])));
@@ -222,7 +244,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
         solved.push((delta, report.solution));
     }
     let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
-    write_comparison(out, &cfg, &setup, &sols)?;
+    write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
     let figures = crate::figures::render_compare(out).context("drawing the figures")?;
     let md = std::fs::read_to_string(out.join("compare.md"))?;
     if !a.quiet {

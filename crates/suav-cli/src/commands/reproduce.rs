@@ -260,7 +260,8 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
 
     // Every strategy on the same sequences as the scenarios above (`suav compare`).
     let sols: Vec<(f64, &sdcoc::Solution)> = policies.iter().rev().map(|(d, s)| (*d, s)).collect();
-    let comparison = super::compare::write_comparison(&out.join("compare"), &cfg, &setup, &sols)?;
+    let comparison =
+        super::compare::write_comparison(&out.join("compare"), &cfg, &setup, &sols, 0)?;
     for sc in &comparison {
         let best = sc
             .strategies
