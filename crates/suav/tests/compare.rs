@@ -180,3 +180,44 @@ proptest! {
         }
     }
 }
+
+/// The same seed gives the same comparison on one thread and on several.
+#[test]
+fn comparison_does_not_depend_on_the_number_of_threads() {
+    let mut cfg = small_config();
+    cfg.simulation.runs = 4;
+    let setup = Setup::build(&cfg).unwrap();
+    let mean_pm = setup.mission.summary().mean_motor_power_w;
+    let contenders: Vec<Contender> =
+        Baseline::all(mean_pm, &cfg.compare.thermostat, &cfg.compare.soc_tracking)
+            .into_iter()
+            .map(|b| Contender {
+                name: b.name().into(),
+                driver: Driver::Baseline(b),
+            })
+            .collect();
+    let scenarios = [Scenario {
+        name: "III".into(),
+        x0: [0.6, 6.0, 0.0],
+    }];
+    let init = setup.initial_distribution();
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                compare(
+                    &setup.problem,
+                    &setup.transitions,
+                    &init,
+                    &contenders,
+                    &scenarios,
+                    &cfg.simulation,
+                    None,
+                )
+                .unwrap()
+            })
+    };
+    assert_eq!(run(1), run(3));
+}
