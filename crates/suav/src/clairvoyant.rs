@@ -86,7 +86,7 @@ impl FuelCurve {
         (self.b * self.b - self.four_nr * (p + self.p0)).max(0.0)
     }
 
-    /// Hydrogen burnt in one step at load `p` [g].
+    /// Hydrogen burnt in one step at load `p` \[g\].
     fn fuel_g(&self, p: f64) -> f64 {
         // The stable form of eq. (20), as in `fuel_cell::stack_current_a`.
         let i = 2.0 * (p + self.p0) / (self.b + self.disc(p).sqrt());
@@ -106,7 +106,7 @@ impl FuelCurve {
         mu * p - self.fuel_g(p)
     }
 
-    /// `f'(p)` [g/W].
+    /// `f'(p)` \[g/W\].
     fn slope(&self, p: f64) -> f64 {
         self.k / self.disc(p).sqrt().max(1e-300)
     }
@@ -119,7 +119,7 @@ pub struct ClairvoyantBound {
     model: HybridModel,
     operating: Vec<Operating>,
     curves: Vec<FuelCurve>,
-    /// Rate-limit step `0.05 P_FC,max(gamma)` of each disturbance state [W].
+    /// Rate-limit step `0.05 P_FC,max(gamma)` of each disturbance state \[W\].
     steps_w: Vec<f64>,
     mu: Vec<f64>,
     /// `h_w(mu_j)` at the full cap `P_FC,max(gamma_w)`, `N_MULTIPLIERS + 1` per state.
@@ -188,7 +188,7 @@ impl ClairvoyantBound {
         })
     }
 
-    /// The largest exit time [steps] that any control sequence can reach from `x0` on
+    /// The largest exit time \[steps\] that any control sequence can reach from `x0` on
     /// `sequence` (disturbance state indices), counted as [`sdcoc::montecarlo`] counts: 0 if
     /// `(x0, w_0)` is not admissible, and at most `min(max_steps, sequence.len())` (where a
     /// run is censored).

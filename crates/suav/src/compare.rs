@@ -108,8 +108,8 @@ pub struct GridDp<'a> {
 /// last state flown.
 type Flight = (RunOutcome, usize, f64);
 
-/// One run's results: per scenario, each contender's flight, the clairvoyant bound [steps]
-/// and the grid estimate [steps], if computed.
+/// One run's results: per scenario, each contender's flight, the clairvoyant bound \[steps\]
+/// and the grid estimate \[steps\], if computed.
 type RunResult = Vec<(Vec<Flight>, usize, Option<f64>)>;
 
 /// What a contender is.
@@ -145,18 +145,18 @@ pub struct StrategySummary {
     /// Whether it uses only the past and present (all strategies here do; the clairvoyant
     /// bound, which is not a strategy, does not).
     pub causal: bool,
-    /// Mean exit time [s].
+    /// Mean exit time \[s\].
     pub mean_exit_s: f64,
-    /// 95% interval of the mean, `mean -+ 1.96 s / sqrt(N)` [s].
+    /// 95% interval of the mean, `mean -+ 1.96 s / sqrt(N)` \[s\].
     pub ci95_s: [f64; 2],
     /// Share of the runs in which it flew longest of all strategies (ties shared).
     pub win_share: f64,
-    /// Mean of `clairvoyant bound - exit time` over the runs [s].
+    /// Mean of `clairvoyant bound - exit time` over the runs \[s\].
     pub mean_gap_to_clairvoyant_s: f64,
     /// Changes of sign of `u` (ignoring `u = 0`) per hour of flight.
     pub chatter_per_h: f64,
     /// Mean SOC of the last state flown (the battery energy a strategy leaves unused when the
-    /// hydrogen runs out) [-].
+    /// hydrogen runs out) \[-\].
     pub mean_soc_at_exit: f64,
     /// Runs per exit cause (`soc_low`, ..., `censored`).
     pub exit_causes: BTreeMap<String, usize>,
@@ -169,12 +169,12 @@ pub struct RunRecord {
     pub seed: u64,
     /// The run's stream number (its index).
     pub stream: u64,
-    /// Each strategy's exit time [s].
+    /// Each strategy's exit time \[s\].
     pub exit_s: BTreeMap<String, f64>,
-    /// The clairvoyant bound on this sequence [s].
+    /// The clairvoyant bound on this sequence \[s\].
     pub clairvoyant_s: f64,
     /// The finite-horizon dynamic programme on the solver's grid for this sequence
-    /// ([`sdcoc::clairvoyant`]), interpolated at `x_0` [s]: an estimate, not a bound; only
+    /// ([`sdcoc::clairvoyant`]), interpolated at `x_0` \[s\]: an estimate, not a bound; only
     /// for the runs it was asked for.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub clairvoyant_grid_dp_s: Option<f64>,
@@ -186,14 +186,14 @@ pub struct RunRecord {
 pub struct GridDpSummary {
     /// Runs with a grid estimate.
     pub runs: usize,
-    /// Mean of the estimate [s].
+    /// Mean of the estimate \[s\].
     pub mean_s: f64,
     /// Runs on which the estimate is below the exit time of the best strategy (where it
     /// fails as a bound).
     pub runs_below_best_strategy: usize,
     /// Runs on which it is above the clairvoyant bound.
     pub runs_above_bound: usize,
-    /// Mean of `estimate - best strategy's exit time` [s].
+    /// Mean of `estimate - best strategy's exit time` \[s\].
     pub mean_minus_best_strategy_s: f64,
 }
 
@@ -204,7 +204,7 @@ pub struct ScenarioComparison {
     pub name: String,
     /// Its initial SOC.
     pub soc0: f64,
-    /// Mean of the clairvoyant bound over the runs [s].
+    /// Mean of the clairvoyant bound over the runs \[s\].
     pub mean_clairvoyant_s: f64,
     /// The grid dynamic programme's estimate against the strategies and the bound, when it
     /// was computed.

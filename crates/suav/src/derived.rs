@@ -5,36 +5,36 @@ use crate::params::SuavParams;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
-/// The load [W] at which the hydrogen energy is evaluated: a typical cruise demand, about the
+/// The load \[W\] at which the hydrogen energy is evaluated: a typical cruise demand, about the
 /// motor power of level flight near 20 m/s in this model (the project's choice).
 pub const TYPICAL_FC_LOAD_W: f64 = 100.0;
 
 /// The derived figures of a parameter set.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DerivedFigures {
-    /// Reversible cell potential `U_rev` [V].
+    /// Reversible cell potential `U_rev` \[V\].
     pub u_rev_v: f64,
-    /// Linearized intercept `U_OC` used by the model (a parameter) [V].
+    /// Linearized intercept `U_OC` used by the model (a parameter) \[V\].
     pub u_oc_v: f64,
-    /// `U_OC` from a least-squares fit of eq. (13) over 0.1..0.6 A/cm^2 [V].
+    /// `U_OC` from a least-squares fit of eq. (13) over 0.1..0.6 A/cm^2 \[V\].
     pub u_oc_fit_v: f64,
-    /// `P_FC,max` (eq. 26) at |gamma| = 0, 10 and 20 degrees, keyed by the angle [W].
+    /// `P_FC,max` (eq. 26) at |gamma| = 0, 10 and 20 degrees, keyed by the angle \[W\].
     pub fc_max_power_w: BTreeMap<String, f64>,
-    /// Theoretical maximum battery power `n_B U_B,max^2 / (4 R_B)` [W].
+    /// Theoretical maximum battery power `n_B U_B,max^2 / (4 R_B)` \[W\].
     pub battery_max_power_w: f64,
-    /// Current-limited battery power `n_B U_B,max I_B,max` [W].
+    /// Current-limited battery power `n_B U_B,max I_B,max` \[W\].
     pub battery_current_limited_power_w: f64,
-    /// Open-circuit energy of the battery between `SOC_min` and `SOC_max` [Wh].
+    /// Open-circuit energy of the battery between `SOC_min` and `SOC_max` \[Wh\].
     pub battery_usable_energy_wh: f64,
     /// Electrical stack energy of the hydrogen between `M_FR,min` and `M_FR,max`, at the
-    /// linearized cell voltage of [`Self::hydrogen_energy_load_w`] in level flight [Wh].
+    /// linearized cell voltage of [`Self::hydrogen_energy_load_w`] in level flight \[Wh\].
     pub hydrogen_usable_energy_wh: f64,
-    /// The fuel cell load at which the hydrogen energy is evaluated [W].
+    /// The fuel cell load at which the hydrogen energy is evaluated \[W\].
     pub hydrogen_energy_load_w: f64,
-    /// The linearized cell voltage at that load [V].
+    /// The linearized cell voltage at that load \[V\].
     pub hydrogen_energy_cell_voltage_v: f64,
     /// Energy delivered to the load (auxiliaries excluded) from the usable hydrogen at that
-    /// load [Wh].
+    /// load \[Wh\].
     pub hydrogen_usable_load_energy_wh: f64,
 }
 

@@ -50,7 +50,7 @@ pub enum Error {
     MissionLimit {
         /// Index of the sample.
         sample: usize,
-        /// Its time [s].
+        /// Its time \[s\].
         t_s: f64,
         /// The limit hit.
         #[source]

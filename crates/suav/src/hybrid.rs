@@ -28,20 +28,20 @@ use serde::Serialize;
 /// State of the hybrid system.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct State {
-    /// Battery state of charge [-].
+    /// Battery state of charge \[-\].
     pub soc: f64,
-    /// Hydrogen remaining [g].
+    /// Hydrogen remaining \[g\].
     pub m_fr_g: f64,
-    /// Fuel cell load demand power [W].
+    /// Fuel cell load demand power \[W\].
     pub p_fc_w: f64,
 }
 
 /// Operating variables (the Markov disturbance).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Operating {
-    /// Motor power demand [W].
+    /// Motor power demand \[W\].
     pub p_m_w: f64,
-    /// Climb angle [deg].
+    /// Climb angle \[deg\].
     pub gamma_deg: f64,
 }
 
@@ -118,13 +118,13 @@ impl ExitCause {
 /// Outputs of one step: the power split at `t_n` (the paper's `y = [S_f, P_B]`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct StepOutputs {
-    /// Battery power `P_B = P_M - P_FC` (22) [W]; negative while charging.
+    /// Battery power `P_B = P_M - P_FC` (22) \[W\]; negative while charging.
     pub p_b_w: f64,
-    /// Split fraction `S_f = P_B / P_M` (30) [-]; 0 when `P_M = 0`.
+    /// Split fraction `S_f = P_B / P_M` (30) \[-\]; 0 when `P_M = 0`.
     pub split_fraction: f64,
-    /// Battery current [A].
+    /// Battery current \[A\].
     pub battery_current_a: f64,
-    /// Fuel cell stack current [A].
+    /// Fuel cell stack current \[A\].
     pub stack_current_a: f64,
 }
 
@@ -142,12 +142,12 @@ impl HybridModel {
         Ok(Self { params })
     }
 
-    /// `P_FC,max(gamma)` (eq. 26) [W].
+    /// `P_FC,max(gamma)` (eq. 26) \[W\].
     pub fn fc_max_w(&self, gamma_deg: f64) -> f64 {
         fuel_cell::max_load_power_w(&self.params.fuel_cell, gamma_deg)
     }
 
-    /// `Delta P_FC = 0.05 P_FC,max(gamma)` (eq. 25) [W].
+    /// `Delta P_FC = 0.05 P_FC,max(gamma)` (eq. 25) \[W\].
     pub fn fc_step_w(&self, gamma_deg: f64) -> f64 {
         self.params.limits.fc_power_step_fraction * self.fc_max_w(gamma_deg)
     }

@@ -30,15 +30,15 @@ pub struct SuavParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Airframe {
-    /// `m`: mass of the sUAV [kg]. Default 1.5 (Table 3).
+    /// `m`: mass of the sUAV \[kg\]. Default 1.5 (Table 3).
     pub mass_kg: f64,
-    /// `g`: gravitational acceleration [m/s^2]. Default 9.81 (Table 3).
+    /// `g`: gravitational acceleration \[m/s^2\]. Default 9.81 (Table 3).
     pub gravity_mps2: f64,
-    /// `S_ref`: wing area [m^2]. Default 0.09 (Table 3).
+    /// `S_ref`: wing area \[m^2\]. Default 0.09 (Table 3).
     pub wing_area_m2: f64,
-    /// `C_D0`: drag coefficient at zero angle of attack [-]. Default 0.1038 (Table 3).
+    /// `C_D0`: drag coefficient at zero angle of attack \[-\]. Default 0.1038 (Table 3).
     pub cd0: f64,
-    /// `K`: induced-drag coefficient in `C_D = C_D0 + K C_L^2` (eq. 3) [-]. Default 0.0637.
+    /// `K`: induced-drag coefficient in `C_D = C_D0 + K C_L^2` (eq. 3) \[-\]. Default 0.0637.
     pub induced_drag_k: f64,
 }
 
@@ -58,12 +58,12 @@ impl Default for Airframe {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Propeller {
-    /// `d_p`: propeller diameter [m]. Default 0.24 (Table 3).
+    /// `d_p`: propeller diameter \[m\]. Default 0.24 (Table 3).
     pub diameter_m: f64,
-    /// `J`: advance ratio [-], relating speed and shaft speed `N = 60 v / (J d_p)`. Default 0.37.
+    /// `J`: advance ratio \[-\], relating speed and shaft speed `N = 60 v / (J d_p)`. Default 0.37.
     pub advance_ratio: f64,
-    /// Ratio of actual to ideal (actuator-disk) propeller power [-]. Default 1.15 (Section 2.2:
-    /// "about 15% greater", from the paper's reference [28]).
+    /// Ratio of actual to ideal (actuator-disk) propeller power \[-\]. Default 1.15 (Section 2.2:
+    /// "about 15% greater", from the paper's reference \[28\]).
     pub ideal_power_factor: f64,
 }
 
@@ -81,11 +81,11 @@ impl Default for Propeller {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Motor {
-    /// `R_M`: motor resistance [Ohm]. Default 0.105 (Table 3).
+    /// `R_M`: motor resistance \[Ohm\]. Default 0.105 (Table 3).
     pub resistance_ohm: f64,
-    /// `I_M,0`: no-load current [A]. Default 1.3 (Table 3).
+    /// `I_M,0`: no-load current \[A\]. Default 1.3 (Table 3).
     pub no_load_current_a: f64,
-    /// `K_V`: speed constant [RPM/V]. Default 1490 (Table 3).
+    /// `K_V`: speed constant \[RPM/V\]. Default 1490 (Table 3).
     pub kv_rpm_per_v: f64,
 }
 
@@ -103,48 +103,48 @@ impl Default for Motor {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FuelCell {
-    /// `n_FC`: number of cells in series [-]. Default 12 (Table 3).
+    /// `n_FC`: number of cells in series \[-\]. Default 12 (Table 3).
     pub n_cells: u32,
-    /// `P_0`: bias power of the auxiliaries (eq. 12) [W]. Default 5 (Table 3).
+    /// `P_0`: bias power of the auxiliaries (eq. 12) \[W\]. Default 5 (Table 3).
     pub bias_power_w: f64,
-    /// `kappa_aux`: auxiliary power per unit stack current and cell (eq. 12) [V]. Default 0.05.
+    /// `kappa_aux`: auxiliary power per unit stack current and cell (eq. 12) \[V\]. Default 0.05.
     pub kappa_aux_v: f64,
-    /// `A_FC`: active cell area [cm^2]. Default 200 (Table 3).
+    /// `A_FC`: active cell area \[cm^2\]. Default 200 (Table 3).
     pub area_cm2: f64,
-    /// `Delta g_f`: molar Gibbs free energy of the reaction [kJ/mol]. Default 237.3 (Table 3).
+    /// `Delta g_f`: molar Gibbs free energy of the reaction \[kJ/mol\]. Default 237.3 (Table 3).
     pub gibbs_kj_per_mol: f64,
-    /// `n_e`: electrons transferred per H2 molecule [-]. Default 2 (Table 3, printed `n_p`).
+    /// `n_e`: electrons transferred per H2 molecule \[-\]. Default 2 (Table 3, printed `n_p`).
     pub n_electrons: u32,
-    /// `F`: Faraday constant [C/mol]. Default 96485 (Table 3).
+    /// `F`: Faraday constant \[C/mol\]. Default 96485 (Table 3).
     pub faraday_c_per_mol: f64,
-    /// `T`: reaction temperature [K]. Default 333.15 (Table 3).
+    /// `T`: reaction temperature \[K\]. Default 333.15 (Table 3).
     pub temperature_k: f64,
-    /// `alpha_FC`: charge transfer coefficient [-]. Default 0.5 (Table 3). Listed by the paper
+    /// `alpha_FC`: charge transfer coefficient \[-\]. Default 0.5 (Table 3). Listed by the paper
     /// but used by none of its equations; kept for completeness.
     pub charge_transfer_coefficient: f64,
-    /// `R`: universal gas constant [J/(mol K)]. Default 8.314 (Table 3).
+    /// `R`: universal gas constant \[J/(mol K)\]. Default 8.314 (Table 3).
     pub gas_constant_j_per_mol_k: f64,
-    /// `R_FC`: ohmic cell resistance (eq. 15, `R~_FC = R_FC A_FC`) [Ohm]. Default 0.0024.
+    /// `R_FC`: ohmic cell resistance (eq. 15, `R~_FC = R_FC A_FC`) \[Ohm\]. Default 0.0024.
     pub ohmic_resistance_ohm: f64,
-    /// `d_0`: concentration loss coefficient (eq. 16) [V]. Default 3e-5 (Table 3).
+    /// `d_0`: concentration loss coefficient (eq. 16) \[V\]. Default 3e-5 (Table 3).
     pub conc_d0_v: f64,
-    /// `d_1`: concentration loss exponent (eq. 16) [cm^2/A]. Default 8 (Table 3).
+    /// `d_1`: concentration loss exponent (eq. 16) \[cm^2/A\]. Default 8 (Table 3).
     pub conc_d1_cm2_per_a: f64,
-    /// `k_0`: orientation resistance gain (eq. 18) [-]. Default 4 (Table 3).
+    /// `k_0`: orientation resistance gain (eq. 18) \[-\]. Default 4 (Table 3).
     pub orientation_k0: f64,
     /// `k_1`: orientation angle factor inside `sin(k_1 |gamma|)`, gamma in degrees (eq. 18)
-    /// [-]. Default 1 (Table 3).
+    /// \[-\]. Default 1 (Table 3).
     pub orientation_k1: f64,
-    /// `U_OC`: intercept of the linearized polarization curve (eq. 17) [V]. Default 0.85, the
+    /// `U_OC`: intercept of the linearized polarization curve (eq. 17) \[V\]. Default 0.85, the
     /// value that reproduces the paper's P_FC,max = 795 W (paper-notes; a least-squares fit of
     /// eq. 13 over 0.1..0.6 A/cm^2 gives 0.8505 V, see
     /// [`crate::components::fuel_cell::fit_linearization`]).
     pub u_oc_v: f64,
-    /// `c_0` slope in `c_0 = a T + b` (Section 2.4, after eq. 14) [V/K]. Default -5.8e-4.
+    /// `c_0` slope in `c_0 = a T + b` (Section 2.4, after eq. 14) \[V/K\]. Default -5.8e-4.
     pub activation_c0_slope_v_per_k: f64,
-    /// `c_0` intercept in `c_0 = a T + b` [V]. Default 0.5736.
+    /// `c_0` intercept in `c_0 = a T + b` \[V\]. Default 0.5736.
     pub activation_c0_intercept_v: f64,
-    /// `M_h`: molar mass of hydrogen [g/mol]. Default 2 (Table 3).
+    /// `M_h`: molar mass of hydrogen \[g/mol\]. Default 2 (Table 3).
     pub hydrogen_molar_mass_g_per_mol: f64,
 }
 
@@ -178,17 +178,17 @@ impl Default for FuelCell {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Battery {
-    /// `n_B`: number of cells in series [-]. Default 8 (Table 3).
+    /// `n_B`: number of cells in series \[-\]. Default 8 (Table 3).
     pub n_cells: u32,
-    /// `U_B,min`: cell open-circuit voltage at SOC = 0 (eq. 21) [V]. Default 2.5 (Table 3).
+    /// `U_B,min`: cell open-circuit voltage at SOC = 0 (eq. 21) \[V\]. Default 2.5 (Table 3).
     pub ocv_min_v: f64,
-    /// `U_B,max`: cell open-circuit voltage at SOC = 1 (eq. 21) [V]. Default 4.2 (Table 3).
+    /// `U_B,max`: cell open-circuit voltage at SOC = 1 (eq. 21) \[V\]. Default 4.2 (Table 3).
     pub ocv_max_v: f64,
-    /// `R_B,int`: cell internal resistance (eq. 23) [Ohm]. Default 0.012 (Table 3).
+    /// `R_B,int`: cell internal resistance (eq. 23) \[Ohm\]. Default 0.012 (Table 3).
     pub internal_resistance_ohm: f64,
-    /// `C_B`: cell capacity (eq. 24) [C]. Default 14400 (Table 3; 4 Ah).
+    /// `C_B`: cell capacity (eq. 24) \[C\]. Default 14400 (Table 3; 4 Ah).
     pub capacity_c: f64,
-    /// `I_B,max`: maximum discharge current (Section 2.5) [A]. Default 35 (Table 3).
+    /// `I_B,max`: maximum discharge current (Section 2.5) \[A\]. Default 35 (Table 3).
     pub max_current_a: f64,
 }
 
@@ -209,17 +209,17 @@ impl Default for Battery {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Limits {
-    /// `SOC_min` (eq. 33) [-]. Default 0.2 (Section 5.1).
+    /// `SOC_min` (eq. 33) \[-\]. Default 0.2 (Section 5.1).
     pub soc_min: f64,
-    /// `SOC_max` (eq. 33) [-]. Default 0.8 (Section 5.1).
+    /// `SOC_max` (eq. 33) \[-\]. Default 0.8 (Section 5.1).
     pub soc_max: f64,
-    /// `M_FR,min` (eq. 33) [g]. Default 2 (Section 5.1).
+    /// `M_FR,min` (eq. 33) \[g\]. Default 2 (Section 5.1).
     pub fuel_min_g: f64,
-    /// `M_FR,max` (eq. 33) [g]. Default 9 (Section 5.1).
+    /// `M_FR,max` (eq. 33) \[g\]. Default 9 (Section 5.1).
     pub fuel_max_g: f64,
-    /// `Delta t`: time step of the forward Euler discretization [s]. Default 1 (Section 5.1).
+    /// `Delta t`: time step of the forward Euler discretization \[s\]. Default 1 (Section 5.1).
     pub time_step_s: f64,
-    /// `Delta P_FC / P_FC,max(gamma)`: fuel cell power change per control step (eq. 25) [-].
+    /// `Delta P_FC / P_FC,max(gamma)`: fuel cell power change per control step (eq. 25) \[-\].
     /// Default 0.05 (Section 3.1).
     pub fc_power_step_fraction: f64,
 }

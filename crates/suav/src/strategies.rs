@@ -19,13 +19,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ThermostatConfig {
-    /// Below this SOC the stack switches to its high load [-]. Default 0.3.
+    /// Below this SOC the stack switches to its high load \[-\]. Default 0.3.
     pub soc_low: f64,
-    /// Above this SOC the stack switches to its low load [-]. Default 0.7.
+    /// Above this SOC the stack switches to its low load \[-\]. Default 0.7.
     pub soc_high: f64,
-    /// The high load, as a multiple of the mission's mean motor power [-]. Default 1.5.
+    /// The high load, as a multiple of the mission's mean motor power \[-\]. Default 1.5.
     pub high_power_fraction: f64,
-    /// The low load, as a multiple of the mission's mean motor power [-]. Default 0.5.
+    /// The low load, as a multiple of the mission's mean motor power \[-\]. Default 0.5.
     pub low_power_fraction: f64,
 }
 
@@ -44,9 +44,9 @@ impl Default for ThermostatConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SocTrackingConfig {
-    /// The SOC it steers toward [-]. Default 0.5.
+    /// The SOC it steers toward \[-\]. Default 0.5.
     pub target_soc: f64,
-    /// Proportional gain: watts of fuel cell load per unit of SOC below the target [W].
+    /// Proportional gain: watts of fuel cell load per unit of SOC below the target \[W\].
     /// Default 1000 (0.1 of SOC below the target asks for 100 W above the mean).
     pub gain_w: f64,
 }
@@ -66,32 +66,32 @@ pub enum Baseline {
     /// Load following: `P* = P_M`, the stack follows the motor as fast as the rate limit
     /// allows and the battery covers the difference.
     LoadFollowing,
-    /// Thermostat (the rule-based strategy of the paper's reference [11]): `P*` is `high_w`
+    /// Thermostat (the rule-based strategy of the paper's reference \[11\]): `P*` is `high_w`
     /// once SOC falls below `soc_low`, `low_w` once it rises above `soc_high`, unchanged in
     /// between (a hysteresis). It starts on `high_w` if `SOC_0` is below the midpoint of the
     /// two thresholds.
     Thermostat {
-        /// Lower SOC threshold [-].
+        /// Lower SOC threshold \[-\].
         soc_low: f64,
-        /// Upper SOC threshold [-].
+        /// Upper SOC threshold \[-\].
         soc_high: f64,
-        /// Load in the low state [W].
+        /// Load in the low state \[W\].
         low_w: f64,
-        /// Load in the high state [W].
+        /// Load in the high state \[W\].
         high_w: f64,
     },
     /// Constant power: `P* = p_w` (the mission's mean motor power).
     ConstantPower {
-        /// The load [W].
+        /// The load \[W\].
         p_w: f64,
     },
     /// SOC tracking: `P* = feedforward_w + gain_w (target_soc - SOC)`.
     SocTracking {
-        /// Target SOC [-].
+        /// Target SOC \[-\].
         target_soc: f64,
-        /// Gain [W per unit SOC].
+        /// Gain \[W per unit SOC\].
         gain_w: f64,
-        /// Feed-forward load, the mission's mean motor power [W].
+        /// Feed-forward load, the mission's mean motor power \[W\].
         feedforward_w: f64,
     },
 }
@@ -199,7 +199,7 @@ pub fn toward(
     best.0
 }
 
-/// The lowest `P_FC,max(gamma)` over the operating points [W]: the load a causal rule can
+/// The lowest `P_FC,max(gamma)` over the operating points \[W\]: the load a causal rule can
 /// hold whatever climb angle comes next.
 pub fn ceiling_w(model: &HybridModel, operating: &[Operating]) -> f64 {
     operating

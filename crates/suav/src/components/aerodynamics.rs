@@ -13,13 +13,13 @@ use super::Limit;
 use super::limit::finite;
 use crate::params::Airframe;
 
-/// Thrust required, eq. (4) [N].
+/// Thrust required, eq. (4) \[N\].
 ///
-/// * `speed_mps`: airspeed `v` [m/s], must be > 0;
-/// * `accel_mps2`: `dv/dt` [m/s^2];
-/// * `gamma_deg`: climb angle [deg];
-/// * `gamma_rate_degps`: `dgamma/dt` [deg/s];
-/// * `rho_kgpm3`: air density [kg/m^3], must be > 0.
+/// * `speed_mps`: airspeed `v` \[m/s\], must be > 0;
+/// * `accel_mps2`: `dv/dt` \[m/s^2\];
+/// * `gamma_deg`: climb angle \[deg\];
+/// * `gamma_rate_degps`: `dgamma/dt` \[deg/s\];
+/// * `rho_kgpm3`: air density \[kg/m^3\], must be > 0.
 pub fn thrust_n(
     a: &Airframe,
     speed_mps: f64,
@@ -53,7 +53,7 @@ pub fn thrust_n(
     Ok(along.hypot(normal))
 }
 
-/// Flight power required, eq. (5): `P_sUAV = T v` [W].
+/// Flight power required, eq. (5): `P_sUAV = T v` \[W\].
 pub fn flight_power_w(thrust_n: f64, speed_mps: f64) -> f64 {
     thrust_n * speed_mps
 }

@@ -4,20 +4,20 @@
 //! Standard Atmosphere below the tropopause: `T = T0 - L h`, `p = p0 (T/T0)^(g/(R L))`,
 //! `rho = p / (R T)`, which gives 1.225 kg/m^3 at sea level.
 
-/// Sea-level standard temperature [K].
+/// Sea-level standard temperature \[K\].
 pub const T0_K: f64 = 288.15;
-/// Sea-level standard pressure [Pa].
+/// Sea-level standard pressure \[Pa\].
 pub const P0_PA: f64 = 101_325.0;
-/// Temperature lapse rate in the troposphere [K/m].
+/// Temperature lapse rate in the troposphere \[K/m\].
 pub const LAPSE_K_PER_M: f64 = 0.0065;
-/// Specific gas constant of dry air [J/(kg K)].
+/// Specific gas constant of dry air \[J/(kg K)\].
 pub const R_AIR_J_PER_KG_K: f64 = 287.052_87;
-/// Standard gravity used by the ISA [m/s^2].
+/// Standard gravity used by the ISA \[m/s^2\].
 pub const G0_MPS2: f64 = 9.806_65;
-/// Altitude of the tropopause [m]; the model is clamped to `[-500, 11000]` m.
+/// Altitude of the tropopause \[m\]; the model is clamped to `[-500, 11000]` m.
 pub const TROPOPAUSE_M: f64 = 11_000.0;
 
-/// ISA air density [kg/m^3] at geometric `altitude_m` [m] (treated as geopotential; the
+/// ISA air density \[kg/m^3\] at geometric `altitude_m` \[m\] (treated as geopotential; the
 /// difference is below 0.2% under 11 km). Altitudes outside `[-500, 11000]` m are clamped, and
 /// a non-finite altitude gives the sea-level density.
 pub fn air_density_kgpm3(altitude_m: f64) -> f64 {

@@ -16,31 +16,31 @@ use super::Limit;
 use super::limit::finite;
 use crate::params::Battery;
 
-/// Cell open-circuit voltage, eq. (21) [V].
+/// Cell open-circuit voltage, eq. (21) \[V\].
 pub fn ocv_cell_v(b: &Battery, soc: f64) -> f64 {
     soc * (b.ocv_max_v - b.ocv_min_v) + b.ocv_min_v
 }
 
-/// Theoretical maximum pack power at `soc`, `n_B U_B,OC^2 / (4 R_B,int)` [W]: the power at
+/// Theoretical maximum pack power at `soc`, `n_B U_B,OC^2 / (4 R_B,int)` \[W\]: the power at
 /// which the discriminant of (23) vanishes.
 pub fn max_power_w(b: &Battery, soc: f64) -> f64 {
     let u = ocv_cell_v(b, soc);
     f64::from(b.n_cells) * u * u / (4.0 * b.internal_resistance_ohm)
 }
 
-/// The paper's current-limited pack power `n_B U_B,max I_B,max` [W] (1176 W by default;
+/// The paper's current-limited pack power `n_B U_B,max I_B,max` \[W\] (1176 W by default;
 /// Section 3.1, resistance loss ignored).
 pub fn current_limited_power_w(b: &Battery) -> f64 {
     f64::from(b.n_cells) * b.ocv_max_v * b.max_current_a
 }
 
-/// Pack power delivered at cell current `current_a` [A], eq. (23) [W].
+/// Pack power delivered at cell current `current_a` \[A\], eq. (23) \[W\].
 pub fn power_from_current_w(b: &Battery, soc: f64, current_a: f64) -> f64 {
     f64::from(b.n_cells)
         * (ocv_cell_v(b, soc) * current_a - current_a * current_a * b.internal_resistance_ohm)
 }
 
-/// Battery current [A] that delivers `power_w` [W] at `soc`: the smaller root of eq. (23).
+/// Battery current \[A\] that delivers `power_w` \[W\] at `soc`: the smaller root of eq. (23).
 /// Negative power (charging) gives a negative current.
 pub fn current_a(b: &Battery, soc: f64, power_w: f64) -> Result<f64, Limit> {
     let p = finite("battery_power_w", power_w)?;
@@ -65,17 +65,17 @@ pub fn current_a(b: &Battery, soc: f64, power_w: f64) -> Result<f64, Limit> {
     Ok(i)
 }
 
-/// `dSOC/dt = -I_B / C_B`, eq. (28) [1/s].
+/// `dSOC/dt = -I_B / C_B`, eq. (28) \[1/s\].
 pub fn soc_rate_per_s(b: &Battery, current_a: f64) -> f64 {
     -current_a / b.capacity_c
 }
 
-/// `dSOC/dt` from the battery power, eqs. (29)/(31) [1/s].
+/// `dSOC/dt` from the battery power, eqs. (29)/(31) \[1/s\].
 pub fn soc_rate_from_power_per_s(b: &Battery, soc: f64, power_w: f64) -> Result<f64, Limit> {
     current_a(b, soc, power_w).map(|i| soc_rate_per_s(b, i))
 }
 
-/// Energy the pack's open-circuit voltage holds between `soc_lo` and `soc_hi` [Wh]:
+/// Energy the pack's open-circuit voltage holds between `soc_lo` and `soc_hi` \[Wh\]:
 /// `n_B C_B integral U_B,OC(s) ds` (resistance loss excluded).
 pub fn energy_between_wh(b: &Battery, soc_lo: f64, soc_hi: f64) -> f64 {
     let span = b.ocv_max_v - b.ocv_min_v;

@@ -23,39 +23,39 @@ use super::limit::finite;
 use crate::params::FuelCell;
 use serde::Serialize;
 
-/// Reversible cell potential `U_rev = Delta g_f / (n_e F)` [V] (1.2297 V by default).
+/// Reversible cell potential `U_rev = Delta g_f / (n_e F)` \[V\] (1.2297 V by default).
 pub fn reversible_voltage_v(fc: &FuelCell) -> f64 {
     fc.gibbs_kj_per_mol * 1e3 / (f64::from(fc.n_electrons) * fc.faraday_c_per_mol)
 }
 
-/// Activation coefficient `c_0 = -5.8e-4 T + 0.5736` [V] (0.3804 V by default).
+/// Activation coefficient `c_0 = -5.8e-4 T + 0.5736` \[V\] (0.3804 V by default).
 pub fn activation_c0_v(fc: &FuelCell) -> f64 {
     fc.activation_c0_slope_v_per_k * fc.temperature_k + fc.activation_c0_intercept_v
 }
 
 /// Activation coefficient `c_1 = R T / (n_e F)` (0.01435 by default), used as the current
-/// density scale of eq. (14) [A/cm^2] in the reading `exp(-i / c_1)` (module docs).
+/// density scale of eq. (14) \[A/cm^2\] in the reading `exp(-i / c_1)` (module docs).
 pub fn activation_c1(fc: &FuelCell) -> f64 {
     fc.gas_constant_j_per_mol_k * fc.temperature_k
         / (f64::from(fc.n_electrons) * fc.faraday_c_per_mol)
 }
 
-/// Area-specific resistance `R~_FC = R_FC A_FC` [Ohm cm^2] (0.48 by default).
+/// Area-specific resistance `R~_FC = R_FC A_FC` \[Ohm cm^2\] (0.48 by default).
 pub fn area_specific_resistance_ohm_cm2(fc: &FuelCell) -> f64 {
     fc.ohmic_resistance_ohm * fc.area_cm2
 }
 
-/// Orientation factor `1 + k_0 sin(k_1 |gamma|)` of eq. (18), gamma in degrees [-].
+/// Orientation factor `1 + k_0 sin(k_1 |gamma|)` of eq. (18), gamma in degrees \[-\].
 pub fn orientation_factor(fc: &FuelCell, gamma_deg: f64) -> f64 {
     1.0 + fc.orientation_k0 * (fc.orientation_k1 * gamma_deg.abs()).to_radians().sin()
 }
 
-/// Single-cell resistance `R'_FC = R~'_FC / A_FC = R_FC (1 + k_0 sin(k_1 |gamma|))` [Ohm].
+/// Single-cell resistance `R'_FC = R~'_FC / A_FC = R_FC (1 + k_0 sin(k_1 |gamma|))` \[Ohm\].
 pub fn cell_resistance_ohm(fc: &FuelCell, gamma_deg: f64) -> f64 {
     fc.ohmic_resistance_ohm * orientation_factor(fc, gamma_deg)
 }
 
-/// Nonlinear polarization curve, eq. (13), at current density `i_acm2` [A/cm^2] -> [V].
+/// Nonlinear polarization curve, eq. (13), at current density `i_acm2` \[A/cm^2\] -> \[V\].
 pub fn cell_voltage_nonlinear_v(fc: &FuelCell, i_acm2: f64) -> f64 {
     let u_act = activation_c0_v(fc) * (1.0 - (-i_acm2 / activation_c1(fc)).exp());
     let u_ohm = i_acm2 * area_specific_resistance_ohm_cm2(fc);
@@ -64,7 +64,7 @@ pub fn cell_voltage_nonlinear_v(fc: &FuelCell, i_acm2: f64) -> f64 {
 }
 
 /// Linearized, orientation-dependent cell voltage, eqs. (17)-(18):
-/// `U_FC = U_OC - R~_FC (1 + k_0 sin(k_1 |gamma|)) i` [V].
+/// `U_FC = U_OC - R~_FC (1 + k_0 sin(k_1 |gamma|)) i` \[V\].
 pub fn cell_voltage_linear_v(fc: &FuelCell, i_acm2: f64, gamma_deg: f64) -> f64 {
     fc.u_oc_v - area_specific_resistance_ohm_cm2(fc) * orientation_factor(fc, gamma_deg) * i_acm2
 }
@@ -72,18 +72,18 @@ pub fn cell_voltage_linear_v(fc: &FuelCell, i_acm2: f64, gamma_deg: f64) -> f64 
 /// A straight line fitted to the polarization curve.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct LinearFit {
-    /// Intercept of the line at `i = 0`: the `U_OC` of eq. (17) [V].
+    /// Intercept of the line at `i = 0`: the `U_OC` of eq. (17) \[V\].
     pub intercept_v: f64,
-    /// The line's slope magnitude [Ohm cm^2] (the free fit; compare with `R~_FC`).
+    /// The line's slope magnitude \[Ohm cm^2\] (the free fit; compare with `R~_FC`).
     pub slope_ohm_cm2: f64,
-    /// Intercept when the slope is fixed to `R~_FC`, as eq. (17) uses it [V].
+    /// Intercept when the slope is fixed to `R~_FC`, as eq. (17) uses it \[V\].
     pub intercept_fixed_slope_v: f64,
-    /// Root-mean-square residual of the free fit [V].
+    /// Root-mean-square residual of the free fit \[V\].
     pub rms_residual_v: f64,
 }
 
 /// Least-squares line through the nonlinear curve (13) on `n` equally spaced current
-/// densities in `[i_min, i_max]` [A/cm^2]; the paper's eq. (17) excludes `i < 0.1`.
+/// densities in `[i_min, i_max]` \[A/cm^2\]; the paper's eq. (17) excludes `i < 0.1`.
 /// Lets a user who changes cell parameters recompute `U_OC`. With the defaults over
 /// `0.1..=0.6` the intercept is about 0.85 V.
 pub fn fit_linearization(fc: &FuelCell, i_min: f64, i_max: f64, n: usize) -> Option<LinearFit> {
@@ -120,7 +120,7 @@ pub fn fit_linearization(fc: &FuelCell, i_min: f64, i_max: f64, n: usize) -> Opt
     })
 }
 
-/// Maximum load power, eq. (26): `n (U_OC - kappa)^2 / (4 R') - P_0` [W] at climb angle
+/// Maximum load power, eq. (26): `n (U_OC - kappa)^2 / (4 R') - P_0` \[W\] at climb angle
 /// `gamma_deg` (795 W level, about 333 W at 20 degrees with the defaults).
 pub fn max_load_power_w(fc: &FuelCell, gamma_deg: f64) -> f64 {
     let n = f64::from(fc.n_cells);
@@ -128,7 +128,7 @@ pub fn max_load_power_w(fc: &FuelCell, gamma_deg: f64) -> f64 {
     n * e * e / (4.0 * cell_resistance_ohm(fc, gamma_deg)) - fc.bias_power_w
 }
 
-/// Stack current `I_FC` for a load `load_w` [W] at climb angle `gamma_deg`, eq. (20) [A]:
+/// Stack current `I_FC` for a load `load_w` \[W\] at climb angle `gamma_deg`, eq. (20) \[A\]:
 /// the smaller root of eq. (19), the stable operating branch.
 ///
 /// A negative load, or one above [`max_load_power_w`] (negative discriminant), is a typed
@@ -158,13 +158,13 @@ pub fn stack_current_a(fc: &FuelCell, load_w: f64, gamma_deg: f64) -> Result<f64
     Ok(2.0 * (load + fc.bias_power_w) / (b + disc.sqrt()))
 }
 
-/// Auxiliary power, eq. (12): `P_aux = P_0 + n_FC kappa I_FC` [W].
+/// Auxiliary power, eq. (12): `P_aux = P_0 + n_FC kappa I_FC` \[W\].
 pub fn aux_power_w(fc: &FuelCell, stack_current_a: f64) -> f64 {
     fc.bias_power_w + f64::from(fc.n_cells) * fc.kappa_aux_v * stack_current_a
 }
 
 /// Total stack power, eq. (10), with the linearized voltage (18):
-/// `n_FC U_FC I_FC` [W].
+/// `n_FC U_FC I_FC` \[W\].
 pub fn stack_power_w(fc: &FuelCell, stack_current_a: f64, gamma_deg: f64) -> f64 {
     let u = fc.u_oc_v - cell_resistance_ohm(fc, gamma_deg) * stack_current_a;
     f64::from(fc.n_cells) * u * stack_current_a
@@ -173,21 +173,21 @@ pub fn stack_power_w(fc: &FuelCell, stack_current_a: f64, gamma_deg: f64) -> f64
 /// One row of the polarization curve (Fig. 2 of the paper).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PolarizationPoint {
-    /// Current density `i_FC` [A/cm^2].
+    /// Current density `i_FC` \[A/cm^2\].
     pub current_density_acm2: f64,
-    /// Nonlinear cell voltage, eq. (13) [V].
+    /// Nonlinear cell voltage, eq. (13) \[V\].
     pub voltage_nonlinear_v: f64,
-    /// Linearized cell voltage, eq. (17) (level flight) [V].
+    /// Linearized cell voltage, eq. (17) (level flight) \[V\].
     pub voltage_linear_v: f64,
-    /// Stack power `n_FC U_FC I_FC` with the linearized voltage (the model's), eq. (10) [W].
+    /// Stack power `n_FC U_FC I_FC` with the linearized voltage (the model's), eq. (10) \[W\].
     pub stack_power_w: f64,
-    /// Stack power with the nonlinear voltage [W].
+    /// Stack power with the nonlinear voltage \[W\].
     pub stack_power_nonlinear_w: f64,
-    /// Auxiliary power, eq. (12) [W].
+    /// Auxiliary power, eq. (12) \[W\].
     pub aux_power_w: f64,
 }
 
-/// The polarization curve on `n` current densities from `0` to `i_max_acm2` [A/cm^2].
+/// The polarization curve on `n` current densities from `0` to `i_max_acm2` \[A/cm^2\].
 pub fn polarization_curve(fc: &FuelCell, i_max_acm2: f64, n: usize) -> Vec<PolarizationPoint> {
     let n = n.max(2);
     (0..n)

@@ -4,8 +4,8 @@
 
 use crate::params::FuelCell;
 
-/// Rate of change of the remaining hydrogen mass, eq. (32) [g/s] (negative while the stack
-/// delivers current `stack_current_a` [A]).
+/// Rate of change of the remaining hydrogen mass, eq. (32) \[g/s\] (negative while the stack
+/// delivers current `stack_current_a` \[A\]).
 pub fn fuel_rate_gps(fc: &FuelCell, stack_current_a: f64) -> f64 {
     -f64::from(fc.n_cells) * stack_current_a * fc.hydrogen_molar_mass_g_per_mol
         / (f64::from(fc.n_electrons) * fc.faraday_c_per_mol)

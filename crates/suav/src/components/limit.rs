@@ -10,37 +10,37 @@ pub enum Limit {
     /// The airspeed is at or below zero (eqs. 4, 7 and 9 divide by it).
     #[error("airspeed {speed_mps} m/s is not positive")]
     NonPositiveSpeed {
-        /// The airspeed [m/s].
+        /// The airspeed \[m/s\].
         speed_mps: f64,
     },
     /// The fuel cell load exceeds the stack's maximum (negative discriminant of eq. 19).
     #[error("fuel cell load {load_w} W exceeds its maximum {max_w} W")]
     FuelCellOverload {
-        /// The requested load [W].
+        /// The requested load \[W\].
         load_w: f64,
-        /// P_FC,max at this orientation (eq. 26) [W].
+        /// P_FC,max at this orientation (eq. 26) \[W\].
         max_w: f64,
     },
     /// The fuel cell load is negative (the stack cannot absorb power).
     #[error("fuel cell load {load_w} W is negative")]
     NegativeFuelCellLoad {
-        /// The requested load [W].
+        /// The requested load \[W\].
         load_w: f64,
     },
     /// The battery cannot deliver the power at any current (negative discriminant of eq. 23).
     #[error("battery power {power_w} W exceeds the pack's theoretical maximum {max_w} W")]
     BatteryPower {
-        /// The requested battery power [W].
+        /// The requested battery power \[W\].
         power_w: f64,
-        /// n_B U_B,OC^2 / (4 R_B,int) at this SOC [W].
+        /// n_B U_B,OC^2 / (4 R_B,int) at this SOC \[W\].
         max_w: f64,
     },
     /// The battery current needed exceeds the maximum discharge current.
     #[error("battery current {current_a} A exceeds the maximum discharge current {max_a} A")]
     BatteryCurrent {
-        /// The current that the demand needs [A].
+        /// The current that the demand needs \[A\].
         current_a: f64,
-        /// I_B,max [A].
+        /// I_B,max \[A\].
         max_a: f64,
     },
     /// An input was not finite.

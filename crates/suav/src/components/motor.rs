@@ -2,7 +2,7 @@
 //!
 //! The paper writes the shaft speed as `N = v / (J d_p)` and calls it RPM, but `v / (J d_p)` is
 //! in revolutions per second while `K_V` is in RPM/V. Following paper-notes, this model uses
-//! `N = 60 v / (J d_p)` [RPM]. Then from (8)-(9): `I_M = P_P K_V / N + I_M,0`,
+//! `N = 60 v / (J d_p)` \[RPM\]. Then from (8)-(9): `I_M = P_P K_V / N + I_M,0`,
 //! `U_M = N / K_V + R_M I_M`, `P_M = U_M I_M` and `eta_M = P_P / P_M`.
 
 use super::Limit;
@@ -12,26 +12,26 @@ use crate::params::{Motor, Propeller};
 /// The electrical operating point of the motor driver.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct MotorPoint {
-    /// Shaft speed `N` [RPM].
+    /// Shaft speed `N` \[RPM\].
     pub rpm: f64,
-    /// Input current `I_M` [A].
+    /// Input current `I_M` \[A\].
     pub current_a: f64,
-    /// Input voltage `U_M` [V].
+    /// Input voltage `U_M` \[V\].
     pub voltage_v: f64,
-    /// Input power `P_M = U_M I_M` [W].
+    /// Input power `P_M = U_M I_M` \[W\].
     pub power_w: f64,
-    /// Efficiency `eta_M = P_P / P_M` [-].
+    /// Efficiency `eta_M = P_P / P_M` \[-\].
     pub efficiency: f64,
 }
 
-/// Shaft speed `N = 60 v / (J d_p)` [RPM] (the paper's eq. after (9), with the factor 60 that
+/// Shaft speed `N = 60 v / (J d_p)` \[RPM\] (the paper's eq. after (9), with the factor 60 that
 /// turns revolutions per second into RPM; see the module docs).
 pub fn shaft_speed_rpm(p: &Propeller, speed_mps: f64) -> f64 {
     60.0 * speed_mps / (p.advance_ratio * p.diameter_m)
 }
 
-/// Motor operating point for a propeller power `propeller_power_w` [W] at airspeed
-/// `speed_mps` [m/s] (eqs. 8-9).
+/// Motor operating point for a propeller power `propeller_power_w` \[W\] at airspeed
+/// `speed_mps` \[m/s\] (eqs. 8-9).
 pub fn motor_point(
     m: &Motor,
     p: &Propeller,

@@ -9,40 +9,40 @@ use serde::Serialize;
 /// One operating point of the flight: what the mission time series gives per sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct FlightCondition {
-    /// Airspeed `v` [m/s].
+    /// Airspeed `v` \[m/s\].
     pub speed_mps: f64,
-    /// `dv/dt` [m/s^2].
+    /// `dv/dt` \[m/s^2\].
     pub accel_mps2: f64,
-    /// Climb angle `gamma` [deg].
+    /// Climb angle `gamma` \[deg\].
     pub gamma_deg: f64,
-    /// `dgamma/dt` [deg/s].
+    /// `dgamma/dt` \[deg/s\].
     pub gamma_rate_degps: f64,
-    /// Altitude above sea level [m], for the air density.
+    /// Altitude above sea level \[m\], for the air density.
     pub altitude_m: f64,
 }
 
 /// Everything computed on the way from a flight condition to the motor power.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PowertrainPoint {
-    /// Air density [kg/m^3] (ISA).
+    /// Air density \[kg/m^3\] (ISA).
     pub rho_kgpm3: f64,
-    /// Thrust required `T`, eq. (4) [N].
+    /// Thrust required `T`, eq. (4) \[N\].
     pub thrust_n: f64,
-    /// Flight power `P_sUAV = T v`, eq. (5) [W].
+    /// Flight power `P_sUAV = T v`, eq. (5) \[W\].
     pub flight_power_w: f64,
-    /// Propeller shaft power `P_P`, eqs. (6)-(7) [W].
+    /// Propeller shaft power `P_P`, eqs. (6)-(7) \[W\].
     pub propeller_power_w: f64,
-    /// Propulsive efficiency `eta_P`, eq. (7) [-].
+    /// Propulsive efficiency `eta_P`, eq. (7) \[-\].
     pub propeller_efficiency: f64,
-    /// Shaft speed `N` [RPM].
+    /// Shaft speed `N` \[RPM\].
     pub rpm: f64,
-    /// Motor current `I_M` [A].
+    /// Motor current `I_M` \[A\].
     pub motor_current_a: f64,
-    /// Motor voltage `U_M` [V].
+    /// Motor voltage `U_M` \[V\].
     pub motor_voltage_v: f64,
-    /// Motor efficiency `eta_M = P_P / P_M` [-].
+    /// Motor efficiency `eta_M = P_P / P_M` \[-\].
     pub motor_efficiency: f64,
-    /// Motor driver input power `P_M = U_M I_M` [W].
+    /// Motor driver input power `P_M = U_M I_M` \[W\].
     pub motor_power_w: f64,
 }
 

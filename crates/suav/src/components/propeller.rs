@@ -9,8 +9,8 @@ use super::limit::finite;
 use crate::params::Propeller;
 use std::f64::consts::PI;
 
-/// Shaft power the propeller needs, `P_P` (eqs. 6-7) [W], for a flight power `flight_power_w`
-/// = `T v` [W] at airspeed `speed_mps` [m/s] and density `rho_kgpm3` [kg/m^3].
+/// Shaft power the propeller needs, `P_P` (eqs. 6-7) \[W\], for a flight power `flight_power_w`
+/// = `T v` \[W\] at airspeed `speed_mps` \[m/s\] and density `rho_kgpm3` \[kg/m^3\].
 pub fn propeller_power_w(
     p: &Propeller,
     flight_power_w: f64,
@@ -27,7 +27,7 @@ pub fn propeller_power_w(
     Ok(p.ideal_power_factor * power / 2.0 * (1.0 + disk.sqrt()))
 }
 
-/// Propulsive efficiency `eta_P = P_sUAV / P_P` (eq. 7) [-]; 0 when no power is needed.
+/// Propulsive efficiency `eta_P = P_sUAV / P_P` (eq. 7) \[-\]; 0 when no power is needed.
 pub fn propulsive_efficiency(flight_power_w: f64, propeller_power_w: f64) -> f64 {
     if propeller_power_w > 0.0 {
         flight_power_w / propeller_power_w

@@ -16,31 +16,31 @@ pub struct MissionConfig {
     /// How many times the speed trace is flown back to back. Default 9 (paper Section 5.1:
     /// the EPA Highway cycle nine times).
     pub repetitions: usize,
-    /// Time step of the mission samples and of the chain [s]. Traces with another step are
+    /// Time step of the mission samples and of the chain \[s\]. Traces with another step are
     /// resampled linearly. Default 1.0 (paper Section 5.1: `Delta t = 1 s`).
     pub time_step_s: f64,
-    /// Factor applied to the vehicle speed before the other steps [-]. Default 1.0 (project's
+    /// Factor applied to the vehicle speed before the other steps \[-\]. Default 1.0 (project's
     /// choice: the sUAV flies the vehicle's speed).
     pub speed_scale: f64,
-    /// Lowest airspeed: the scaled speed is raised to this floor (stall margin) [m/s].
+    /// Lowest airspeed: the scaled speed is raised to this floor (stall margin) \[m/s\].
     /// Default 10.0 (project's choice: the paper gives no stall speed; the level-flight motor
     /// power of the default parameters is lowest between 10 and 15 m/s).
     pub stall_floor_mps: f64,
-    /// Largest magnitude of the airspeed's rate of change [m/s^2], enforced by a forward rate
+    /// Largest magnitude of the airspeed's rate of change \[m/s^2\], enforced by a forward rate
     /// limiter after smoothing. Default 1.0 (project's choice; the HWFET itself reaches
     /// about 1.4 m/s^2).
     pub accel_limit_mps2: f64,
-    /// Width of the centred moving average applied to the floored speed [s]; 0 disables it.
+    /// Width of the centred moving average applied to the floored speed \[s\]; 0 disables it.
     /// Default 5.0 (project's choice).
     pub speed_smoothing_window_s: f64,
-    /// Height above ground at which the terrain is followed [m]. Default 100.0 (project's
+    /// Height above ground at which the terrain is followed \[m\]. Default 100.0 (project's
     /// choice; it only moves the air density).
     pub height_above_ground_m: f64,
     /// Spacing of the uniform distance grid onto which the elevation profile is resampled
-    /// before smoothing [m]. Default 30.0 (project's choice: the default profile's spacing).
+    /// before smoothing \[m\]. Default 30.0 (project's choice: the default profile's spacing).
     pub terrain_resample_step_m: f64,
     /// Width of the centred moving average applied to the elevation before the climb angle is
-    /// taken as the angle of the smoothed profile [m]; 0 disables it. Default 1000.0 (project's
+    /// taken as the angle of the smoothed profile \[m\]; 0 disables it. Default 1000.0 (project's
     /// choice: after it the default profile's 95th percentile of |gamma| is about 14 deg, the
     /// range of the paper's Fig. 3).
     pub terrain_smoothing_window_m: f64,
@@ -74,16 +74,16 @@ impl Default for MissionConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ChainConfig {
-    /// Number of equal motor-power bins over the mission's range [-]. Default 20 (project's
+    /// Number of equal motor-power bins over the mission's range \[-\]. Default 20 (project's
     /// choice; the paper does not give its grid). Ignored when `power_edges_w` is set.
     pub power_bins: usize,
-    /// Number of equal climb-angle bins over the mission's range [-]. Default 9 (project's
+    /// Number of equal climb-angle bins over the mission's range \[-\]. Default 9 (project's
     /// choice). Ignored when `gamma_edges_deg` is set or with `gamma_zero`.
     pub gamma_bins: usize,
-    /// Explicit motor-power bin edges [W], strictly increasing; samples outside are clamped
+    /// Explicit motor-power bin edges \[W\], strictly increasing; samples outside are clamped
     /// into the end bins. Default none.
     pub power_edges_w: Option<Vec<f64>>,
-    /// Explicit climb-angle bin edges [deg], strictly increasing. Default none.
+    /// Explicit climb-angle bin edges \[deg\], strictly increasing. Default none.
     pub gamma_edges_deg: Option<Vec<f64>>,
 }
 

@@ -56,33 +56,33 @@ pub const GAMMA_AXIS: &str = "gamma_deg";
 /// A built mission: one value per sample in each vector, at a constant time step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mission {
-    /// Time [s], from 0.
+    /// Time \[s\], from 0.
     pub t_s: Vec<f64>,
-    /// Speed of the ground vehicle (the repeated trace, resampled) [m/s].
+    /// Speed of the ground vehicle (the repeated trace, resampled) \[m/s\].
     pub vehicle_speed_mps: Vec<f64>,
-    /// Airspeed of the sUAV `v` [m/s].
+    /// Airspeed of the sUAV `v` \[m/s\].
     pub speed_mps: Vec<f64>,
-    /// `dv/dt` [m/s^2].
+    /// `dv/dt` \[m/s^2\].
     pub accel_mps2: Vec<f64>,
-    /// Distance flown [m].
+    /// Distance flown \[m\].
     pub distance_m: Vec<f64>,
-    /// Climb angle `gamma` [deg].
+    /// Climb angle `gamma` \[deg\].
     pub gamma_deg: Vec<f64>,
-    /// `dgamma/dt` [deg/s].
+    /// `dgamma/dt` \[deg/s\].
     pub gamma_rate_degps: Vec<f64>,
-    /// Altitude above sea level [m].
+    /// Altitude above sea level \[m\].
     pub altitude_m: Vec<f64>,
-    /// Air density (ISA) [kg/m^3].
+    /// Air density (ISA) \[kg/m^3\].
     pub rho_kgpm3: Vec<f64>,
-    /// Thrust required, eq. (4) [N].
+    /// Thrust required, eq. (4) \[N\].
     pub thrust_n: Vec<f64>,
-    /// Motor power `P_M` [W].
+    /// Motor power `P_M` \[W\].
     pub motor_power_w: Vec<f64>,
     /// Level-flight variant (gamma = 0, constant altitude).
     pub gamma_zero: bool,
-    /// Time step [s].
+    /// Time step \[s\].
     pub time_step_s: f64,
-    /// Length of the (resampled) elevation profile [m].
+    /// Length of the (resampled) elevation profile \[m\].
     pub profile_length_m: f64,
     /// The speed trace's source.
     pub speed_source: PathBuf,
@@ -95,25 +95,25 @@ pub struct Mission {
 pub struct MissionSummary {
     /// Number of samples.
     pub n_samples: usize,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration_s: f64,
-    /// Distance flown [m].
+    /// Distance flown \[m\].
     pub distance_m: f64,
-    /// Mean airspeed [m/s].
+    /// Mean airspeed \[m/s\].
     pub mean_speed_mps: f64,
-    /// Lowest and highest airspeed [m/s].
+    /// Lowest and highest airspeed \[m/s\].
     pub speed_range_mps: (f64, f64),
-    /// Mean motor power [W].
+    /// Mean motor power \[W\].
     pub mean_motor_power_w: f64,
-    /// Lowest motor power [W].
+    /// Lowest motor power \[W\].
     pub min_motor_power_w: f64,
-    /// Highest motor power [W].
+    /// Highest motor power \[W\].
     pub max_motor_power_w: f64,
-    /// Lowest and highest climb angle [deg].
+    /// Lowest and highest climb angle \[deg\].
     pub gamma_range_deg: (f64, f64),
-    /// Lowest and highest altitude [m].
+    /// Lowest and highest altitude \[m\].
     pub altitude_range_m: (f64, f64),
-    /// Length of the elevation profile [m].
+    /// Length of the elevation profile \[m\].
     pub profile_length_m: f64,
     /// Passes over the profile: 1 if the mission fits in it, more if it was flown back and
     /// forth.

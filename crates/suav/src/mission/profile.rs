@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 /// embedded so that the default mission needs no file.
 pub const APPALACHIAN_CSV: &str = include_str!("../../../../data/appalachian_survey_profile.csv");
 
-/// Mean Earth radius used for distances between GPX points [m] (IUGG mean radius).
+/// Mean Earth radius used for distances between GPX points \[m\] (IUGG mean radius).
 pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
 
 /// An elevation profile: strictly increasing distances along the path and elevations.
@@ -193,17 +193,17 @@ impl ElevationProfile {
         &self.source
     }
 
-    /// Distances along the path [m].
+    /// Distances along the path \[m\].
     pub fn distance_m(&self) -> &[f64] {
         &self.distance_m
     }
 
-    /// Elevations [m].
+    /// Elevations \[m\].
     pub fn elevation_m(&self) -> &[f64] {
         &self.elevation_m
     }
 
-    /// Length from the first to the last point [m].
+    /// Length from the first to the last point \[m\].
     pub fn length_m(&self) -> f64 {
         self.distance_m[self.distance_m.len() - 1] - self.distance_m[0]
     }
@@ -237,7 +237,7 @@ pub struct SmoothedProfile {
 }
 
 impl SmoothedProfile {
-    /// Length of the profile [m].
+    /// Length of the profile \[m\].
     pub fn length_m(&self) -> f64 {
         self.step_m * (self.elevation_m.len() - 1) as f64
     }
@@ -255,7 +255,7 @@ impl SmoothedProfile {
         }
     }
 
-    /// Elevation at distance flown `s` [m].
+    /// Elevation at distance flown `s` \[m\].
     pub fn elevation_at(&self, s: f64) -> f64 {
         let (x, _) = self.fold(s);
         let k = x / self.step_m;
@@ -265,7 +265,7 @@ impl SmoothedProfile {
         self.elevation_m[i] * (1.0 - f) + self.elevation_m[i + 1] * f
     }
 
-    /// Climb angle at distance flown `s` [deg]: `atan(dh/ds)` of the smoothed profile in the
+    /// Climb angle at distance flown `s` \[deg\]: `atan(dh/ds)` of the smoothed profile in the
     /// direction of flight, the slope taken on the grid interval holding `s`.
     pub fn gamma_deg_at(&self, s: f64) -> f64 {
         let (x, dir) = self.fold(s);
@@ -298,7 +298,7 @@ pub(crate) fn centred_mean(x: &[f64], half: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Great-circle distance between two WGS-84 points on a sphere [m].
+/// Great-circle distance between two WGS-84 points on a sphere \[m\].
 pub fn haversine_m(lat1_deg: f64, lon1_deg: f64, lat2_deg: f64, lon2_deg: f64) -> f64 {
     let (p1, p2) = (lat1_deg.to_radians(), lat2_deg.to_radians());
     let dp = p2 - p1;

@@ -119,22 +119,22 @@ impl SpeedTrace {
         &self.source
     }
 
-    /// The sample times [s].
+    /// The sample times \[s\].
     pub fn time_s(&self) -> &[f64] {
         &self.time_s
     }
 
-    /// The speeds [m/s].
+    /// The speeds \[m/s\].
     pub fn speed_mps(&self) -> &[f64] {
         &self.speed_mps
     }
 
-    /// Duration from the first to the last sample [s].
+    /// Duration from the first to the last sample \[s\].
     pub fn duration_s(&self) -> f64 {
         self.time_s[self.time_s.len() - 1] - self.time_s[0]
     }
 
-    /// Distance by trapezoidal integration [m].
+    /// Distance by trapezoidal integration \[m\].
     pub fn distance_m(&self) -> f64 {
         self.time_s
             .windows(2)
@@ -143,12 +143,12 @@ impl SpeedTrace {
             .sum()
     }
 
-    /// Mean speed over the duration (distance / duration) [m/s].
+    /// Mean speed over the duration (distance / duration) \[m/s\].
     pub fn mean_speed_mps(&self) -> f64 {
         self.distance_m() / self.duration_s()
     }
 
-    /// Highest speed [m/s].
+    /// Highest speed \[m/s\].
     pub fn max_speed_mps(&self) -> f64 {
         self.speed_mps.iter().copied().fold(0.0, f64::max)
     }
