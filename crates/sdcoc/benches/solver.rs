@@ -1,5 +1,6 @@
 //! Criterion benchmarks: interpolation, one Bellman sweep (fast and reference) on the
-//! paper-sized synthetic problem, the Gauss-Seidel plan and solve, one Monte Carlo batch.
+//! paper-sized synthetic problem, the Gauss-Seidel plan and solve, one policy evaluation and a
+//! policy-iteration solve, one Monte Carlo batch.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sdcoc::grid::Interpolation;
@@ -69,6 +70,27 @@ fn gauss_seidel(c: &mut Criterion) {
     });
     g.bench_function("solve_delta_0.95", |b| {
         b.iter(|| plan.solve(0.95, 1e-10, 1_000_000, None, |_, _| {}))
+    });
+    g.bench_function("policy_iteration_delta_0.95", |b| {
+        b.iter(|| plan.solve_policy_iteration(0.95, 1e-10, 1_000_000, None, |_, _| {}))
+    });
+    // One policy evaluation: the optimal policy's value to 1e-10 from zero.
+    let policy = {
+        use sdcoc::solver::{Config, Method, NoObserver, ValueIteration};
+        let cfg = Config {
+            delta: 0.95,
+            method: Method::PolicyIteration,
+            ..Config::default()
+        }
+        .check()
+        .unwrap_or_else(|e| panic!("{e}"));
+        ValueIteration::new(cfg)
+            .run(&p, &grid, &chain, &mut NoObserver)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .policy
+    };
+    g.bench_function("policy_evaluation_delta_0.95", |b| {
+        b.iter(|| plan.evaluate_policy(black_box(&policy), 0.95, 1e-10, 1_000_000, None))
     });
     g.finish();
 }

@@ -1,4 +1,5 @@
-//! The faster solution methods (Gauss-Seidel) reach the fixed point of plain value iteration;
+//! The faster solution methods (Gauss-Seidel, modified policy iteration) reach the fixed point
+//! of plain value iteration;
 //! certified bounds contain it; states with infinite value are reported; results do not
 //! depend on the thread count.
 
@@ -47,17 +48,29 @@ fn vmax(a: &[f64]) -> f64 {
     a.iter().copied().fold(0.0, f64::max)
 }
 
-/// Gauss-Seidel vs plain value iteration, and the bounds around both.
+/// Gauss-Seidel and policy iteration vs plain value iteration, and the bounds around all.
 fn check_same<P: Problem>(p: &P, grid: &Grid, chain: &TransitionMatrix, delta: f64) {
+    check_method(p, grid, chain, delta, Method::GaussSeidel);
+    check_method(p, grid, chain, delta, Method::PolicyIteration);
+}
+
+/// `method` vs plain value iteration, and the bounds around both.
+fn check_method<P: Problem>(
+    p: &P,
+    grid: &Grid,
+    chain: &TransitionMatrix,
+    delta: f64,
+    method: Method,
+) {
     let vi = solve(p, grid, chain, Method::Fast, delta, None);
-    let gs = solve(p, grid, chain, Method::GaussSeidel, delta, None);
+    let gs = solve(p, grid, chain, method, delta, None);
     assert_eq!(vi.solution.termination, Termination::Converged);
     assert_eq!(gs.solution.termination, Termination::Converged);
     let scale = vmax(&vi.solution.value).max(1.0);
     let d = max_diff(&vi.solution.value, &gs.solution.value);
     assert!(
         d <= 1e-8 * scale,
-        "max |V_gs - V_vi| = {d:e} (scale {scale})"
+        "{method:?}: max |V - V_vi| = {d:e} (scale {scale})"
     );
     for rep in [&vi, &gs] {
         let b = rep.bounds.unwrap();
@@ -82,9 +95,11 @@ fn gauss_seidel_random_walk() {
         check_same(&rw, &rw.grid(), &rw.chain(), delta);
     }
     // Known answer at delta = 1.
-    let gs = solve(&rw, &rw.grid(), &rw.chain(), Method::GaussSeidel, 1.0, None);
-    let v3 = 0.5 * (gs.solution.value_at(0, 3) + gs.solution.value_at(1, 3));
-    assert!((v3 - rw.expected_exit_time(3)).abs() < 1e-8);
+    for method in [Method::GaussSeidel, Method::PolicyIteration] {
+        let gs = solve(&rw, &rw.grid(), &rw.chain(), method, 1.0, None);
+        let v3 = 0.5 * (gs.solution.value_at(0, 3) + gs.solution.value_at(1, 3));
+        assert!((v3 - rw.expected_exit_time(3)).abs() < 1e-8, "{method:?}");
+    }
 }
 
 #[test]
@@ -106,11 +121,88 @@ fn gauss_seidel_synthetic_delta_one() {
 fn gauss_seidel_independent_of_threads() {
     let p = Synthetic::new([4, 5, 6], 3, 2, 3, 11).unwrap();
     let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
-    let a = solve(&p, &g, &c, Method::GaussSeidel, 0.98, Some(1));
-    let b = solve(&p, &g, &c, Method::GaussSeidel, 0.98, Some(2));
-    assert_eq!(a.solution.value, b.solution.value);
-    assert_eq!(a.solution.policy, b.solution.policy);
-    assert_eq!(a.bounds, b.bounds);
+    for method in [Method::GaussSeidel, Method::PolicyIteration] {
+        let a = solve(&p, &g, &c, method, 0.98, Some(1));
+        let b = solve(&p, &g, &c, method, 0.98, Some(2));
+        assert_eq!(a.solution.value, b.solution.value);
+        assert_eq!(a.solution.policy, b.solution.policy);
+        assert_eq!(a.bounds, b.bounds);
+    }
+}
+
+#[test]
+fn policy_iteration_several_layers_delta_one() {
+    // Several fuel layers, loads and bounds: the layered policy iteration agrees with plain
+    // value iteration at delta = 1 and certifies a tight gap. (Gauss-Seidel, with its
+    // extrapolations, does not converge on this instance within 2 M passes; also on main.)
+    let p = Synthetic::new([5, 6, 7], 3, 2, 3, 5).unwrap();
+    let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
+    check_method(&p, &g, &c, 0.995, Method::PolicyIteration);
+    check_method(&p, &g, &c, 1.0, Method::PolicyIteration);
+    let pi = solve(&p, &g, &c, Method::PolicyIteration, 1.0, None);
+    let b = pi.bounds.unwrap();
+    assert!(b.verified && b.rel_gap < 1e-8, "{b:?}");
+}
+
+#[test]
+fn policy_evaluation_of_the_optimal_policy_is_the_value() {
+    let p = Synthetic::new([4, 5, 6], 3, 2, 3, 21).unwrap();
+    let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
+    let plan = GaussSeidelPlan::new(&p, &g, &c, Interpolation::Linear).unwrap();
+    for delta in [0.95, 1.0] {
+        let pi = solve(&p, &g, &c, Method::PolicyIteration, delta, None);
+        let out = plan
+            .evaluate_policy(&pi.solution.policy, delta, 1e-12, 1_000_000, None)
+            .unwrap();
+        assert!(out.converged);
+        let scale = vmax(&pi.solution.value).max(1.0);
+        // The greedy policy's tie-break (policy_epsilon 1e-9) may pick a control that is worse
+        // by up to 1e-9 per step.
+        let d = max_diff(&out.value, &pi.solution.value);
+        assert!(d <= 1e-6 * scale, "delta {delta}: {d:e}");
+    }
+    // A control that does not exist is an error, not a panic.
+    let bad = vec![99; g.n_nodes() * c.n_states()];
+    assert!(plan.evaluate_policy(&bad, 0.9, 1e-9, 100, None).is_err());
+    assert!(plan.evaluate_policy(&[0], 0.9, 1e-9, 100, None).is_err());
+}
+
+#[test]
+fn policy_iteration_warm_start_and_cap() {
+    let p = Synthetic::new([3, 4, 5], 2, 2, 3, 9).unwrap();
+    let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
+    let vi = solve(&p, &g, &c, Method::Fast, 0.9, None);
+    // From the converged value, policy iteration stops at once with the same value.
+    let cfg = Config {
+        delta: 0.9,
+        epsilon: 1e-10,
+        method: Method::PolicyIteration,
+        ..Config::default()
+    }
+    .check()
+    .unwrap();
+    let warm = ValueIteration::new(cfg.clone())
+        .solve(
+            &p,
+            &g,
+            &c,
+            Start::Value(&vi.solution.value),
+            &mut NoObserver,
+        )
+        .unwrap();
+    assert!(max_diff(&warm.solution.value, &vi.solution.value) < 1e-9);
+    // A cap of one pass is reported as not converged, not an error.
+    let capped = ValueIteration::new(
+        Config {
+            max_iterations: 1,
+            ..cfg.config().clone()
+        }
+        .check()
+        .unwrap(),
+    )
+    .run(&p, &g, &c, &mut NoObserver)
+    .unwrap();
+    assert_eq!(capped.termination, Termination::MaxIterations);
 }
 
 #[test]
@@ -193,16 +285,18 @@ fn infinite_value_is_reported() {
         .unwrap();
     assert_eq!(inf.count, 6); // x = 5..=10
     assert!(inf.example_x[0] >= 5.0);
-    let cfg = Config {
-        method: Method::GaussSeidel,
-        ..Config::default()
+    for method in [Method::GaussSeidel, Method::PolicyIteration] {
+        let cfg = Config {
+            method,
+            ..Config::default()
+        }
+        .check()
+        .unwrap();
+        let err = ValueIteration::new(cfg)
+            .run(&p, &grid, &chain, &mut NoObserver)
+            .unwrap_err();
+        assert!(err.to_string().contains("infinite"), "{method:?}: {err}");
     }
-    .check()
-    .unwrap();
-    let err = ValueIteration::new(cfg)
-        .run(&p, &grid, &chain, &mut NoObserver)
-        .unwrap_err();
-    assert!(err.to_string().contains("infinite"), "{err}");
     // Discounted, it is finite and Gauss-Seidel solves it: V = 1 / (1 - delta) where safe.
     let gs = solve(&p, &grid, &chain, Method::GaussSeidel, 0.9, None);
     assert!((gs.solution.value_at(0, 7) - 10.0).abs() < 1e-9);

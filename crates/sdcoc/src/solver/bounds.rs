@@ -28,9 +28,7 @@
 //! for the scaled bound at `delta = 1`). It bounds the value of the grid problem, not the
 //! discretization error with respect to the continuous state.
 
-use super::FastBellman;
 use crate::Result;
-use crate::problem::Problem;
 use serde::{Deserialize, Serialize};
 
 /// Certified bounds `lower <= V* <= upper` around a computed value `L` (see the module
@@ -77,13 +75,17 @@ impl Bounds {
     }
 }
 
-/// Computes and verifies the bounds around `v` (`[w][node]`) given `tv = T v`.
-pub(crate) fn certify<P: Problem>(
-    op: &FastBellman<'_, P>,
-    v: &[f64],
-    tv: &[f64],
-    r_min: f64,
-) -> Result<Bounds> {
+/// A monotone Bellman operator `T` that the bounds are checked with (any layout of the values,
+/// the same for `v` and `T v`).
+pub(crate) trait Operator {
+    /// The discount factor.
+    fn delta(&self) -> f64;
+    /// `out = T v`; returns `max |out - v|`.
+    fn apply(&self, v: &[f64], out: &mut [f64]) -> Result<f64>;
+}
+
+/// Computes and verifies the bounds around `v` given `tv = T v` (both in the layout of `op`).
+pub(crate) fn certify<O: Operator>(op: &O, v: &[f64], tv: &[f64], r_min: f64) -> Result<Bounds> {
     let delta = op.delta();
     let mut rho: f64 = 0.0;
     let mut viol: f64 = 0.0;

@@ -24,6 +24,13 @@ pub enum Method {
     /// [`super::Report::bounds`]. At `delta = 1` it first checks that no state has infinite
     /// value ([`super::find_infinite_value`]).
     GaussSeidel,
+    /// Modified policy iteration on the plan of Gauss-Seidel ([`super::policy_iteration`]):
+    /// per layer along the drift, an improvement pass (max backup, self-loop removed, records
+    /// the policy) and then evaluation passes of that one control per state until they change
+    /// the value by a fraction of the improvement's change. Same fixed point, same stopping
+    /// rule (`epsilon` on the change of an improvement pass, per layer), same checks and
+    /// bounds as [`Method::GaussSeidel`]; cheaper passes. Single-threaded passes.
+    PolicyIteration,
 }
 
 /// Value iteration settings. Every field has a default (`Config::default()`); validate with

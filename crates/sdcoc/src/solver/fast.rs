@@ -289,11 +289,20 @@ impl<'a, P: Problem> FastBellman<'a, P> {
 }
 
 /// `max` that propagates NaN (`f64::max` drops it).
-fn nan_max(a: f64, b: f64) -> f64 {
+pub(super) fn nan_max(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() {
         f64::NAN
     } else {
         a.max(b)
+    }
+}
+
+impl<P: Problem> super::bounds::Operator for FastBellman<'_, P> {
+    fn delta(&self) -> f64 {
+        self.delta
+    }
+    fn apply(&self, v: &[f64], out: &mut [f64]) -> Result<f64> {
+        FastBellman::apply(self, v, out)
     }
 }
 

@@ -48,6 +48,7 @@
 // Index loops address several parallel arrays (values, plan, policy) by the same index.
 #![allow(clippy::needless_range_loop)]
 
+use super::fast::nan_max;
 use super::validate;
 use crate::grid::{Grid, Interpolation, MAX_DIM};
 use crate::problem::{Problem, Transition};
@@ -102,6 +103,19 @@ pub struct GaussSeidelPlan {
     guess: bool,
     /// Linear interpolation in three dimensions (specialized backup).
     lin3: bool,
+    /// The problem's neutral control (tie-break target of the policy table).
+    neutral: usize,
+}
+
+/// What one in-place pass does at each state.
+pub(super) enum Backup<'p> {
+    /// The Bellman backup `max_u Q` (Gauss-Seidel value iteration).
+    Max,
+    /// `max_u Q`, recording the maximizing control per state (node-major) in the slice
+    /// (policy improvement of [`super::policy_iteration`]).
+    Improve(&'p mut [u32]),
+    /// `Q` of the given control per state (node-major): policy evaluation.
+    Evaluate(&'p [u32]),
 }
 
 /// Per-axis interpolation weights at a successor.
@@ -297,6 +311,7 @@ impl GaussSeidelPlan {
             extrapolate: true,
             guess: true,
             lin3: kind == Interpolation::Linear && d == 3,
+            neutral: problem.neutral_control(),
         })
     }
 
@@ -529,15 +544,46 @@ impl GaussSeidelPlan {
     /// current node-major values `v` and expectations `ev`.
     #[inline]
     fn q(&self, k: usize, i: usize, u: usize, delta: f64, v: &[f64], ev: &[f64]) -> f64 {
+        let (r, sum, self_w) = self.parts(k, i, u, v, ev);
+        let a = delta * self_w;
+        if self_w > 0.0 && a < 1.0 {
+            (r + delta * (sum - self_w * v[k * self.n_w + i])) / (1.0 - a)
+        } else {
+            r + delta * sum
+        }
+    }
+
+    /// The plain backup `r + delta * sum_j p_ij F(x', w_j)` of `(x_k, w_i)` under `u` (no
+    /// self-loop removal: one application of the Bellman operator's term).
+    #[inline]
+    pub(super) fn q_plain(
+        &self,
+        k: usize,
+        i: usize,
+        u: usize,
+        delta: f64,
+        v: &[f64],
+        ev: &[f64],
+    ) -> f64 {
+        let (r, sum, _) = self.parts(k, i, u, v, ev);
+        r + delta * sum
+    }
+
+    /// `(r, sum, s)` of `(x_k, w_i, u)`: the reward, the expected next value
+    /// `sum_j p_ij F(x', w_j)` over the admissible `w_j` (from node-major `v` and `ev`), and
+    /// the weight `s` that this expectation puts on the state itself.
+    #[inline(always)]
+    fn parts(&self, k: usize, i: usize, u: usize, v: &[f64], ev: &[f64]) -> (f64, f64, f64) {
         let nw = self.n_w;
         let e = (k * nw + i) * self.m + u;
         let r = self.reward[e];
         let mk = self.mask[e];
         if mk == NONE {
-            return r;
+            return (r, 0.0, 0.0);
         }
         if mk == FULL && self.lin3 {
-            return self.q_lin3(k, i, e, r, delta, v, ev);
+            let (sum, self_w) = self.parts_lin3(k, i, e, ev);
+            return (r, sum, self_w);
         }
         let aw = self.axis_weights(e);
         let mut sum = 0.0;
@@ -565,12 +611,7 @@ impl GaussSeidelPlan {
             });
             self_w *= self.partial_self[(mk - 2) as usize];
         }
-        let a = delta * self_w;
-        if self_w > 0.0 && a < 1.0 {
-            (r + delta * (sum - self_w * v[k * nw + i])) / (1.0 - a)
-        } else {
-            r + delta * sum
-        }
+        (r, sum, self_w)
     }
 
     /// One in-place pass over `nodes` that solves, at each node, the `n_w` values
@@ -783,20 +824,10 @@ impl GaussSeidelPlan {
         residual
     }
 
-    /// [`Self::q`] for a full mask, linear interpolation in three dimensions (the common case,
-    /// without the generic per-axis weights).
-    #[allow(clippy::too_many_arguments)]
+    /// [`Self::parts`] for a full mask, linear interpolation in three dimensions (the common
+    /// case, without the generic per-axis weights): `(sum, s)`.
     #[inline(always)]
-    fn q_lin3(
-        &self,
-        k: usize,
-        i: usize,
-        e: usize,
-        r: f64,
-        delta: f64,
-        v: &[f64],
-        ev: &[f64],
-    ) -> f64 {
+    fn parts_lin3(&self, k: usize, i: usize, e: usize, ev: &[f64]) -> (f64, f64) {
         let nw = self.n_w;
         let (s0, s1) = (self.strides[0], self.strides[1]);
         let c = &self.cells[e * 3..e * 3 + 3];
@@ -821,23 +852,19 @@ impl GaussSeidelPlan {
                 self_w = w0 * w1 * w2 * self.p_self[i];
             }
         }
-        let a = delta * self_w;
-        if self_w > 0.0 && a < 1.0 {
-            (r + delta * (sum - self_w * v[k * nw + i])) / (1.0 - a)
-        } else {
-            r + delta * sum
-        }
+        (sum, self_w)
     }
 
     /// One in-place pass over `nodes` (w in the given direction at each node); returns the
     /// largest change.
-    fn pass(
+    pub(super) fn pass(
         &self,
         nodes: &[u32],
         reverse_w: bool,
         delta: f64,
         v: &mut [f64],
         ev: &mut [f64],
+        backup: &mut Backup<'_>,
     ) -> f64 {
         let nw = self.n_w;
         let mut residual: f64 = 0.0;
@@ -849,10 +876,27 @@ impl GaussSeidelPlan {
                 if !self.state_ok[s] {
                     continue;
                 }
-                let mut best = f64::NEG_INFINITY;
-                for u in 0..self.m {
-                    best = best.max(self.q(k, i, u, delta, v, ev));
-                }
+                let best = match backup {
+                    Backup::Max => {
+                        let mut best = f64::NEG_INFINITY;
+                        for u in 0..self.m {
+                            best = best.max(self.q(k, i, u, delta, v, ev));
+                        }
+                        best
+                    }
+                    Backup::Improve(pol) => {
+                        let mut best = (f64::NEG_INFINITY, 0);
+                        for u in 0..self.m {
+                            let q = self.q(k, i, u, delta, v, ev);
+                            if q > best.0 {
+                                best = (q, u);
+                            }
+                        }
+                        pol[s] = best.1 as u32;
+                        best.0
+                    }
+                    Backup::Evaluate(pol) => self.q(k, i, pol[s] as usize, delta, v, ev),
+                };
                 let diff = best - v[s];
                 if diff != 0.0 {
                     v[s] = best;
@@ -937,8 +981,26 @@ impl GaussSeidelPlan {
         epsilon: f64,
         max_passes: usize,
         v0: Option<&[f64]>,
-        mut on_pass: impl FnMut(usize, f64),
+        on_pass: impl FnMut(usize, f64),
     ) -> Result<GaussSeidelOutcome> {
+        let mut v = self.start_node_major(v0)?;
+        let out = self.solve_layers(
+            delta,
+            epsilon,
+            max_passes,
+            &mut v,
+            v0.is_none(),
+            None,
+            on_pass,
+        )?;
+        Ok(GaussSeidelOutcome {
+            value: self.to_w_major(&v),
+            ..out
+        })
+    }
+
+    /// Node-major start value from `v0` (`[w][node]`, zero at inadmissible states) or zero.
+    pub(super) fn start_node_major(&self, v0: Option<&[f64]>) -> Result<Vec<f64>> {
         let (n, nw) = (self.n, self.n_w);
         let mut v = vec![0.0; n * nw];
         if let Some(v0) = v0 {
@@ -959,9 +1021,72 @@ impl GaussSeidelPlan {
                 }
             }
         }
+        Ok(v)
+    }
+
+    /// A policy table `[w][node]` as node-major controls, checked: every admissible state's
+    /// control must be one of the problem's (entries at inadmissible states are ignored).
+    pub(super) fn policy_node_major(&self, policy: &[u32]) -> Result<Vec<u32>> {
+        let (n, nw) = (self.n, self.n_w);
+        if policy.len() != n * nw {
+            return Err(Error::Mismatch(format!(
+                "policy has {} entries, expected {} ([w][node])",
+                policy.len(),
+                n * nw
+            )));
+        }
+        let mut out = vec![0u32; n * nw];
+        for i in 0..nw {
+            for k in 0..n {
+                let u = policy[i * n + k];
+                if self.state_ok[k * nw + i] {
+                    if u as usize >= self.m {
+                        return Err(Error::InvalidInput(format!(
+                            "policy gives control {u} at (w = {i}, node {k}); the problem has {} \
+                             controls",
+                            self.m
+                        )));
+                    }
+                    out[k * nw + i] = u;
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// `[node][w]` to `[w][node]`.
+    pub(super) fn to_w_major<T: Copy + Default>(&self, v: &[T]) -> Vec<T> {
+        let (n, nw) = (self.n, self.n_w);
+        let mut value = vec![T::default(); n * nw];
+        for k in 0..n {
+            for i in 0..nw {
+                value[i * n + k] = v[k * nw + i];
+            }
+        }
+        value
+    }
+
+    /// The layer-by-layer solve shared by Gauss-Seidel (`pi = None`: every pass a max backup)
+    /// and modified policy iteration (`pi`: improvement passes, each followed by evaluation
+    /// passes of the improved policy until their change is `<= tolerance(change of the
+    /// improvement)`; a block ends when an improvement pass changes no value by more than
+    /// `epsilon`). `v` is node-major and updated in place; `guess`: start each layer from the
+    /// layers below. The outcome's `value` is empty.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn solve_layers(
+        &self,
+        delta: f64,
+        epsilon: f64,
+        max_passes: usize,
+        v: &mut [f64],
+        guess: bool,
+        mut pi: Option<&mut Improvement<'_>>,
+        mut on_pass: impl FnMut(usize, f64),
+    ) -> Result<GaussSeidelOutcome> {
+        let (n, nw) = (self.n, self.n_w);
         let mut ev = vec![0.0; n * nw];
         let all: Vec<u32> = (0..n as u32).collect();
-        self.resum(&all, &v, &mut ev);
+        self.resum(&all, v, &mut ev);
         let blocks = self.blocks();
         let block_axis = self.block_axis();
         let mut scratch = BlockScratch::default();
@@ -975,6 +1100,10 @@ impl GaussSeidelPlan {
             // Extrapolation state: change of the previous pair of passes and its ratio.
             let mut prev_change: Option<f64> = None;
             let mut prev_ratio: Option<f64> = None;
+            // Policy iteration: whether the next pass improves the policy, and the tolerance
+            // of the current evaluation.
+            let mut improving = pi.as_ref().is_some_and(|p| !p.fixed);
+            let mut tolerance = epsilon;
             let gather = |v: &[f64], out: &mut Vec<f64>| {
                 out.clear();
                 for &k in &b[0] {
@@ -985,7 +1114,7 @@ impl GaussSeidelPlan {
             // before it (a copy of one after the first). Soundness does not depend on it:
             // the bounds are certified afterwards.
             if let Some(a) = block_axis
-                && v0.is_none()
+                && guess
                 && self.guess
                 && bi >= 1
             {
@@ -1007,20 +1136,28 @@ impl GaussSeidelPlan {
                         v[k * nw + i] = g.max(0.0);
                     }
                 }
-                self.resum(&b[0], &v, &mut ev);
+                self.resum(&b[0], v, &mut ev);
             }
-            gather(&v, &mut snap);
+            gather(v, &mut snap);
             loop {
                 if residuals.len() >= max_passes {
                     converged = false;
                     break 'blocks;
                 }
                 let nodes = &b[dir];
-                self.resum(nodes, &v, &mut ev);
-                let res = if self.block {
-                    self.pass_block(nodes, delta, &mut v, &mut ev, &mut scratch)
-                } else {
-                    self.pass(nodes, dir == 1, delta, &mut v, &mut ev)
+                self.resum(nodes, v, &mut ev);
+                let res = match pi.as_deref_mut() {
+                    Some(imp) if improving => {
+                        imp.improvements += 1;
+                        let mut bk = Backup::Improve(&mut *imp.policy);
+                        self.pass(nodes, dir == 1, delta, v, &mut ev, &mut bk)
+                    }
+                    Some(imp) => {
+                        let mut bk = Backup::Evaluate(&*imp.policy);
+                        self.pass(nodes, dir == 1, delta, v, &mut ev, &mut bk)
+                    }
+                    None if self.block => self.pass_block(nodes, delta, v, &mut ev, &mut scratch),
+                    None => self.pass(nodes, dir == 1, delta, v, &mut ev, &mut Backup::Max),
                 };
                 work += nodes.len();
                 residuals.push(res);
@@ -1033,7 +1170,39 @@ impl GaussSeidelPlan {
                     });
                 }
                 dir = 1 - dir;
-                if res <= epsilon {
+                if let Some(imp) = pi.as_deref_mut() {
+                    if improving {
+                        if res <= epsilon {
+                            break;
+                        }
+                        // Evaluate the improved policy (a new linear iteration: restart the
+                        // extrapolation's history).
+                        improving = false;
+                        tolerance = (imp.tolerance)(res, epsilon);
+                        imp.anderson.reset();
+                        gather(v, &mut snap);
+                        continue;
+                    }
+                    if res <= tolerance {
+                        if imp.fixed {
+                            break;
+                        }
+                        improving = true;
+                        continue;
+                    }
+                    if dir == 0 && self.extrapolate {
+                        // After a forward + backward pair of the evaluation: Anderson mixing.
+                        gather(v, &mut delta_v);
+                        imp.anderson.step(&snap, &mut delta_v);
+                        for (t, &k) in b[0].iter().enumerate() {
+                            let k = k as usize;
+                            v[k * nw..(k + 1) * nw].copy_from_slice(&delta_v[t * nw..(t + 1) * nw]);
+                        }
+                        self.resum(&b[0], v, &mut ev);
+                        std::mem::swap(&mut snap, &mut delta_v);
+                    }
+                    continue;
+                } else if res <= epsilon {
                     break;
                 }
                 if dir == 1 {
@@ -1045,7 +1214,7 @@ impl GaussSeidelPlan {
                 // After a forward + backward pair: Lyusternik extrapolation when the change
                 // shrinks by a steady ratio rho (one dominant slow mode): the remaining error
                 // is about change * rho / (1 - rho).
-                gather(&v, &mut delta_v);
+                gather(v, &mut delta_v);
                 let mut change: f64 = 0.0;
                 for (dv, &old) in delta_v.iter_mut().zip(&snap) {
                     *dv -= old;
@@ -1067,29 +1236,135 @@ impl GaussSeidelPlan {
                             }
                         }
                     }
-                    self.resum(&b[0], &v, &mut ev);
+                    self.resum(&b[0], v, &mut ev);
                     prev_change = None;
                     prev_ratio = None;
                 } else {
                     prev_change = Some(change);
                     prev_ratio = ratio;
                 }
-                gather(&v, &mut snap);
+                gather(v, &mut snap);
             }
-            self.resum(&b[0], &v, &mut ev);
-        }
-        let mut value = vec![0.0; n * nw];
-        for i in 0..nw {
-            for k in 0..n {
-                value[i * n + k] = v[k * nw + i];
-            }
+            self.resum(&b[0], v, &mut ev);
         }
         Ok(GaussSeidelOutcome {
-            value,
+            value: Vec::new(),
             residuals,
             sweeps: work as f64 / n as f64,
             converged,
         })
+    }
+
+    /// One application of the plain Bellman operator, in parallel over nodes: `out = T v`,
+    /// both node-major; with `policy`, also the greedy policy table (node-major, tie-break of
+    /// [`crate::policy::choose`] with the given tolerance; [`crate::policy::NO_CONTROL`] at
+    /// inadmissible states). Returns `max |out - v|` (NaN if a value is not finite).
+    pub(super) fn jacobi(
+        &self,
+        delta: f64,
+        v: &[f64],
+        out: &mut [f64],
+        policy: Option<(&mut [u32], f64)>,
+    ) -> f64 {
+        let (nw, m) = (self.n_w, self.m);
+        let mut ev = vec![0.0; v.len()];
+        ev.par_chunks_mut(nw).enumerate().for_each(|(k, evk)| {
+            let vk = &v[k * nw..(k + 1) * nw];
+            for (e, row) in evk.iter_mut().zip(&self.rows) {
+                *e = row.iter().map(|&(j, p)| p * vk[j as usize]).sum();
+            }
+        });
+        let node = |k: usize, out: &mut [f64], mut pol: Option<(&mut [u32], f64)>| -> f64 {
+            let mut q = [0.0; 16];
+            let mut qv = vec![];
+            let q: &mut [f64] = if m <= q.len() {
+                &mut q[..m]
+            } else {
+                qv.resize(m, 0.0);
+                &mut qv
+            };
+            let mut residual: f64 = 0.0;
+            for i in 0..nw {
+                let s = k * nw + i;
+                if !self.state_ok[s] {
+                    out[i] = 0.0;
+                    if let Some((p, _)) = pol.as_mut() {
+                        p[i] = crate::policy::NO_CONTROL;
+                    }
+                    residual = nan_max(residual, v[s].abs());
+                    continue;
+                }
+                for (u, qu) in q.iter_mut().enumerate() {
+                    *qu = self.q_plain(k, i, u, delta, v, &ev);
+                }
+                let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                if let Some((p, eps)) = pol.as_mut() {
+                    p[i] = crate::policy::choose(q, self.neutral, *eps) as u32;
+                }
+                out[i] = best;
+                let d = if best.is_finite() {
+                    (best - v[s]).abs()
+                } else {
+                    f64::NAN
+                };
+                residual = nan_max(residual, d);
+            }
+            residual
+        };
+        match policy {
+            None => out
+                .par_chunks_mut(nw)
+                .enumerate()
+                .map(|(k, o)| node(k, o, None))
+                .reduce(|| 0.0, nan_max),
+            Some((pol, eps)) => out
+                .par_chunks_mut(nw)
+                .zip(pol.par_chunks_mut(nw))
+                .enumerate()
+                .map(|(k, (o, p))| node(k, o, Some((p, eps))))
+                .reduce(|| 0.0, nan_max),
+        }
+    }
+}
+
+/// The policy-iteration side of [`GaussSeidelPlan::solve_layers`].
+pub(super) struct Improvement<'p> {
+    /// The current policy, node-major.
+    pub policy: &'p mut [u32],
+    /// Tolerance of an evaluation given the change of the improvement pass before it and
+    /// `epsilon`.
+    pub tolerance: &'p dyn Fn(f64, f64) -> f64,
+    /// Improvement passes done.
+    pub improvements: usize,
+    /// Acceleration of the evaluations.
+    pub anderson: super::policy_iteration::Anderson,
+    /// Evaluate `policy` only (each block to `epsilon`), never improve it.
+    pub fixed: bool,
+}
+
+/// The plain Bellman operator of a plan at a given `delta`, on node-major values (for the
+/// certified bounds).
+pub(super) struct PlanOperator<'a> {
+    /// The plan.
+    pub plan: &'a GaussSeidelPlan,
+    /// The discount factor.
+    pub delta: f64,
+}
+
+impl super::bounds::Operator for PlanOperator<'_> {
+    fn delta(&self) -> f64 {
+        self.delta
+    }
+    fn apply(&self, v: &[f64], out: &mut [f64]) -> Result<f64> {
+        let size = self.plan.n * self.plan.n_w;
+        if v.len() != size || out.len() != size {
+            return Err(Error::Mismatch(format!(
+                "value arrays have {} and {} entries, expected {size}",
+                v.len(),
+                out.len()
+            )));
+        }
+        Ok(self.plan.jacobi(self.delta, v, out, None))
     }
 }
 

@@ -24,6 +24,7 @@ pub mod bounds;
 mod config;
 pub mod fast;
 pub mod gauss_seidel;
+pub mod policy_iteration;
 pub mod reference;
 
 pub use bounds::Bounds;
@@ -325,15 +326,15 @@ impl ValueIteration {
             }
         };
         let from_zero = matches!(start, Start::Zero);
-        if cfg.method == Method::GaussSeidel {
+        if matches!(cfg.method, Method::GaussSeidel | Method::PolicyIteration) {
             if matches!(start, Start::Checkpoint(_)) {
                 return Err(Error::InvalidParameter {
                     name: "method".into(),
-                    value: "gauss_seidel".into(),
+                    value: format!("{:?}", cfg.method),
                     reason: "does not resume from checkpoints (use Start::Value)".into(),
                 });
             }
-            return self.run_gauss_seidel(
+            return self.run_layered(
                 problem,
                 grid,
                 chain,
@@ -345,9 +346,11 @@ impl ValueIteration {
             );
         }
         let op = match cfg.method {
-            Method::Fast | Method::GaussSeidel => Op::Fast(in_pool(&pool, || {
-                FastBellman::new(problem, grid, chain, cfg.interpolation, cfg.delta)
-            })?),
+            Method::Fast | Method::GaussSeidel | Method::PolicyIteration => {
+                Op::Fast(in_pool(&pool, || {
+                    FastBellman::new(problem, grid, chain, cfg.interpolation, cfg.delta)
+                })?)
+            }
             Method::Reference => Op::Reference {
                 problem,
                 grid,
@@ -454,8 +457,10 @@ impl ValueIteration {
         })
     }
 
+    /// Gauss-Seidel or modified policy iteration on the layered plan; the policy table and
+    /// the bounds use the plan's own (parallel) Bellman operator.
     #[allow(clippy::too_many_arguments)]
-    fn run_gauss_seidel<P: Problem, O: Observer>(
+    fn run_layered<P: Problem, O: Observer>(
         &self,
         problem: &P,
         grid: &Grid,
@@ -477,7 +482,7 @@ impl ValueIteration {
         }
         let mut last = Instant::now();
         let mut pass_seconds = Vec::new();
-        let out = plan.solve(cfg.delta, cfg.epsilon, cfg.max_iterations, v0, |it, res| {
+        let on_pass = |it, res| {
             let now = Instant::now();
             let seconds = (now - last).as_secs_f64();
             pass_seconds.push(seconds);
@@ -487,21 +492,24 @@ impl ValueIteration {
                 seconds,
             });
             last = now;
-        })?;
+        };
+        let mut v = plan.start_node_major(v0)?;
+        let (delta, eps, cap) = (cfg.delta, cfg.epsilon, cfg.max_iterations);
+        let out = if cfg.method == Method::PolicyIteration {
+            policy_iteration::solve(&plan, delta, eps, cap, &mut v, v0.is_none(), on_pass)?.passes
+        } else {
+            plan.solve_layers(delta, eps, cap, &mut v, v0.is_none(), None, on_pass)?
+        };
         let solve_seconds = t0.elapsed().as_secs_f64();
-        let size = out.value.len();
-        let fast = in_pool(pool, || {
-            FastBellman::new(problem, grid, chain, cfg.interpolation, cfg.delta)
-        })?;
+        let size = v.len();
         let mut policy = vec![NO_CONTROL; size];
         let mut tv = vec![0.0; size];
         in_pool(pool, || {
-            fast.apply_with_policy(&out.value, &mut tv, &mut policy, cfg.policy_epsilon)
-        })?;
+            plan.jacobi(delta, &v, &mut tv, Some((&mut policy, cfg.policy_epsilon)))
+        });
         let bounds = if want_bounds && cfg.interpolation == crate::grid::Interpolation::Linear {
-            let b = in_pool(pool, || {
-                bounds::certify(&fast, &out.value, &tv, plan.r_min())
-            })?;
+            let op = gauss_seidel::PlanOperator { plan: &plan, delta };
+            let b = in_pool(pool, || bounds::certify(&op, &v, &tv, plan.r_min()))?;
             (v0.is_none() || b.lower_violation == 0.0).then_some(b)
         } else {
             None
@@ -511,8 +519,8 @@ impl ValueIteration {
             grid: grid.clone(),
             chain: chain.clone(),
             config: cfg.clone(),
-            value: out.value,
-            policy,
+            value: plan.to_w_major(&v),
+            policy: plan.to_w_major(&policy),
             iterations: n_pass,
             iteration_seconds: pass_seconds,
             residuals: out.residuals,
