@@ -52,4 +52,19 @@ fn bench_json_has_the_documented_shape_and_methods_agree() {
     for d in ["0.95", "0.99", "1.0"] {
         assert!(deltas.contains(d), "no solve at delta {d}: {deltas:?}");
     }
+    // Policy iteration runs at every delta and agrees with Gauss-Seidel where plain value
+    // iteration is not run (delta = 1).
+    let pi: Vec<&Value> = solves
+        .iter()
+        .filter(|s| s["method"] == "policy_iteration")
+        .collect();
+    assert!(pi.len() >= 3, "policy iteration solves: {}", pi.len());
+    for s in pi {
+        let d = s["max_abs_diff_vs_gauss_seidel"].as_f64().unwrap();
+        // Values up to about 6000 at delta = 1, both to epsilon = 1e-5 per pass.
+        assert!(
+            d < 1e-1,
+            "policy iteration differs from Gauss-Seidel by {d}: {s}"
+        );
+    }
 }

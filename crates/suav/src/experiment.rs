@@ -69,12 +69,12 @@ pub struct SolverConfig {
     /// Iteration cap; reaching it is reported as not converged. Default 200000.
     pub max_iterations: usize,
     /// Method for `delta < 1`: `fast` (default; plain value iteration with the factored
-    /// expectation, the paper's iteration), `reference` (the paper's nested loops, literally)
-    /// or `gauss_seidel`.
+    /// expectation, the paper's iteration), `reference` (the paper's nested loops, literally),
+    /// `gauss_seidel` or `policy_iteration` (modified policy iteration along the drift).
     pub method: Method,
     /// Method for `delta = 1`: `gauss_seidel` (default; same fixed point, sweeps along the
     /// drift with the self-loop removed, thousands of times fewer sweeps than plain value
-    /// iteration), `fast` or `reference`.
+    /// iteration), `policy_iteration` (same plan, cheaper passes), `fast` or `reference`.
     pub undiscounted_method: Method,
     /// Tolerance of the epsilon-optimal control set of the policy (Section 4). Default 1e-9.
     pub policy_epsilon: f64,

@@ -63,6 +63,7 @@ fn method_name(m: Method) -> &'static str {
         Method::Fast => "value_iteration",
         Method::Reference => "reference",
         Method::GaussSeidel => "gauss_seidel",
+        Method::PolicyIteration => "policy_iteration",
     }
 }
 
@@ -138,6 +139,10 @@ fn bench(a: BenchArgs) -> Result<()> {
         (Method::GaussSeidel, 1.0, eps),
         // Enough for a certified relative gap of about 1e-6 at delta = 1.
         (Method::GaussSeidel, 1.0, 1e-7),
+        (Method::PolicyIteration, 0.95, eps),
+        (Method::PolicyIteration, 0.99, eps),
+        (Method::PolicyIteration, 1.0, eps),
+        (Method::PolicyIteration, 1.0, 1e-7),
     ];
     if !a.quick {
         runs.insert(2, (Method::Fast, 0.99, eps));
@@ -151,6 +156,15 @@ fn bench(a: BenchArgs) -> Result<()> {
             .then((x.0 != Method::Fast).cmp(&(y.0 != Method::Fast)))
     });
     let mut vi_values: Vec<(f64, Vec<f64>)> = Vec::new();
+    // Gauss-Seidel's value per (delta, epsilon), for policy iteration at delta = 1, where
+    // plain value iteration is not run.
+    let mut gs_values: Vec<((f64, f64), Vec<f64>)> = Vec::new();
+    let max_abs_diff = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
     let mut solves = Vec::new();
     for (method, delta, epsilon) in runs {
         let c = Config {
@@ -166,14 +180,23 @@ fn bench(a: BenchArgs) -> Result<()> {
             ValueIteration::new(c).solve(problem, grid, chain, Start::Zero, &mut NoObserver)?;
         let seconds = t.elapsed().as_secs_f64();
         let sol = &rep.solution;
-        let diff = vi_values.iter().find(|(d, _)| *d == delta).map(|(_, vi)| {
-            vi.iter()
-                .zip(&sol.value)
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f64::max)
-        });
+        let diff = vi_values
+            .iter()
+            .find(|(d, _)| *d == delta)
+            .map(|(_, vi)| max_abs_diff(vi, &sol.value));
+        let diff_gs = (method == Method::PolicyIteration)
+            .then(|| {
+                gs_values
+                    .iter()
+                    .find(|(k, _)| *k == (delta, epsilon))
+                    .map(|(_, gs)| max_abs_diff(gs, &sol.value))
+            })
+            .flatten();
         if method == Method::Fast && epsilon == eps {
             vi_values.push((delta, sol.value.clone()));
+        }
+        if method == Method::GaussSeidel {
+            gs_values.push(((delta, epsilon), sol.value.clone()));
         }
         let vmax = sol.value.iter().copied().fold(0.0, f64::max);
         let (gap, jres) = rep
@@ -206,6 +229,7 @@ fn bench(a: BenchArgs) -> Result<()> {
             "bounds_verified": rep.bounds.is_some_and(|b| b.verified),
             "max_value": vmax,
             "max_abs_diff_vs_vi": diff,
+            "max_abs_diff_vs_gauss_seidel": diff_gs,
             "peak_rss_mib": peak_rss_mib(),
         }));
     }

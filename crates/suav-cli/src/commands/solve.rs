@@ -28,8 +28,8 @@ pub struct SolveArgs {
     /// Stop at max |V_n - V_{n-1}| <= epsilon (default: the configuration's, 1e-10).
     #[arg(long)]
     pub epsilon: Option<f64>,
-    /// Solution method, for every delta: fast, reference or gauss_seidel (default: the
-    /// configuration's, fast for delta < 1 and gauss_seidel for delta = 1).
+    /// Solution method, for every delta: fast, reference, gauss_seidel or policy_iteration
+    /// (default: the configuration's, fast for delta < 1 and gauss_seidel for delta = 1).
     #[arg(long, value_parser = parse_method)]
     pub method: Option<Method>,
     /// Iteration cap (default: the configuration's).
@@ -55,8 +55,10 @@ pub fn parse_method(s: &str) -> Result<Method, String> {
         "fast" => Ok(Method::Fast),
         "reference" => Ok(Method::Reference),
         "gauss_seidel" | "gauss-seidel" | "gs" => Ok(Method::GaussSeidel),
+        "policy_iteration" | "policy-iteration" | "pi" => Ok(Method::PolicyIteration),
         _ => Err(format!(
-            "unknown method `{s}`: expected `fast`, `reference` or `gauss_seidel`"
+            "unknown method `{s}`: expected `fast`, `reference`, `gauss_seidel` or \
+             `policy_iteration`"
         )),
     }
 }
