@@ -29,13 +29,13 @@ pub struct AxisSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GridConfig {
-    /// SOC axis [-]. Default 0.2:0.05:0.8 (13 points; Section 5.1).
+    /// SOC axis \[-\]. Default 0.2:0.05:0.8 (13 points; Section 5.1).
     pub soc: AxisSpec,
-    /// Hydrogen axis [g]. Default 2:0.5:9 (15 points; Section 5.1).
+    /// Hydrogen axis \[g\]. Default 2:0.5:9 (15 points; Section 5.1).
     pub fuel_g: AxisSpec,
     /// Number of P_FC grid points over `[0, p_fc_max_w]`. Default 51 (paper-notes).
     pub p_fc_points: usize,
-    /// Upper end of the P_FC axis [W]; unset (default): `P_FC,max(0)` of eq. (26), 795 W.
+    /// Upper end of the P_FC axis \[W\]; unset (default): `P_FC,max(0)` of eq. (26), 795 W.
     pub p_fc_max_w: Option<f64>,
 }
 
@@ -123,9 +123,9 @@ pub struct SimulationConfig {
     pub runs: usize,
     /// Seed of the random streams (one ChaCha stream per run). Default 2021.
     pub seed: u64,
-    /// Initial hydrogen `M_FR,0` [g]. Default 6 (Section 5.3).
+    /// Initial hydrogen `M_FR,0` \[g\]. Default 6 (Section 5.3).
     pub m_fr0_g: f64,
-    /// Initial fuel cell power `P_FC,0` [W]. Default 0 (Section 5.3).
+    /// Initial fuel cell power `P_FC,0` \[W\]. Default 0 (Section 5.3).
     pub p_fc0_w: f64,
     /// Runs still flying after this many steps are stopped and reported as censored.
     /// Default 100000.
@@ -414,21 +414,21 @@ pub fn occupancy(chain: &EstimatedChain) -> Vec<f64> {
 /// One row of a closed-loop trajectory (the quantities of the paper's Figs. 7-18).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TrajectoryRow {
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
-    /// State of charge [-].
+    /// State of charge \[-\].
     pub soc: f64,
-    /// Hydrogen remaining [g].
+    /// Hydrogen remaining \[g\].
     pub m_fr_g: f64,
-    /// Fuel cell load [W].
+    /// Fuel cell load \[W\].
     pub p_fc_w: f64,
-    /// Motor power [W].
+    /// Motor power \[W\].
     pub p_m_w: f64,
-    /// Climb angle [deg].
+    /// Climb angle \[deg\].
     pub gamma_deg: f64,
-    /// Battery power `P_M - P_FC` [W].
+    /// Battery power `P_M - P_FC` \[W\].
     pub p_b_w: f64,
-    /// Split fraction `P_B / P_M` [-].
+    /// Split fraction `P_B / P_M` \[-\].
     pub split_fraction: f64,
     /// Control applied at this time (-1, 0, +1); 0 on the final row.
     pub u: i8,
@@ -439,15 +439,15 @@ pub struct TrajectoryRow {
 pub struct ClosedLoop {
     /// The generic result (exit times in steps, how each run ended, trajectories).
     pub mc: sdcoc::montecarlo::MonteCarloResult,
-    /// Each run's exit time [s].
+    /// Each run's exit time \[s\].
     pub exit_s: Vec<f64>,
     /// Each run's exit cause label (`soc_low`, ..., or `censored`).
     pub exit_cause: Vec<&'static str>,
-    /// Mean exit time [s].
+    /// Mean exit time \[s\].
     pub mean_exit_s: f64,
-    /// 95% confidence interval of the mean [s].
+    /// 95% confidence interval of the mean \[s\].
     pub ci95_s: (f64, f64),
-    /// Sample standard deviation of the exit time [s].
+    /// Sample standard deviation of the exit time \[s\].
     pub std_exit_s: f64,
     /// The first run's trajectory (when trajectories were recorded).
     pub first_run: Vec<TrajectoryRow>,
@@ -582,7 +582,7 @@ pub fn trajectory_rows(
 }
 
 /// The value the solver predicts for runs from `x0` whose `w_0` is drawn from `initial`:
-/// `sum_i initial_i F(x0, w_i)` [s], with `F` the interpolated value where `(x0, w_i)` is
+/// `sum_i initial_i F(x0, w_i)` \[s\], with `F` the interpolated value where `(x0, w_i)` is
 /// admissible and 0 elsewhere. For `delta = 1` it is the expected exit time.
 pub fn predicted_value_s(
     problem: &SuavProblem,
