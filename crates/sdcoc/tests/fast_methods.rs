@@ -132,16 +132,19 @@ fn gauss_seidel_independent_of_threads() {
 
 #[test]
 fn policy_iteration_several_layers_delta_one() {
-    // Several fuel layers, loads and bounds: the layered policy iteration agrees with plain
-    // value iteration at delta = 1 and certifies a tight gap. (Gauss-Seidel, with its
-    // extrapolations, does not converge on this instance within 2 M passes; also on main.)
+    // Several fuel layers, loads and bounds: the layered policy iteration and Gauss-Seidel
+    // agree with plain value iteration at delta = 1 and certify a tight gap. (On this
+    // instance Gauss-Seidel's Lyusternik extrapolation used to cycle without converging; the
+    // stall safeguard of `solve_layers` turns it off in a layer where it stops helping.)
     let p = Synthetic::new([5, 6, 7], 3, 2, 3, 5).unwrap();
     let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
-    check_method(&p, &g, &c, 0.995, Method::PolicyIteration);
-    check_method(&p, &g, &c, 1.0, Method::PolicyIteration);
-    let pi = solve(&p, &g, &c, Method::PolicyIteration, 1.0, None);
-    let b = pi.bounds.unwrap();
-    assert!(b.verified && b.rel_gap < 1e-8, "{b:?}");
+    for method in [Method::PolicyIteration, Method::GaussSeidel] {
+        check_method(&p, &g, &c, 0.995, method);
+        check_method(&p, &g, &c, 1.0, method);
+        let r = solve(&p, &g, &c, method, 1.0, None);
+        let b = r.bounds.unwrap();
+        assert!(b.verified && b.rel_gap < 1e-8, "{method:?}: {b:?}");
+    }
 }
 
 #[test]

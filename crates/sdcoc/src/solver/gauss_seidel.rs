@@ -1100,6 +1100,15 @@ impl GaussSeidelPlan {
             // Extrapolation state: change of the previous pair of passes and its ratio.
             let mut prev_change: Option<f64> = None;
             let mut prev_ratio: Option<f64> = None;
+            // Safeguard: the max over controls is not a linear iteration, and a spurious
+            // "steady" ratio can make the extrapolations cycle without progress. The smallest
+            // change of a pair so far in the layer, and the extrapolations since it last
+            // fell; after `STALL` extrapolations without a new smallest change, extrapolation
+            // stops for the rest of the layer (plain Gauss-Seidel passes then converge).
+            const STALL: usize = 8;
+            let mut best_change = f64::INFINITY;
+            let mut since_best = 0usize;
+            let mut extrapolate = self.extrapolate;
             // Policy iteration: whether the next pass improves the policy, and the tolerance
             // of the current evaluation.
             let mut improving = pi.as_ref().is_some_and(|p| !p.fixed);
@@ -1208,7 +1217,7 @@ impl GaussSeidelPlan {
                 if dir == 1 {
                     continue;
                 }
-                if !self.extrapolate {
+                if !extrapolate {
                     continue;
                 }
                 // After a forward + backward pair: Lyusternik extrapolation when the change
@@ -1219,6 +1228,12 @@ impl GaussSeidelPlan {
                 for (dv, &old) in delta_v.iter_mut().zip(&snap) {
                     *dv -= old;
                     change = change.max(dv.abs());
+                }
+                if change < best_change {
+                    best_change = change;
+                    since_best = 0;
+                } else if since_best >= STALL {
+                    extrapolate = false;
                 }
                 let ratio = prev_change.map(|p| change / p);
                 let steady = match (ratio, prev_ratio) {
@@ -1239,6 +1254,7 @@ impl GaussSeidelPlan {
                     self.resum(&b[0], v, &mut ev);
                     prev_change = None;
                     prev_ratio = None;
+                    since_best += 1;
                 } else {
                     prev_change = Some(change);
                     prev_ratio = ratio;
