@@ -72,9 +72,10 @@ pub struct SolverConfig {
     /// expectation, the paper's iteration), `reference` (the paper's nested loops, literally),
     /// `gauss_seidel` or `policy_iteration` (modified policy iteration along the drift).
     pub method: Method,
-    /// Method for `delta = 1`: `gauss_seidel` (default; same fixed point, sweeps along the
-    /// drift with the self-loop removed, thousands of times fewer sweeps than plain value
-    /// iteration), `policy_iteration` (same plan, cheaper passes), `fast` or `reference`.
+    /// Method for `delta = 1`: `policy_iteration` (default; modified policy iteration along
+    /// the drift: the same fixed point in about half the time of Gauss-Seidel, and thousands
+    /// of times fewer sweeps than plain value iteration), `gauss_seidel` (sweeps along the
+    /// drift with the self-loop removed), `fast` or `reference`.
     pub undiscounted_method: Method,
     /// Tolerance of the epsilon-optimal control set of the policy (Section 4). Default 1e-9.
     pub policy_epsilon: f64,
@@ -89,7 +90,7 @@ impl Default for SolverConfig {
             epsilon: 1e-10,
             max_iterations: 200_000,
             method: Method::Fast,
-            undiscounted_method: Method::GaussSeidel,
+            undiscounted_method: Method::PolicyIteration,
             policy_epsilon: 1e-9,
             checkpoint_every: 0,
         }
@@ -685,7 +686,7 @@ mod tests {
             delta: 1.0,
             ..SolverConfig::default()
         };
-        assert_eq!(c.to_sdcoc().method, Method::GaussSeidel);
+        assert_eq!(c.to_sdcoc().method, Method::PolicyIteration);
         let c = SolverConfig::default();
         assert_eq!(c.to_sdcoc().method, Method::Fast);
     }

@@ -138,8 +138,8 @@ pub struct Table2Row {
     pub converged: bool,
     /// Solve time [s].
     pub seconds: f64,
-    /// The solution method (iterations of Gauss-Seidel are sweeps, not comparable one to one
-    /// with the paper's value iterations).
+    /// The solution method (iterations of Gauss-Seidel and policy iteration are passes over
+    /// one fuel layer, not comparable one to one with the paper's value iterations).
     pub method: sdcoc::solver::Method,
     /// Mean exit time from SOC_0 = 0.21 (the flyable stand-in for 0.2) [s].
     pub mean_exit_soc0_0_2_s: f64,
@@ -298,7 +298,8 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         let dir = out.join("table2").join(tag(delta));
         std::fs::create_dir_all(&dir)?;
         // Every solve starts from V_0 = 0, as in the paper; the method is the configuration's
-        // (plain value iteration for delta < 1, Gauss-Seidel for delta = 1 by default).
+        // (plain value iteration for delta < 1, modified policy iteration for delta = 1 by
+        // default).
         let label = format!("solve delta={delta} (gamma = 0)");
         let report = solve_setup(&c, &setup0, &dir, false, &label, a.quiet)?;
         write_solution_dir(&dir, &c, &setup0, &report)?;

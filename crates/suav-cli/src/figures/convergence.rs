@@ -95,9 +95,9 @@ pub(crate) fn convergence(dir: &Path) -> Result<Spec> {
                   discounted solves): solid lines the level-flight solves of \
                   Table 2 (γ = 0), dashed lines the full (P_M, γ) solves. Smaller δ converges \
                   faster (geometric rate δ). The δ = 1 solves use the configured undiscounted \
-                  method (Gauss-Seidel by default): its iterations are sweeps over one fuel \
-                  layer at a time, from low fuel upward, so its residual restarts at each new \
-                  layer (the sawtooth); plain value iteration at δ = 1 needs about 20 000 \
+                  method (modified policy iteration by default, on Gauss-Seidel's plan): its \
+                  iterations are passes over one fuel layer at a time, from low fuel upward, so \
+                  its residual restarts at each new layer (the sawtooth); plain value iteration at δ = 1 needs about 20 000 \
                   sweeps (docs/performance.md)."
             .into(),
         paper_figure: Some("Fig. 5".into()),
