@@ -196,17 +196,47 @@ pub fn markdown(doc: &Value) -> String {
                 let _ = writeln!(
                     m,
                     "\n**The SDCOC policy at delta = 1 does not have the highest mean here:** {name} \
-                     flies {:.0} s longer on average ({:.0} s against {:.0} s; the 95% intervals {}). \
-                     docs/compare.md explains why.\n",
+                     flies {:.0} s longer on average ({:.0} s against {:.0} s; the 95% intervals {}). {}\n",
                     num(&best["mean_exit_s"]) - num(&sd1["mean_exit_s"]),
                     num(&best["mean_exit_s"]),
                     num(&sd1["mean_exit_s"]),
-                    if overlap { "overlap" } else { "do not overlap" }
+                    if overlap { "overlap" } else { "do not overlap" },
+                    why_not_first(s, sd1, best),
                 );
             }
         }
     }
     m
+}
+
+/// What the run's own numbers say about why `best` flew longer than the SDCOC policy at
+/// delta = 1 (`sd1`): the battery energy the policy leaves within one SOC grid step of the
+/// grid's lower end, or a difference within the intervals, or nothing this run can tell.
+fn why_not_first(settings: &Value, sd1: &Value, best: &Value) -> String {
+    let num = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    let soc = &settings["grid"]["soc"];
+    let step = (num(&soc["max"]) - num(&soc["min"])) / (num(&soc["points"]) - 1.0);
+    let (a, b) = (
+        num(&sd1["mean_soc_at_exit"]),
+        num(&best["mean_soc_at_exit"]),
+    );
+    let name = best["name"].as_str().unwrap_or("?");
+    if a - b > 0.01 && a <= num(&soc["min"]) + 1.5 * step {
+        format!(
+            "At the exit the policy leaves SOC {a:.3} on average and {name} {b:.3}: on a SOC grid of \
+             step {step:.3} the interpolated value treats SOC within one step of the lower bound as \
+             nearly an exit, so the policy does not spend it (docs/compare.md; a finer SOC grid \
+             removes most of the difference)."
+        )
+    } else if num(&sd1["ci95_s"][1]) >= num(&best["ci95_s"][0]) {
+        "The difference is within the 95% intervals of the means; the win shares compare the \
+         strategies run by run, on the same sequences."
+            .to_string()
+    } else {
+        "The SOC at exit and the exit causes above are the run's own evidence; docs/compare.md \
+         discusses the default case."
+            .to_string()
+    }
 }
 
 /// Runs `suav compare`.
