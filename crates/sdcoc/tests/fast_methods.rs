@@ -9,7 +9,8 @@ use proptest::prelude::*;
 use sdcoc::grid::{Axis, Grid, Interpolation};
 use sdcoc::problem::{ExitReason, Problem, Transition};
 use sdcoc::solver::{
-    Config, GaussSeidelPlan, Method, NoObserver, Report, Start, ValueIteration, find_infinite_value,
+    Config, GaussSeidelPlan, Method, NoObserver, Report, Start, ValueIteration,
+    find_infinite_value, with_threads,
 };
 use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic, TwoStateStorm};
 use sdcoc::{Termination, TransitionMatrix};
@@ -119,14 +120,65 @@ fn gauss_seidel_synthetic_delta_one() {
 
 #[test]
 fn gauss_seidel_independent_of_threads() {
+    // The layers' passes are split in two fixed parts along axis 0, run concurrently with 2
+    // or more threads: the results must be the same bits for any thread count.
     let p = Synthetic::new([4, 5, 6], 3, 2, 3, 11).unwrap();
     let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
-    for method in [Method::GaussSeidel, Method::PolicyIteration] {
-        let a = solve(&p, &g, &c, method, 0.98, Some(1));
-        let b = solve(&p, &g, &c, method, 0.98, Some(2));
-        assert_eq!(a.solution.value, b.solution.value);
-        assert_eq!(a.solution.policy, b.solution.policy);
-        assert_eq!(a.bounds, b.bounds);
+    let plan = GaussSeidelPlan::new(&p, &g, &c, Interpolation::Linear).unwrap();
+    assert!(plan.layer_split());
+    for delta in [0.98, 1.0] {
+        for method in [Method::GaussSeidel, Method::PolicyIteration] {
+            let a = solve(&p, &g, &c, method, delta, Some(1));
+            for threads in [2, 3] {
+                let b = solve(&p, &g, &c, method, delta, Some(threads));
+                assert_eq!(a.solution.value, b.solution.value);
+                assert_eq!(a.solution.policy, b.solution.policy);
+                assert_eq!(a.solution.residuals, b.solution.residuals);
+                assert_eq!(a.bounds, b.bounds);
+            }
+        }
+    }
+    // The plan's own solvers (and node blocks) too, in pools of 1 and 2 threads.
+    let mut blocks = GaussSeidelPlan::new(&p, &g, &c, Interpolation::Linear).unwrap();
+    blocks.set_node_blocks(true);
+    let run = |threads| {
+        with_threads(Some(threads), || {
+            let gs = blocks
+                .solve(0.98, 1e-12, 1_000_000, None, |_, _| {})
+                .unwrap();
+            let pi = plan
+                .solve_policy_iteration(0.98, 1e-12, 1_000_000, None, |_, _| {})
+                .unwrap();
+            let ev = plan
+                .evaluate_policy(&vec![1; gs.value.len()], 0.98, 1e-12, 1_000_000, None)
+                .unwrap();
+            (gs.value, pi.passes.value, ev.value)
+        })
+        .unwrap()
+    };
+    assert_eq!(run(1), run(2));
+}
+
+#[test]
+fn layer_split_off_reaches_the_same_value() {
+    // The serial order (no split) and the split reach the same fixed point.
+    let p = Synthetic::new([5, 4, 6], 3, 2, 3, 13).unwrap();
+    let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
+    let vi = solve(&p, &g, &c, Method::Fast, 0.97, None);
+    let scale = vmax(&vi.solution.value).max(1.0);
+    for split in [false, true] {
+        let mut plan = GaussSeidelPlan::new(&p, &g, &c, Interpolation::Linear).unwrap();
+        plan.set_layer_split(split);
+        assert_eq!(plan.layer_split(), split);
+        let gs = plan.solve(0.97, 1e-12, 1_000_000, None, |_, _| {}).unwrap();
+        let pi = plan
+            .solve_policy_iteration(0.97, 1e-12, 1_000_000, None, |_, _| {})
+            .unwrap();
+        assert!(gs.converged && pi.passes.converged);
+        for value in [&gs.value, &pi.passes.value] {
+            let d = max_diff(value, &vi.solution.value);
+            assert!(d < 1e-8 * scale, "split {split}: {d:e}");
+        }
     }
 }
 

@@ -18,9 +18,10 @@ pub enum Method {
     Reference,
     /// Gauss-Seidel sweeps in drift order with the self-loop removed analytically
     /// ([`super::gauss_seidel`]); same fixed point, far fewer sweeps when the drift is slow
-    /// (`delta = 1`). Single-threaded. Its iterations are passes over one layer (the solution's
-    /// `residuals` are the largest change of each pass, `epsilon` applies per layer); the
-    /// Jacobi residual `max |T V - V|` of the result and certified bounds are in
+    /// (`delta = 1`). Each pass runs two fixed parts of a layer concurrently (up to two
+    /// threads; results do not depend on the count). Its iterations are passes over one layer
+    /// (the solution's `residuals` are the largest change of each pass, `epsilon` applies per
+    /// layer); the Jacobi residual `max |T V - V|` of the result and certified bounds are in
     /// [`super::Report::bounds`]. At `delta = 1` it first checks that no state has infinite
     /// value ([`super::find_infinite_value`]).
     GaussSeidel,
@@ -29,7 +30,7 @@ pub enum Method {
     /// the policy) and then evaluation passes of that one control per state until they change
     /// the value by a fraction of the improvement's change. Same fixed point, same stopping
     /// rule (`epsilon` on the change of an improvement pass, per layer), same checks and
-    /// bounds as [`Method::GaussSeidel`]; cheaper passes. Single-threaded passes.
+    /// bounds as [`Method::GaussSeidel`]; cheaper passes, on two threads like it.
     PolicyIteration,
 }
 

@@ -37,8 +37,16 @@
 //! start of each pass, so rounding does not accumulate), so the usual backup interpolates one
 //! field. Successors for which only some `w_j` are admissible sum over those `w_j` directly.
 //!
-//! Single-threaded by design (the order of updates is the method): results do not depend on
-//! the number of threads.
+//! **Two parts per layer.** The order of updates is the method, so the passes cannot simply be
+//! spread over threads. Instead each block is cut, at a fixed index of axis 0 chosen from the
+//! problem alone (the one that balances the admissible states; see
+//! [`GaussSeidelPlan::set_layer_split`]), into two parts. In a pass each part is updated in
+//! place in the usual order (Gauss-Seidel within the part) while reading the other part's
+//! values as they were before the pass (block Jacobi between the parts; on the sUAV problem a
+//! step moves the state of charge by under 1% of a cell, so the parts are weakly coupled and
+//! the passes barely increase). With two or more threads the second part runs on a helper
+//! thread that owns its part's buffers during the pass; with one, after the first part. The
+//! iteration is the same either way: results do not depend on the number of threads.
 //!
 //! **When it wins:** slow drift (exit times of many steps), especially `delta = 1`, where plain
 //! value iteration needs a number of sweeps of the order of the exit time. It does not win
@@ -55,6 +63,8 @@ use crate::problem::{Problem, Transition};
 use crate::{Error, Result, TransitionMatrix};
 use rayon::prelude::*;
 use std::collections::HashMap;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Mask code: the successor counts for nothing (an exit, or no `w_j` admissible).
 const NONE: u32 = 0;
@@ -105,6 +115,28 @@ pub struct GaussSeidelPlan {
     lin3: bool,
     /// The problem's neutral control (tie-break target of the policy table).
     neutral: usize,
+    /// First node of the second part of every block: the fixed split along axis 0 (see
+    /// [`GaussSeidelPlan::set_layer_split`]); `None` where axis 0 cannot be split.
+    split_node: Option<usize>,
+    /// Whether passes use the split (default on).
+    split: bool,
+    /// Visiting orders, parts and ghost nodes of each block.
+    blocks: Vec<Block>,
+}
+
+/// One block (a layer of the blocking axis, or the whole grid) of the visiting order.
+struct Block {
+    /// All its nodes, in forward and backward order.
+    order: [Vec<u32>; 2],
+    /// With the split: per part (0: nodes before the split node, 1: the others) the part's
+    /// nodes in forward and backward order; empty without a split.
+    parts: Vec<[Vec<u32>; 2]>,
+    /// Per part: the other part's nodes in this block that the part's backups read (copied
+    /// to the ghost arrays before each pass).
+    here: Vec<Vec<u32>>,
+    /// Per part: the other part's nodes in earlier blocks that the part's backups read
+    /// (final when the block starts; copied once).
+    below: Vec<Vec<u32>>,
 }
 
 /// What one in-place pass does at each state.
@@ -116,6 +148,102 @@ pub(super) enum Backup<'p> {
     Improve(&'p mut [u32]),
     /// `Q` of the given control per state (node-major): policy evaluation.
     Evaluate(&'p [u32]),
+}
+
+/// One part of a block during a pass: its own nodes `lo..lo + len` (node-major values and
+/// expectations of that range, updated in place) and the ghost copies of the other nodes
+/// it reads (node-major, starting at node `glo`: values copied, expectations re-summed, before
+/// the pass).
+struct Part<'a> {
+    nw: usize,
+    lo: usize,
+    len: usize,
+    v: &'a mut [f64],
+    ev: &'a mut [f64],
+    glo: usize,
+    gv: &'a [f64],
+    gev: &'a mut [f64],
+}
+
+impl Part<'_> {
+    /// Read access to the part's current values.
+    #[inline(always)]
+    fn view(&self) -> View<'_> {
+        View {
+            nw: self.nw,
+            lo: self.lo,
+            len: self.len,
+            v: self.v,
+            ev: self.ev,
+            glo: self.glo,
+            gv: self.gv,
+            gev: self.gev,
+        }
+    }
+}
+
+/// Read access to node-major values `v` and expectations `ev`: nodes `lo..lo + len` from the
+/// own slices, the others from the ghost slices (which start at node `glo`).
+#[derive(Clone, Copy)]
+struct View<'a> {
+    nw: usize,
+    lo: usize,
+    len: usize,
+    v: &'a [f64],
+    ev: &'a [f64],
+    glo: usize,
+    gv: &'a [f64],
+    gev: &'a [f64],
+}
+
+impl<'a> View<'a> {
+    /// All of `v` and `ev` (no ghost).
+    fn whole(nw: usize, v: &'a [f64], ev: &'a [f64]) -> Self {
+        View {
+            nw,
+            lo: 0,
+            len: v.len() / nw,
+            v,
+            ev,
+            glo: 0,
+            gv: &[],
+            gev: &[],
+        }
+    }
+
+    /// `V(node, w_i)` of an own node.
+    #[inline(always)]
+    fn own(&self, node: usize, i: usize) -> f64 {
+        self.v[(node - self.lo) * self.nw + i]
+    }
+
+    /// `EV_i(node)`.
+    #[inline(always)]
+    fn ev(&self, node: usize, i: usize) -> f64 {
+        let (slice, first) = self.ev_plane(node);
+        slice[(node - first) * self.nw + i]
+    }
+
+    /// The expectations slice holding `node` and the node it starts at.
+    #[inline(always)]
+    fn ev_plane(&self, node: usize) -> (&'a [f64], usize) {
+        if node.wrapping_sub(self.lo) < self.len {
+            (self.ev, self.lo)
+        } else {
+            (self.gev, self.glo)
+        }
+    }
+
+    /// `V(node, .)`.
+    #[inline(always)]
+    fn v_row(&self, node: usize) -> &'a [f64] {
+        let nw = self.nw;
+        if node.wrapping_sub(self.lo) < self.len {
+            &self.v[(node - self.lo) * nw..(node - self.lo + 1) * nw]
+        } else {
+            &self.gv[(node - self.glo) * nw..(node - self.glo + 1) * nw]
+        }
+    }
 }
 
 /// Per-axis interpolation weights at a successor.
@@ -312,7 +440,115 @@ impl GaussSeidelPlan {
             guess: true,
             lin3: kind == Interpolation::Linear && d == 3,
             neutral: problem.neutral_control(),
-        })
+            split_node: None,
+            split: true,
+            blocks: Vec::new(),
+        }
+        .with_blocks())
+    }
+
+    /// Chooses the split and builds the blocks.
+    fn with_blocks(mut self) -> Self {
+        self.split_node = self.choose_split();
+        self.blocks = self.build_blocks();
+        self
+    }
+
+    /// The fixed split of every block into two parts along axis 0 (a function of the problem
+    /// only, never of the thread count): the index of axis 0 that best balances the
+    /// admissible states on either side, as a node index. `None` if axis 0 is the blocking
+    /// axis (each block is then one index of it) or has fewer than two points.
+    fn choose_split(&self) -> Option<usize> {
+        let shape = self.grid.shape();
+        if self.block_axis() == Some(0) || shape[0] < 2 {
+            return None;
+        }
+        let plane = self.strides[0] * self.n_w;
+        let per: Vec<usize> = self
+            .state_ok
+            .chunks(plane)
+            .map(|c| c.iter().filter(|&&ok| ok).count())
+            .collect();
+        let total: usize = per.iter().sum();
+        let mut best = (usize::MAX, shape[0] / 2);
+        let mut below = 0;
+        for s in 1..shape[0] {
+            below += per[s - 1];
+            let imbalance = below.abs_diff(total - below);
+            if imbalance < best.0 {
+                best = (imbalance, s);
+            }
+        }
+        Some(best.1 * self.strides[0])
+    }
+
+    /// The blocks, with each block's parts and the other part's nodes that each part reads
+    /// (in parallel over blocks).
+    fn build_blocks(&self) -> Vec<Block> {
+        let (nw, m) = (self.n_w, self.m);
+        self.orders()
+            .into_par_iter()
+            .map(|order| {
+                let Some(sn) = self.split_node else {
+                    return Block {
+                        order,
+                        parts: Vec::new(),
+                        here: Vec::new(),
+                        below: Vec::new(),
+                    };
+                };
+                let split_index = sn / self.strides[0];
+                let mut in_block = vec![false; self.n];
+                for &k in &order[0] {
+                    in_block[k as usize] = true;
+                }
+                let mut parts = Vec::with_capacity(2);
+                let mut here = Vec::with_capacity(2);
+                let mut below = Vec::with_capacity(2);
+                for p in 0..2 {
+                    let own = |k: usize| (k >= sn) == (p == 1);
+                    let own_index = |a0: usize| (a0 >= split_index) == (p == 1);
+                    let dirs = [0, 1].map(|dir| {
+                        order[dir]
+                            .iter()
+                            .copied()
+                            .filter(|&k| own(k as usize))
+                            .collect::<Vec<u32>>()
+                    });
+                    let mut foreign: Vec<u32> = Vec::new();
+                    for &k in &dirs[0] {
+                        for e in (k as usize * nw * m)..((k as usize + 1) * nw * m) {
+                            if self.mask[e] == NONE {
+                                continue;
+                            }
+                            let aw = self.axis_weights(e);
+                            let (a, w) = (aw.start[0], aw.width[0]);
+                            if own_index(a) && own_index(a + w - 1) {
+                                continue;
+                            }
+                            self.for_corners(&aw, |c, _| {
+                                if !own(c) {
+                                    foreign.push(c as u32);
+                                }
+                            });
+                        }
+                    }
+                    foreign.sort_unstable();
+                    foreign.dedup();
+                    let (h, b): (Vec<u32>, Vec<u32>) =
+                        foreign.into_iter().partition(|&c| in_block[c as usize]);
+                    parts.push(dirs);
+                    here.push(h);
+                    below.push(b);
+                }
+                Block {
+                    order,
+                    parts,
+                    here,
+                    below,
+                }
+            })
+            .collect()
     }
 
     /// Chooses node-block elimination (`true`: all `w` of a node solved together by a local
@@ -320,6 +556,24 @@ impl GaussSeidelPlan {
     /// default; on the sUAV problem it is cheaper per pass and needs about as many passes).
     pub fn set_node_blocks(&mut self, on: bool) {
         self.block = on;
+    }
+
+    /// Turns the fixed split of each layer's passes on (default) or off. With the split, each
+    /// block (layer) is cut along axis 0 into two parts, fixed by the problem (the index that
+    /// balances the admissible states); in a pass both parts are updated concurrently, each
+    /// in place (Gauss-Seidel within itself) and reading the other part's values as they were
+    /// before the pass (block Jacobi between the parts). Results are the same for any number
+    /// of threads (with one thread the parts run one after the other). Off: one part, the
+    /// serial Gauss-Seidel order of the whole layer (a slightly different iteration to the
+    /// same fixed point). The split does not exist when axis 0 is the blocking axis or has
+    /// one point; the passes are then serial either way.
+    pub fn set_layer_split(&mut self, on: bool) {
+        self.split = on;
+    }
+
+    /// Whether passes run the two parts of the split (see [`Self::set_layer_split`]).
+    pub fn layer_split(&self) -> bool {
+        self.split && self.split_node.is_some()
     }
 
     /// Turns the initial guess of each layer from the layers below on (default) or off.
@@ -456,7 +710,7 @@ impl GaussSeidelPlan {
 
     /// Node visiting orders: blocks (layers of the blocking axis, or the whole grid), each
     /// with a forward and a backward order of its nodes.
-    fn blocks(&self) -> Vec<[Vec<u32>; 2]> {
+    fn orders(&self) -> Vec<[Vec<u32>; 2]> {
         let d = self.d;
         let shape = self.grid.shape();
         // Axis order: monotone axes first (outermost), then the others.
@@ -524,11 +778,12 @@ impl GaussSeidelPlan {
         }
     }
 
-    /// `EV_i(k) = sum_j p_ij V(k, w_j)` for the given nodes (node-major `v`, `ev`).
-    fn resum(&self, nodes: &[u32], v: &[f64], ev: &mut [f64]) {
+    /// `EV_i(k) = sum_j p_ij V(k, w_j)` for the given nodes, on node-major slices `v`, `ev`
+    /// that start at node `lo`.
+    fn resum_at(&self, nodes: &[u32], v: &[f64], ev: &mut [f64], lo: usize) {
         let nw = self.n_w;
         for &k in nodes {
-            let k = k as usize;
+            let k = k as usize - lo;
             let vk = &v[k * nw..(k + 1) * nw];
             for (i, row) in self.rows.iter().enumerate() {
                 let mut s = 0.0;
@@ -543,11 +798,11 @@ impl GaussSeidelPlan {
     /// The backup of `(x_k, w_i)` under control `u` with the self-loop removed, from the
     /// current node-major values `v` and expectations `ev`.
     #[inline]
-    fn q(&self, k: usize, i: usize, u: usize, delta: f64, v: &[f64], ev: &[f64]) -> f64 {
-        let (r, sum, self_w) = self.parts(k, i, u, v, ev);
+    fn q(&self, k: usize, i: usize, u: usize, delta: f64, view: &View<'_>) -> f64 {
+        let (r, sum, self_w) = self.parts(k, i, u, view);
         let a = delta * self_w;
         if self_w > 0.0 && a < 1.0 {
-            (r + delta * (sum - self_w * v[k * self.n_w + i])) / (1.0 - a)
+            (r + delta * (sum - self_w * view.own(k, i))) / (1.0 - a)
         } else {
             r + delta * sum
         }
@@ -556,24 +811,16 @@ impl GaussSeidelPlan {
     /// The plain backup `r + delta * sum_j p_ij F(x', w_j)` of `(x_k, w_i)` under `u` (no
     /// self-loop removal: one application of the Bellman operator's term).
     #[inline]
-    pub(super) fn q_plain(
-        &self,
-        k: usize,
-        i: usize,
-        u: usize,
-        delta: f64,
-        v: &[f64],
-        ev: &[f64],
-    ) -> f64 {
-        let (r, sum, _) = self.parts(k, i, u, v, ev);
+    fn q_plain(&self, k: usize, i: usize, u: usize, delta: f64, view: &View<'_>) -> f64 {
+        let (r, sum, _) = self.parts(k, i, u, view);
         r + delta * sum
     }
 
     /// `(r, sum, s)` of `(x_k, w_i, u)`: the reward, the expected next value
-    /// `sum_j p_ij F(x', w_j)` over the admissible `w_j` (from node-major `v` and `ev`), and
-    /// the weight `s` that this expectation puts on the state itself.
+    /// `sum_j p_ij F(x', w_j)` over the admissible `w_j` (from the values and expectations of
+    /// `view`), and the weight `s` that this expectation puts on the state itself.
     #[inline(always)]
-    fn parts(&self, k: usize, i: usize, u: usize, v: &[f64], ev: &[f64]) -> (f64, f64, f64) {
+    fn parts(&self, k: usize, i: usize, u: usize, view: &View<'_>) -> (f64, f64, f64) {
         let nw = self.n_w;
         let e = (k * nw + i) * self.m + u;
         let r = self.reward[e];
@@ -582,7 +829,7 @@ impl GaussSeidelPlan {
             return (r, 0.0, 0.0);
         }
         if mk == FULL && self.lin3 {
-            let (sum, self_w) = self.parts_lin3(k, i, e, ev);
+            let (sum, self_w) = self.parts_lin3(k, i, e, view);
             return (r, sum, self_w);
         }
         let aw = self.axis_weights(e);
@@ -590,7 +837,7 @@ impl GaussSeidelPlan {
         let mut self_w = 0.0;
         if mk == FULL {
             self.for_corners(&aw, |c, w| {
-                sum += w * ev[c * nw + i];
+                sum += w * view.ev(c, i);
                 if c == k {
                     self_w = w;
                 }
@@ -599,7 +846,7 @@ impl GaussSeidelPlan {
         } else {
             let list = &self.partial[(mk - 2) as usize];
             self.for_corners(&aw, |c, w| {
-                let vc = &v[c * nw..(c + 1) * nw];
+                let vc = view.v_row(c);
                 let mut s = 0.0;
                 for &(j, p) in list {
                     s += p * vc[j as usize];
@@ -626,8 +873,7 @@ impl GaussSeidelPlan {
         &self,
         nodes: &[u32],
         delta: f64,
-        v: &mut [f64],
-        ev: &mut [f64],
+        part: &mut Part<'_>,
         scratch: &mut BlockScratch,
     ) -> f64 {
         let (nw, m) = (self.n_w, self.m);
@@ -649,6 +895,8 @@ impl GaussSeidelPlan {
         for &k in nodes {
             let k = k as usize;
             let base = k * nw;
+            let local = (k - part.lo) * nw;
+            let view = part.view();
             // 1. Contributions of the other nodes, and the weight on node k.
             let mut any_self = false;
             for i in 0..nw {
@@ -673,7 +921,7 @@ impl GaussSeidelPlan {
                             if c == k {
                                 self_w = w;
                             } else {
-                                sum += w * ev[c * nw + i];
+                                sum += w * view.ev(c, i);
                             }
                         });
                     } else {
@@ -682,7 +930,7 @@ impl GaussSeidelPlan {
                             if c == k {
                                 self_w = w;
                             } else {
-                                let vc = &v[c * nw..(c + 1) * nw];
+                                let vc = view.v_row(c);
                                 let mut s = 0.0;
                                 for &(j, p) in list {
                                     s += p * vc[j as usize];
@@ -696,7 +944,7 @@ impl GaussSeidelPlan {
                     any_self |= self_w > 0.0;
                 }
             }
-            vloc.copy_from_slice(&v[base..base + nw]);
+            vloc.copy_from_slice(view.v_row(k));
             if any_self {
                 // 2. Local policy iteration.
                 let q = |vl: &[f64], i: usize, u: usize| -> f64 {
@@ -788,14 +1036,14 @@ impl GaussSeidelPlan {
                 }
                 if !solved {
                     // Fallback: scalar self-loop removal, state by state.
-                    vloc.copy_from_slice(&v[base..base + nw]);
+                    vloc.copy_from_slice(view.v_row(k));
                     for i in 0..nw {
                         if !self.state_ok[base + i] {
                             continue;
                         }
                         let mut best = f64::NEG_INFINITY;
                         for u in 0..m {
-                            best = best.max(self.q(k, i, u, delta, v, ev));
+                            best = best.max(self.q(k, i, u, delta, &view));
                         }
                         vloc[i] = best;
                     }
@@ -812,32 +1060,38 @@ impl GaussSeidelPlan {
                 }
             }
             for i in 0..nw {
-                let d = vloc[i] - v[base + i];
+                let d = vloc[i] - part.v[local + i];
                 if d.is_nan() {
                     return f64::NAN;
                 }
                 residual = residual.max(d.abs());
-                v[base + i] = vloc[i];
+                part.v[local + i] = vloc[i];
             }
-            self.resum(&[k as u32], v, ev);
+            self.resum_at(&[k as u32], part.v, part.ev, part.lo);
         }
         residual
     }
 
     /// [`Self::parts`] for a full mask, linear interpolation in three dimensions (the common
     /// case, without the generic per-axis weights): `(sum, s)`.
+    /// The four corners of each axis-0 plane lie in one part of the split (it cuts between
+    /// planes), so each plane's expectations come from one slice.
     #[inline(always)]
-    fn parts_lin3(&self, k: usize, i: usize, e: usize, ev: &[f64]) -> (f64, f64) {
+    fn parts_lin3(&self, k: usize, i: usize, e: usize, view: &View<'_>) -> (f64, f64) {
         let nw = self.n_w;
         let (s0, s1) = (self.strides[0], self.strides[1]);
         let c = &self.cells[e * 3..e * 3 + 3];
         let t = &self.ts[e * 3..e * 3 + 3];
         let base = c[0] as usize * s0 + c[1] as usize * s1 + c[2] as usize;
         let (t0, t1, t2) = (t[0], t[1], t[2]);
-        let f = |node: usize| ev[node * nw + i];
-        let l = |node: usize| (1.0 - t2) * f(node) + t2 * f(node + 1);
-        let a = (1.0 - t1) * l(base) + t1 * l(base + s1);
-        let b = (1.0 - t1) * l(base + s0) + t1 * l(base + s0 + s1);
+        let (p0, o0) = view.ev_plane(base);
+        let (p1, o1) = view.ev_plane(base + s0);
+        let f0 = |node: usize| p0[(node - o0) * nw + i];
+        let f1 = |node: usize| p1[(node - o1) * nw + i];
+        let l0 = |node: usize| (1.0 - t2) * f0(node) + t2 * f0(node + 1);
+        let l1 = |node: usize| (1.0 - t2) * f1(node) + t2 * f1(node + 1);
+        let a = (1.0 - t1) * l0(base) + t1 * l0(base + s1);
+        let b = (1.0 - t1) * l1(base + s0) + t1 * l1(base + s0 + s1);
         let sum = (1.0 - t0) * a + t0 * b;
         // Weight of node k among the corners (0 if it is not one).
         let mut self_w = 0.0;
@@ -855,53 +1109,54 @@ impl GaussSeidelPlan {
         (sum, self_w)
     }
 
-    /// One in-place pass over `nodes` (w in the given direction at each node); returns the
-    /// largest change.
-    pub(super) fn pass(
+    /// One in-place pass over `nodes` of `part` (w in the given direction at each node);
+    /// returns the largest change. The policy slices of `backup` cover the part's nodes.
+    fn pass(
         &self,
         nodes: &[u32],
         reverse_w: bool,
         delta: f64,
-        v: &mut [f64],
-        ev: &mut [f64],
+        part: &mut Part<'_>,
         backup: &mut Backup<'_>,
     ) -> f64 {
         let nw = self.n_w;
         let mut residual: f64 = 0.0;
         for &k in nodes {
             let k = k as usize;
+            let kl = (k - part.lo) * nw;
             for ii in 0..nw {
                 let i = if reverse_w { nw - 1 - ii } else { ii };
                 let s = k * nw + i;
                 if !self.state_ok[s] {
                     continue;
                 }
+                let view = part.view();
                 let best = match backup {
                     Backup::Max => {
                         let mut best = f64::NEG_INFINITY;
                         for u in 0..self.m {
-                            best = best.max(self.q(k, i, u, delta, v, ev));
+                            best = best.max(self.q(k, i, u, delta, &view));
                         }
                         best
                     }
                     Backup::Improve(pol) => {
                         let mut best = (f64::NEG_INFINITY, 0);
                         for u in 0..self.m {
-                            let q = self.q(k, i, u, delta, v, ev);
+                            let q = self.q(k, i, u, delta, &view);
                             if q > best.0 {
                                 best = (q, u);
                             }
                         }
-                        pol[s] = best.1 as u32;
+                        pol[kl + i] = best.1 as u32;
                         best.0
                     }
-                    Backup::Evaluate(pol) => self.q(k, i, pol[s] as usize, delta, v, ev),
+                    Backup::Evaluate(pol) => self.q(k, i, pol[kl + i] as usize, delta, &view),
                 };
-                let diff = best - v[s];
+                let diff = best - part.v[kl + i];
                 if diff != 0.0 {
-                    v[s] = best;
+                    part.v[kl + i] = best;
                     for &(i2, p) in &self.cols[i] {
-                        ev[k * nw + i2 as usize] += p * diff;
+                        part.ev[kl + i2 as usize] += p * diff;
                     }
                 }
                 if diff.is_nan() {
@@ -923,11 +1178,10 @@ impl GaussSeidelPlan {
     pub fn closed_states(&self) -> Vec<usize> {
         let nw = self.n_w;
         let mut inside = self.state_ok.clone();
-        let blocks = self.blocks();
         loop {
             let mut changed = false;
-            for b in &blocks {
-                for (dir, nodes) in b.iter().enumerate() {
+            for b in &self.blocks {
+                for (dir, nodes) in b.order.iter().enumerate() {
                     for &k in nodes {
                         let k = k as usize;
                         for ii in 0..nw {
@@ -984,15 +1238,8 @@ impl GaussSeidelPlan {
         on_pass: impl FnMut(usize, f64),
     ) -> Result<GaussSeidelOutcome> {
         let mut v = self.start_node_major(v0)?;
-        let out = self.solve_layers(
-            delta,
-            epsilon,
-            max_passes,
-            &mut v,
-            v0.is_none(),
-            None,
-            on_pass,
-        )?;
+        let settings = LayerSettings::new(delta, epsilon, max_passes, v0.is_none());
+        let out = self.solve_layers(settings, &mut v, None, on_pass)?;
         Ok(GaussSeidelOutcome {
             value: self.to_w_major(&v),
             ..out
@@ -1071,31 +1318,68 @@ impl GaussSeidelPlan {
     /// passes of the improved policy until their change is `<= tolerance(change of the
     /// improvement)`; a block ends when an improvement pass changes no value by more than
     /// `epsilon`). `v` is node-major and updated in place; `guess`: start each layer from the
-    /// layers below. The outcome's `value` is empty.
-    #[allow(clippy::too_many_arguments)]
+    /// layers below. With the split ([`Self::set_layer_split`]) and `threads >= 2`, the second
+    /// part of every pass runs on a helper thread. The outcome's `value` is empty.
     pub(super) fn solve_layers(
         &self,
-        delta: f64,
-        epsilon: f64,
-        max_passes: usize,
+        settings: LayerSettings,
         v: &mut [f64],
-        guess: bool,
+        pi: Option<&mut Improvement<'_>>,
+        on_pass: impl FnMut(usize, f64),
+    ) -> Result<GaussSeidelOutcome> {
+        if !(self.layer_split() && settings.threads >= 2) {
+            return self.solve_layers_with(settings, v, pi, None, on_pass);
+        }
+        let to_helper: Mailbox<Job> = Mailbox::default();
+        let from_helper: Mailbox<(f64, PartBuf)> = Mailbox::default();
+        let stop = AtomicBool::new(false);
+        let dead = AtomicBool::new(false);
+        std::thread::scope(|scope| {
+            scope.spawn(|| {
+                let _dead = SetOnDrop(&dead);
+                while let Some(mut job) = to_helper.take(&stop) {
+                    let blk = &self.blocks[job.block];
+                    let r = self.run_part(blk, 1, job.dir, job.delta, job.kind, &mut job.buf);
+                    from_helper.put((r, job.buf));
+                }
+            });
+            let _stop = SetOnDrop(&stop);
+            let helper = Helper {
+                to: &to_helper,
+                from: &from_helper,
+                dead: &dead,
+            };
+            self.solve_layers_with(settings, v, pi, Some(&helper), on_pass)
+        })
+    }
+
+    /// [`Self::solve_layers`] with the second part of each split pass run by `helper` (if
+    /// given) or after the first on this thread (the same result).
+    fn solve_layers_with(
+        &self,
+        settings: LayerSettings,
+        v: &mut [f64],
         mut pi: Option<&mut Improvement<'_>>,
+        helper: Option<&Helper<'_>>,
         mut on_pass: impl FnMut(usize, f64),
     ) -> Result<GaussSeidelOutcome> {
+        let LayerSettings {
+            delta,
+            epsilon,
+            max_passes,
+            guess,
+            ..
+        } = settings;
         let (n, nw) = (self.n, self.n_w);
-        let mut ev = vec![0.0; n * nw];
-        let all: Vec<u32> = (0..n as u32).collect();
-        self.resum(&all, v, &mut ev);
-        let blocks = self.blocks();
+        let mut parts = Parts::new(self, v, pi.as_deref().map(|p| &*p.policy));
         let block_axis = self.block_axis();
-        let mut scratch = BlockScratch::default();
         let mut residuals = Vec::new();
         let mut work = 0usize;
         let mut converged = true;
         let mut snap: Vec<f64> = Vec::new();
         let mut delta_v: Vec<f64> = Vec::new();
-        'blocks: for (bi, b) in blocks.iter().enumerate() {
+        'blocks: for (bi, blk) in self.blocks.iter().enumerate() {
+            let b = &blk.order;
             let mut dir = 0;
             // Extrapolation state: change of the previous pair of passes and its ratio.
             let mut prev_change: Option<f64> = None;
@@ -1113,10 +1397,10 @@ impl GaussSeidelPlan {
             // of the current evaluation.
             let mut improving = pi.as_ref().is_some_and(|p| !p.fixed);
             let mut tolerance = epsilon;
-            let gather = |v: &[f64], out: &mut Vec<f64>| {
+            let gather = |parts: &Parts, out: &mut Vec<f64>| {
                 out.clear();
                 for &k in &b[0] {
-                    out.extend_from_slice(&v[k as usize * nw..(k as usize + 1) * nw]);
+                    out.extend_from_slice(parts.row(k as usize));
                 }
             };
             // Initial guess of a layer: linear extrapolation from the two layers visited
@@ -1135,40 +1419,34 @@ impl GaussSeidelPlan {
                         if !self.state_ok[k * nw + i] {
                             continue;
                         }
-                        let v1 = v[k1 * nw + i];
+                        let v1 = parts.row(k1)[i];
                         let g = if bi >= 2 {
                             let k2 = (k as isize - 2 * st) as usize;
-                            2.0 * v1 - v[k2 * nw + i]
+                            2.0 * v1 - parts.row(k2)[i]
                         } else {
                             v1
                         };
-                        v[k * nw + i] = g.max(0.0);
+                        parts.row_mut(k)[i] = g.max(0.0);
                     }
                 }
-                self.resum(&b[0], v, &mut ev);
             }
-            gather(v, &mut snap);
+            parts.copy_ghosts(&blk.below, true);
+            gather(&parts, &mut snap);
             loop {
                 if residuals.len() >= max_passes {
                     converged = false;
                     break 'blocks;
                 }
-                let nodes = &b[dir];
-                self.resum(nodes, v, &mut ev);
-                let res = match pi.as_deref_mut() {
+                let kind = match pi.as_deref_mut() {
                     Some(imp) if improving => {
                         imp.improvements += 1;
-                        let mut bk = Backup::Improve(&mut *imp.policy);
-                        self.pass(nodes, dir == 1, delta, v, &mut ev, &mut bk)
+                        PassKind::Improve
                     }
-                    Some(imp) => {
-                        let mut bk = Backup::Evaluate(&*imp.policy);
-                        self.pass(nodes, dir == 1, delta, v, &mut ev, &mut bk)
-                    }
-                    None if self.block => self.pass_block(nodes, delta, v, &mut ev, &mut scratch),
-                    None => self.pass(nodes, dir == 1, delta, v, &mut ev, &mut Backup::Max),
+                    Some(_) => PassKind::Evaluate,
+                    None => PassKind::Max,
                 };
-                work += nodes.len();
+                let res = self.pass_parts(bi, dir, delta, kind, &mut parts, helper)?;
+                work += b[dir].len();
                 residuals.push(res);
                 on_pass(residuals.len(), res);
                 if !res.is_finite() {
@@ -1189,7 +1467,7 @@ impl GaussSeidelPlan {
                         improving = false;
                         tolerance = (imp.tolerance)(res, epsilon);
                         imp.anderson.reset();
-                        gather(v, &mut snap);
+                        gather(&parts, &mut snap);
                         continue;
                     }
                     if res <= tolerance {
@@ -1201,13 +1479,13 @@ impl GaussSeidelPlan {
                     }
                     if dir == 0 && self.extrapolate {
                         // After a forward + backward pair of the evaluation: Anderson mixing.
-                        gather(v, &mut delta_v);
+                        gather(&parts, &mut delta_v);
                         imp.anderson.step(&snap, &mut delta_v);
                         for (t, &k) in b[0].iter().enumerate() {
-                            let k = k as usize;
-                            v[k * nw..(k + 1) * nw].copy_from_slice(&delta_v[t * nw..(t + 1) * nw]);
+                            parts
+                                .row_mut(k as usize)
+                                .copy_from_slice(&delta_v[t * nw..(t + 1) * nw]);
                         }
-                        self.resum(&b[0], v, &mut ev);
                         std::mem::swap(&mut snap, &mut delta_v);
                     }
                     continue;
@@ -1223,7 +1501,7 @@ impl GaussSeidelPlan {
                 // After a forward + backward pair: Lyusternik extrapolation when the change
                 // shrinks by a steady ratio rho (one dominant slow mode): the remaining error
                 // is about change * rho / (1 - rho).
-                gather(v, &mut delta_v);
+                gather(&parts, &mut delta_v);
                 let mut change: f64 = 0.0;
                 for (dv, &old) in delta_v.iter_mut().zip(&snap) {
                     *dv -= old;
@@ -1245,13 +1523,13 @@ impl GaussSeidelPlan {
                     let f = r / (1.0 - r);
                     for (t, &k) in b[0].iter().enumerate() {
                         let k = k as usize;
+                        let row = parts.row_mut(k);
                         for i in 0..nw {
                             if self.state_ok[k * nw + i] {
-                                v[k * nw + i] += f * delta_v[t * nw + i];
+                                row[i] += f * delta_v[t * nw + i];
                             }
                         }
                     }
-                    self.resum(&b[0], v, &mut ev);
                     prev_change = None;
                     prev_ratio = None;
                     since_best += 1;
@@ -1259,16 +1537,116 @@ impl GaussSeidelPlan {
                     prev_change = Some(change);
                     prev_ratio = ratio;
                 }
-                gather(v, &mut snap);
+                gather(&parts, &mut snap);
             }
-            self.resum(&b[0], v, &mut ev);
+            parts.resum_block(self, blk);
         }
+        parts.write_back(v, pi.map(|p| &mut *p.policy));
         Ok(GaussSeidelOutcome {
             value: Vec::new(),
             residuals,
             sweeps: work as f64 / n as f64,
             converged,
         })
+    }
+
+    /// One pass over block `bi` in direction `dir`: with the split, the ghost copies of
+    /// the nodes each part reads from the other are refreshed, then both parts are updated
+    /// (part 1 by `helper`, concurrently, if given). Returns the largest change (NaN if a
+    /// value is not finite).
+    fn pass_parts(
+        &self,
+        bi: usize,
+        dir: usize,
+        delta: f64,
+        kind: PassKind,
+        parts: &mut Parts,
+        helper: Option<&Helper<'_>>,
+    ) -> Result<f64> {
+        let blk = &self.blocks[bi];
+        parts.copy_ghosts(&blk.here, false);
+        let Some(h) = helper.filter(|_| parts.bufs.len() == 2) else {
+            let mut res: f64 = 0.0;
+            for (p, buf) in parts.bufs.iter_mut().enumerate() {
+                res = nan_max(res, self.run_part(blk, p, dir, delta, kind, buf));
+            }
+            return Ok(res);
+        };
+        let mut second = parts.bufs.pop();
+        if let Some(buf) = second.take() {
+            h.to.put(Job {
+                block: bi,
+                dir,
+                delta,
+                kind,
+                buf,
+            });
+        }
+        let r0 = self.run_part(blk, 0, dir, delta, kind, &mut parts.bufs[0]);
+        let Some((r1, buf)) = h.from.take(h.dead) else {
+            return Err(Error::Numerical {
+                iteration: 0,
+                reason: "the helper thread of the split passes stopped".into(),
+            });
+        };
+        parts.bufs.push(buf);
+        Ok(nan_max(r0, r1))
+    }
+
+    /// One part's share of a pass: re-sums its expectations and the ghost expectations it
+    /// reads, then updates its nodes in place. Returns the largest change.
+    fn run_part(
+        &self,
+        blk: &Block,
+        p: usize,
+        dir: usize,
+        delta: f64,
+        kind: PassKind,
+        buf: &mut PartBuf,
+    ) -> f64 {
+        let split = self.layer_split() && blk.parts.len() == 2;
+        let (nodes, here): (&[u32], &[u32]) = if split {
+            (&blk.parts[p][dir], &blk.here[p])
+        } else {
+            (&blk.order[dir], &[])
+        };
+        let PartBuf {
+            lo,
+            len,
+            v,
+            ev,
+            glo,
+            gv,
+            gev,
+            pol,
+            scratch,
+        } = buf;
+        let mut part = Part {
+            nw: self.n_w,
+            lo: *lo,
+            len: *len,
+            v,
+            ev,
+            glo: *glo,
+            gv,
+            gev,
+        };
+        self.resum_at(nodes, part.v, part.ev, part.lo);
+        self.resum_at(here, part.gv, part.gev, part.glo);
+        match kind {
+            PassKind::Max if self.block => self.pass_block(nodes, delta, &mut part, scratch),
+            PassKind::Max => self.pass(nodes, dir == 1, delta, &mut part, &mut Backup::Max),
+            PassKind::Improve => {
+                self.pass(nodes, dir == 1, delta, &mut part, &mut Backup::Improve(pol))
+            }
+            PassKind::Evaluate => self.pass(
+                nodes,
+                dir == 1,
+                delta,
+                &mut part,
+                &mut Backup::Evaluate(pol),
+            ),
+        }
     }
 
     /// One application of the plain Bellman operator, in parallel over nodes: `out = T v`,
@@ -1310,8 +1688,9 @@ impl GaussSeidelPlan {
                     residual = nan_max(residual, v[s].abs());
                     continue;
                 }
+                let view = View::whole(nw, v, &ev);
                 for (u, qu) in q.iter_mut().enumerate() {
-                    *qu = self.q_plain(k, i, u, delta, v, &ev);
+                    *qu = self.q_plain(k, i, u, delta, &view);
                 }
                 let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
                 if let Some((p, eps)) = pol.as_mut() {
@@ -1339,6 +1718,35 @@ impl GaussSeidelPlan {
                 .enumerate()
                 .map(|(k, (o, p))| node(k, o, Some((p, eps))))
                 .reduce(|| 0.0, nan_max),
+        }
+    }
+}
+
+/// The settings of [`GaussSeidelPlan::solve_layers`].
+#[derive(Debug, Clone, Copy)]
+pub(super) struct LayerSettings {
+    /// The discount factor.
+    pub delta: f64,
+    /// A block ends when a pass (an improvement pass, for policy iteration) changes no value
+    /// by more than this.
+    pub epsilon: f64,
+    /// Cap on the passes in total.
+    pub max_passes: usize,
+    /// Start each layer from the layers below.
+    pub guess: bool,
+    /// Threads available (with the split, 2 or more run the parts concurrently).
+    pub threads: usize,
+}
+
+impl LayerSettings {
+    /// The settings, with the current rayon pool's number of threads.
+    pub fn new(delta: f64, epsilon: f64, max_passes: usize, guess: bool) -> Self {
+        Self {
+            delta,
+            epsilon,
+            max_passes,
+            guess,
+            threads: rayon::current_num_threads(),
         }
     }
 }
@@ -1381,6 +1789,220 @@ impl super::bounds::Operator for PlanOperator<'_> {
             )));
         }
         Ok(self.plan.jacobi(self.delta, v, out, None))
+    }
+}
+
+/// What a pass does at each state, without the policy (which lives in each part's buffers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PassKind {
+    /// The max backup (Gauss-Seidel, or node blocks when chosen).
+    Max,
+    /// The max backup, recording the policy.
+    Improve,
+    /// The backup of the recorded policy.
+    Evaluate,
+}
+
+/// The values, expectations and policy of one part's nodes `lo..lo + len` during a layered
+/// solve (node-major), and its ghost copies of the other part's nodes (from node `glo`).
+struct PartBuf {
+    lo: usize,
+    len: usize,
+    v: Vec<f64>,
+    ev: Vec<f64>,
+    glo: usize,
+    gv: Vec<f64>,
+    gev: Vec<f64>,
+    /// Empty unless policy iteration.
+    pol: Vec<u32>,
+    scratch: BlockScratch,
+}
+
+/// The state of a layered solve, split into its parts (one, or two with the split).
+struct Parts {
+    nw: usize,
+    /// First node of part 1 (`n` without the split).
+    split: usize,
+    bufs: Vec<PartBuf>,
+}
+
+impl Parts {
+    /// Splits node-major `v` (and the policy, if given) into the parts' buffers and sums
+    /// their expectations.
+    fn new(plan: &GaussSeidelPlan, v: &[f64], policy: Option<&[u32]>) -> Self {
+        let (n, nw) = (plan.n, plan.n_w);
+        let split = if plan.layer_split() {
+            plan.split_node.unwrap_or(n)
+        } else {
+            n
+        };
+        let ranges = if split < n {
+            vec![(0, split), (split, n)]
+        } else {
+            vec![(0, n)]
+        };
+        let bufs = ranges
+            .iter()
+            .enumerate()
+            .map(|(p, &(lo, hi))| {
+                let (glo, ghi) = if ranges.len() == 2 {
+                    ranges[1 - p]
+                } else {
+                    (0, 0)
+                };
+                let v = v[lo * nw..hi * nw].to_vec();
+                let mut ev = vec![0.0; v.len()];
+                let nodes: Vec<u32> = (lo as u32..hi as u32).collect();
+                plan.resum_at(&nodes, &v, &mut ev, lo);
+                PartBuf {
+                    lo,
+                    len: hi - lo,
+                    v,
+                    ev,
+                    glo,
+                    gv: vec![0.0; (ghi - glo) * nw],
+                    gev: vec![0.0; (ghi - glo) * nw],
+                    pol: policy.map_or_else(Vec::new, |p| p[lo * nw..hi * nw].to_vec()),
+                    scratch: BlockScratch::default(),
+                }
+            })
+            .collect();
+        Self { nw, split, bufs }
+    }
+
+    /// `V(k, .)`.
+    #[inline]
+    fn row(&self, k: usize) -> &[f64] {
+        let b = &self.bufs[usize::from(k >= self.split)];
+        let o = (k - b.lo) * self.nw;
+        &b.v[o..o + self.nw]
+    }
+
+    /// `V(k, .)`, mutable.
+    #[inline]
+    fn row_mut(&mut self, k: usize) -> &mut [f64] {
+        let b = &mut self.bufs[usize::from(k >= self.split)];
+        let o = (k - b.lo) * self.nw;
+        &mut b.v[o..o + self.nw]
+    }
+
+    /// Copies, for each part `p`, the values (and, with `with_ev`, the expectations) of the
+    /// other part's nodes `nodes[p]` into part `p`'s ghost arrays (nothing without a split).
+    fn copy_ghosts(&mut self, nodes: &[Vec<u32>], with_ev: bool) {
+        if self.bufs.len() != 2 || nodes.len() != 2 {
+            return;
+        }
+        let nw = self.nw;
+        let copy = |nodes: &[u32], src: &PartBuf, dst: &mut PartBuf| {
+            for &c in nodes {
+                let (s, d) = ((c as usize - src.lo) * nw, (c as usize - dst.glo) * nw);
+                dst.gv[d..d + nw].copy_from_slice(&src.v[s..s + nw]);
+                if with_ev {
+                    dst.gev[d..d + nw].copy_from_slice(&src.ev[s..s + nw]);
+                }
+            }
+        };
+        let (a, b) = self.bufs.split_at_mut(1);
+        copy(&nodes[0], &b[0], &mut a[0]);
+        copy(&nodes[1], &a[0], &mut b[0]);
+    }
+
+    /// Re-sums the expectations of a finished block's nodes (later blocks read them).
+    fn resum_block(&mut self, plan: &GaussSeidelPlan, blk: &Block) {
+        let two = self.bufs.len() == 2;
+        for (p, buf) in self.bufs.iter_mut().enumerate() {
+            let nodes = if two { &blk.parts[p][0] } else { &blk.order[0] };
+            plan.resum_at(nodes, &buf.v, &mut buf.ev, buf.lo);
+        }
+    }
+
+    /// Writes the values (and the policy, if given) back to node-major arrays.
+    fn write_back(self, v: &mut [f64], policy: Option<&mut [u32]>) {
+        let nw = self.nw;
+        for b in &self.bufs {
+            v[b.lo * nw..(b.lo + b.len) * nw].copy_from_slice(&b.v);
+        }
+        if let Some(pol) = policy {
+            for b in &self.bufs {
+                if !b.pol.is_empty() {
+                    pol[b.lo * nw..(b.lo + b.len) * nw].copy_from_slice(&b.pol);
+                }
+            }
+        }
+    }
+}
+
+/// A pass of part 1 for the helper thread: the block, direction, discount, kind, and the
+/// part's buffers (moved there and back, so that each thread owns what it writes).
+struct Job {
+    block: usize,
+    dir: usize,
+    delta: f64,
+    kind: PassKind,
+    buf: PartBuf,
+}
+
+/// A one-place mailbox between the two threads of a split solve. A waiting thread polls
+/// (spinning, then yielding) instead of sleeping: waking a sleeping thread can take as long
+/// as a pass of half a layer (about 0.5 ms), which is why rayon's `join` did not help here.
+struct Mailbox<T> {
+    full: AtomicBool,
+    item: Mutex<Option<T>>,
+}
+
+impl<T> Default for Mailbox<T> {
+    fn default() -> Self {
+        Self {
+            full: AtomicBool::new(false),
+            item: Mutex::new(None),
+        }
+    }
+}
+
+impl<T> Mailbox<T> {
+    /// Leaves `x` for the other thread.
+    fn put(&self, x: T) {
+        if let Ok(mut g) = self.item.lock() {
+            *g = Some(x);
+        }
+        self.full.store(true, Ordering::Release);
+    }
+
+    /// Waits for an item; `None` once `give_up` is set and no item is there.
+    fn take(&self, give_up: &AtomicBool) -> Option<T> {
+        let mut spins = 0u32;
+        loop {
+            if self.full.load(Ordering::Acquire) {
+                self.full.store(false, Ordering::Relaxed);
+                return self.item.lock().ok().and_then(|mut g| g.take());
+            }
+            if give_up.load(Ordering::Acquire) {
+                return None;
+            }
+            if spins < 1 << 14 {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+    }
+}
+
+/// The controller's side of the helper thread of a split solve.
+struct Helper<'a> {
+    to: &'a Mailbox<Job>,
+    from: &'a Mailbox<(f64, PartBuf)>,
+    /// Set when the helper has stopped.
+    dead: &'a AtomicBool,
+}
+
+/// Sets the flag when dropped (also on unwinding).
+struct SetOnDrop<'a>(&'a AtomicBool);
+
+impl Drop for SetOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
     }
 }
 

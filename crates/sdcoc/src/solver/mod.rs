@@ -495,10 +495,16 @@ impl ValueIteration {
         };
         let mut v = plan.start_node_major(v0)?;
         let (delta, eps, cap) = (cfg.delta, cfg.epsilon, cfg.max_iterations);
+        let settings = gauss_seidel::LayerSettings {
+            threads: pool
+                .as_ref()
+                .map_or_else(rayon::current_num_threads, |p| p.current_num_threads()),
+            ..gauss_seidel::LayerSettings::new(delta, eps, cap, v0.is_none())
+        };
         let out = if cfg.method == Method::PolicyIteration {
-            policy_iteration::solve(&plan, delta, eps, cap, &mut v, v0.is_none(), on_pass)?.passes
+            policy_iteration::solve(&plan, settings, &mut v, on_pass)?.passes
         } else {
-            plan.solve_layers(delta, eps, cap, &mut v, v0.is_none(), None, on_pass)?
+            plan.solve_layers(settings, &mut v, None, on_pass)?
         };
         let solve_seconds = t0.elapsed().as_secs_f64();
         let size = v.len();

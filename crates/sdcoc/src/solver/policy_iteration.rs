@@ -28,10 +28,10 @@
 //! the ratio of pass costs; the policy changes rarely once the values are close, so most
 //! passes are cheap evaluations. It does not help where the number of passes, not their cost,
 //! dominates and the policy keeps changing (then it degrades to Gauss-Seidel plus a small
-//! overhead). Single-threaded passes, like Gauss-Seidel; results do not depend on the number
-//! of threads.
+//! overhead). Its passes use the two fixed parts per layer of Gauss-Seidel (two threads);
+//! results do not depend on the number of threads.
 
-use super::gauss_seidel::{GaussSeidelOutcome, GaussSeidelPlan, Improvement};
+use super::gauss_seidel::{GaussSeidelOutcome, GaussSeidelPlan, Improvement, LayerSettings};
 use crate::Result;
 
 /// `theta`: an evaluation runs until a pass changes no value by more than `theta` times the
@@ -52,11 +52,8 @@ pub struct PolicyIterationOutcome {
 /// start each layer from the layers below. The outcome's `passes.value` is empty.
 pub(super) fn solve(
     plan: &GaussSeidelPlan,
-    delta: f64,
-    epsilon: f64,
-    max_passes: usize,
+    settings: LayerSettings,
     v: &mut [f64],
-    guess: bool,
     on_pass: impl FnMut(usize, f64),
 ) -> Result<PolicyIterationOutcome> {
     let mut policy = vec![0u32; v.len()];
@@ -68,15 +65,7 @@ pub(super) fn solve(
         anderson: Anderson::default(),
         fixed: false,
     };
-    let passes = plan.solve_layers(
-        delta,
-        epsilon,
-        max_passes,
-        v,
-        guess,
-        Some(&mut imp),
-        on_pass,
-    )?;
+    let passes = plan.solve_layers(settings, v, Some(&mut imp), on_pass)?;
     Ok(PolicyIterationOutcome {
         improvements: imp.improvements,
         passes,
@@ -112,15 +101,8 @@ impl GaussSeidelPlan {
         on_pass: impl FnMut(usize, f64),
     ) -> Result<PolicyIterationOutcome> {
         let mut v = self.start_node_major(v0)?;
-        let mut out = solve(
-            self,
-            delta,
-            epsilon,
-            max_passes,
-            &mut v,
-            v0.is_none(),
-            on_pass,
-        )?;
+        let settings = LayerSettings::new(delta, epsilon, max_passes, v0.is_none());
+        let mut out = solve(self, settings, &mut v, on_pass)?;
         out.passes.value = self.to_w_major(&v);
         Ok(out)
     }
@@ -162,15 +144,8 @@ impl GaussSeidelPlan {
             anderson: Anderson::default(),
             fixed: true,
         };
-        let mut out = self.solve_layers(
-            delta,
-            epsilon,
-            max_passes,
-            &mut v,
-            v0.is_none(),
-            Some(&mut imp),
-            |_, _| {},
-        )?;
+        let settings = LayerSettings::new(delta, epsilon, max_passes, v0.is_none());
+        let mut out = self.solve_layers(settings, &mut v, Some(&mut imp), |_, _| {})?;
         out.value = self.to_w_major(&v);
         Ok(out)
     }

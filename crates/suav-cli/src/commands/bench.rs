@@ -39,6 +39,10 @@ pub struct BenchArgs {
     /// Number of threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Run only the solves of these methods (comma-separated: fast, gauss_seidel,
+    /// policy_iteration; default all). Without `fast`, `max_abs_diff_vs_vi` is null.
+    #[arg(long, value_delimiter = ',', value_parser = super::solve::parse_method)]
+    pub methods: Vec<Method>,
 }
 
 /// Peak resident memory of this process so far [MiB] (Linux `VmHWM`; `None` elsewhere).
@@ -149,6 +153,9 @@ fn bench(a: BenchArgs) -> Result<()> {
     }
     if a.vi_delta_one {
         runs.push((Method::Fast, 1.0, eps));
+    }
+    if !a.methods.is_empty() {
+        runs.retain(|r| a.methods.contains(&r.0));
     }
     // Plain value iteration first at each delta, so that the others can be compared to it.
     runs.sort_by(|x, y| {
