@@ -282,29 +282,32 @@ impl GaussSeidelPlan {
             .enumerate()
             .map(|(i, row)| row.iter().find(|e| e.0 as usize == i).map_or(0.0, |e| e.1))
             .collect();
-        // Per node (in parallel): everything about its (i, u) triples.
+        // Per node (in parallel, written in place): everything about its (i, u) triples;
+        // the rows with only some admissible `w_j` are collected per node and numbered after.
         struct NodePart {
-            ok: Vec<bool>,
-            reward: Vec<f64>,
-            mask: Vec<Result<u32, Vec<u32>>>,
-            cells: Vec<u32>,
-            ts: Vec<f64>,
+            partial: Vec<(usize, Vec<u32>)>,
             up: Vec<bool>,
             down: Vec<bool>,
             r_min: f64,
         }
-        let parts: Vec<NodePart> = (0..n)
-            .into_par_iter()
-            .map(|k| {
+        let mut state_ok = vec![false; n * n_w];
+        let mut reward = vec![0.0; n * n_w * m];
+        let mut mask = vec![NONE; n * n_w * m];
+        let mut cells = vec![0u32; n * n_w * m * d];
+        let mut ts = vec![0.0; n * n_w * m * d];
+        let parts: Vec<NodePart> = state_ok
+            .par_chunks_mut(n_w)
+            .zip(reward.par_chunks_mut(n_w * m))
+            .zip(mask.par_chunks_mut(n_w * m))
+            .zip(cells.par_chunks_mut(n_w * m * d))
+            .zip(ts.par_chunks_mut(n_w * m * d))
+            .enumerate()
+            .map(|(k, ((((ok_k, reward_k), mask_k), cells_k), ts_k))| {
                 let mut x = vec![0.0; d];
                 let mut next = vec![0.0; d];
                 grid.node_into(k, &mut x);
                 let mut part = NodePart {
-                    ok: vec![false; n_w],
-                    reward: vec![0.0; n_w * m],
-                    mask: Vec::with_capacity(n_w * m),
-                    cells: vec![0; n_w * m * d],
-                    ts: vec![0.0; n_w * m * d],
+                    partial: Vec::new(),
                     up: vec![false; d],
                     down: vec![false; d],
                     r_min: f64::INFINITY,
@@ -312,15 +315,14 @@ impl GaussSeidelPlan {
                 let mut admitted: Vec<u32> = Vec::new();
                 for i in 0..n_w {
                     let ok = problem.admissible(&x, i);
-                    part.ok[i] = ok;
+                    ok_k[i] = ok;
+                    if !ok {
+                        continue;
+                    }
                     for u in 0..m {
                         let e = i * m + u;
-                        if !ok {
-                            part.mask.push(Ok(NONE));
-                            continue;
-                        }
                         let r = problem.reward(&x, u, i);
-                        part.reward[e] = r;
+                        reward_k[e] = r;
                         part.r_min = part.r_min.min(r);
                         admitted.clear();
                         let mut all = true;
@@ -334,8 +336,8 @@ impl GaussSeidelPlan {
                             }
                             for a in 0..d {
                                 let (c, t) = grid.axes()[a].locate(next[a]);
-                                part.cells[e * d + a] = c as u32;
-                                part.ts[e * d + a] = t;
+                                cells_k[e * d + a] = c as u32;
+                                ts_k[e * d + a] = t;
                                 if next[a] > x[a] {
                                     part.up[a] = true;
                                 }
@@ -344,68 +346,52 @@ impl GaussSeidelPlan {
                                 }
                             }
                         }
-                        part.mask.push(if admitted.is_empty() {
-                            Ok(NONE)
+                        if admitted.is_empty() {
+                            mask_k[e] = NONE;
                         } else if all {
-                            Ok(FULL)
+                            mask_k[e] = FULL;
                         } else {
-                            Err(admitted.clone())
-                        });
+                            part.partial.push((e, admitted.clone()));
+                        }
                     }
                 }
                 part
             })
             .collect();
-        let mut state_ok = Vec::with_capacity(n * n_w);
-        let mut reward = Vec::with_capacity(n * n_w * m);
-        let mut mask = Vec::with_capacity(n * n_w * m);
-        let mut cells = Vec::with_capacity(n * n_w * m * d);
-        let mut ts = Vec::with_capacity(n * n_w * m * d);
         let mut partial: Vec<Vec<(u32, f64)>> = Vec::new();
         let mut partial_self = Vec::new();
         let mut partial_index: HashMap<(usize, Vec<u32>), u32> = HashMap::new();
         let mut up = vec![false; d];
         let mut down = vec![false; d];
         let mut r_min = f64::INFINITY;
-        for part in parts {
-            state_ok.extend_from_slice(&part.ok);
-            reward.extend_from_slice(&part.reward);
-            cells.extend_from_slice(&part.cells);
-            ts.extend_from_slice(&part.ts);
+        for (k, part) in parts.into_iter().enumerate() {
             r_min = r_min.min(part.r_min);
             for a in 0..d {
                 up[a] |= part.up[a];
                 down[a] |= part.down[a];
             }
-            for (e, mk) in part.mask.into_iter().enumerate() {
+            for (e, js) in part.partial {
                 let i = e / m;
-                mask.push(match mk {
-                    Ok(c) => c,
-                    Err(js) => {
-                        let key = (i, js);
-                        match partial_index.get(&key) {
-                            Some(&id) => id,
-                            None => {
-                                let id = 2 + partial.len() as u32;
-                                let list: Vec<(u32, f64)> = key
-                                    .1
-                                    .iter()
-                                    .map(|&j| {
-                                        let p =
-                                            rows[i].iter().find(|e| e.0 == j).map_or(0.0, |e| e.1);
-                                        (j, p)
-                                    })
-                                    .collect();
-                                partial_self.push(
-                                    list.iter().find(|e| e.0 as usize == i).map_or(0.0, |e| e.1),
-                                );
-                                partial.push(list);
-                                partial_index.insert(key, id);
-                                id
-                            }
-                        }
+                let key = (i, js);
+                mask[k * n_w * m + e] = match partial_index.get(&key) {
+                    Some(&id) => id,
+                    None => {
+                        let id = 2 + partial.len() as u32;
+                        let list: Vec<(u32, f64)> = key
+                            .1
+                            .iter()
+                            .map(|&j| {
+                                let p = rows[i].iter().find(|e| e.0 == j).map_or(0.0, |e| e.1);
+                                (j, p)
+                            })
+                            .collect();
+                        partial_self
+                            .push(list.iter().find(|e| e.0 as usize == i).map_or(0.0, |e| e.1));
+                        partial.push(list);
+                        partial_index.insert(key, id);
+                        id
                     }
-                });
+                };
             }
         }
         let monotone = (0..d)

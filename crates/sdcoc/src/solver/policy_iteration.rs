@@ -163,10 +163,19 @@ pub const ANDERSON_DEPTH: usize = 5;
 /// depend on it (it is a pass's change, and the bounds are certified afterwards).
 #[derive(Debug, Default)]
 pub(super) struct Anderson {
-    /// Last residual `f` and image `g`.
-    last: Option<(Vec<f64>, Vec<f64>)>,
+    /// Last residual `f` and image `g` (valid when `has_last`).
+    last_f: Vec<f64>,
+    last_g: Vec<f64>,
+    has_last: bool,
     /// Differences `(dF, dG)`, oldest first.
     diffs: std::collections::VecDeque<(Vec<f64>, Vec<f64>)>,
+    /// `dF_p . dF_q` for the differences held (row `p`, column `q`), kept up to date as
+    /// differences come and go (each product is computed once).
+    gram: std::collections::VecDeque<Vec<f64>>,
+    /// Buffers of dropped differences, for reuse.
+    spare: Vec<(Vec<f64>, Vec<f64>)>,
+    /// Work buffer: the current residual.
+    f: Vec<f64>,
     /// `|f|_2` of the last step (a growth restarts the memory).
     last_norm: f64,
 }
@@ -174,43 +183,66 @@ pub(super) struct Anderson {
 impl Anderson {
     /// Forgets the history (a new policy or layer).
     pub(super) fn reset(&mut self) {
-        self.last = None;
-        self.diffs.clear();
+        self.has_last = false;
+        self.spare.extend(self.diffs.drain(..));
+        self.gram.clear();
     }
 
     /// Given the iterate `x` and its image `g = G(x)`, writes the next iterate into `g`.
     pub(super) fn step(&mut self, x: &[f64], g: &mut [f64]) {
-        let f: Vec<f64> = g.iter().zip(x).map(|(a, b)| a - b).collect();
+        let mut f = std::mem::take(&mut self.f);
+        f.clear();
+        f.extend(g.iter().zip(x).map(|(a, b)| a - b));
         let norm = f.iter().map(|a| a * a).sum::<f64>().sqrt();
-        if norm > 2.0 * self.last_norm && self.last.is_some() {
+        if norm > 2.0 * self.last_norm && self.has_last {
             // Diverging mixing: restart from the plain iterate.
             self.reset();
         }
         self.last_norm = norm;
-        if let Some((f0, g0)) = self.last.take() {
-            let df: Vec<f64> = f.iter().zip(&f0).map(|(a, b)| a - b).collect();
-            let dg: Vec<f64> = g.iter().zip(&g0).map(|(a, b)| a - b).collect();
+        if self.has_last {
+            let (mut df, mut dg) = self.spare.pop().unwrap_or_default();
+            df.clear();
+            df.extend(f.iter().zip(&self.last_f).map(|(a, b)| a - b));
+            dg.clear();
+            dg.extend(g.iter().zip(&self.last_g).map(|(a, b)| a - b));
             if self.diffs.len() == ANDERSON_DEPTH {
-                self.diffs.pop_front();
+                if let Some(old) = self.diffs.pop_front() {
+                    self.spare.push(old);
+                }
+                self.gram.pop_front();
+                for row in &mut self.gram {
+                    row.remove(0);
+                }
             }
+            let mut row: Vec<f64> = self.diffs.iter().map(|(d, _)| dot(&df, d)).collect();
+            row.push(dot(&df, &df));
+            for (r, &x) in self.gram.iter_mut().zip(&row) {
+                r.push(x);
+            }
+            self.gram.push_back(row);
             self.diffs.push_back((df, dg));
         }
-        self.last = Some((f.clone(), g.to_vec()));
+        self.last_g.clear();
+        self.last_g.extend_from_slice(g);
+        self.has_last = true;
         let m = self.diffs.len();
-        if m == 0 {
-            return;
+        if m > 0 {
+            self.mix(&f, g, m);
         }
+        std::mem::swap(&mut self.last_f, &mut f);
+        self.f = f;
+    }
+
+    /// `g -= dG gamma` with `gamma` the least-squares fit of `f` by the `m` differences `dF`.
+    fn mix(&mut self, f: &[f64], g: &mut [f64], m: usize) {
         // Normal equations of the least-squares fit, scaled to unit diagonal, with a small
         // ridge; a singular fit falls back to the plain iterate.
         let mut a = vec![0.0; m * m];
         let mut b = vec![0.0; m];
         for p in 0..m {
-            let dp = &self.diffs[p].0;
-            b[p] = dot(dp, &f);
-            for q in 0..=p {
-                let v = dot(dp, &self.diffs[q].0);
-                a[p * m + q] = v;
-                a[q * m + p] = v;
+            b[p] = dot(&self.diffs[p].0, f);
+            for q in 0..m {
+                a[p * m + q] = self.gram[p][q];
             }
         }
         let scale: Vec<f64> = (0..m).map(|p| a[p * m + p].sqrt()).collect();
