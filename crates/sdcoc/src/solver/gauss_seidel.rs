@@ -34,8 +34,8 @@
 //!
 //! Internally values are stored node-major (`[node][w]`); per `(node, w_i)` the
 //! expectation `EV_i = sum_j p_ij V(., w_j)` is kept up to date incrementally (re-summed at the
-//! start of each pass, so rounding does not accumulate), so the usual backup interpolates one
-//! field. Successors for which only some `w_j` are admissible sum over those `w_j` directly.
+//! start of every forward pass and after values change outside a pass, so rounding does not
+//! accumulate), so the usual backup interpolates one field. Successors for which only some `w_j` are admissible sum over those `w_j` directly.
 //!
 //! **Two parts per layer.** The order of updates is the method, so the passes cannot simply be
 //! spread over threads. Instead each block is cut, at a fixed index of axis 0 chosen from the
@@ -1325,7 +1325,7 @@ impl GaussSeidelPlan {
                 let _dead = SetOnDrop(&dead);
                 while let Some(mut job) = to_helper.take(&stop) {
                     let blk = &self.blocks[job.block];
-                    let r = self.run_part(blk, 1, job.dir, job.delta, job.kind, &mut job.buf);
+                    let r = self.run_part(blk, 1, job.spec, &mut job.buf);
                     from_helper.put((r, job.buf));
                 }
             });
@@ -1417,6 +1417,8 @@ impl GaussSeidelPlan {
                 }
             }
             parts.copy_ghosts(&blk.below, true);
+            // Values changed outside a pass since the expectations were last summed.
+            let mut dirty = true;
             gather(&parts, &mut snap);
             loop {
                 if residuals.len() >= max_passes {
@@ -1431,7 +1433,14 @@ impl GaussSeidelPlan {
                     Some(_) => PassKind::Evaluate,
                     None => PassKind::Max,
                 };
-                let res = self.pass_parts(bi, dir, delta, kind, &mut parts, helper)?;
+                let spec = PassSpec {
+                    dir,
+                    delta,
+                    kind,
+                    resum: dirty || dir == 0,
+                };
+                dirty = false;
+                let res = self.pass_parts(bi, spec, &mut parts, helper)?;
                 work += b[dir].len();
                 residuals.push(res);
                 on_pass(residuals.len(), res);
@@ -1472,6 +1481,7 @@ impl GaussSeidelPlan {
                                 .row_mut(k as usize)
                                 .copy_from_slice(&delta_v[t * nw..(t + 1) * nw]);
                         }
+                        dirty = true;
                         std::mem::swap(&mut snap, &mut delta_v);
                     }
                     continue;
@@ -1516,6 +1526,7 @@ impl GaussSeidelPlan {
                             }
                         }
                     }
+                    dirty = true;
                     prev_change = None;
                     prev_ratio = None;
                     since_best += 1;
@@ -1536,16 +1547,14 @@ impl GaussSeidelPlan {
         })
     }
 
-    /// One pass over block `bi` in direction `dir`: with the split, the ghost copies of
+    /// One pass over block `bi` as `spec` says: with the split, the ghost copies of
     /// the nodes each part reads from the other are refreshed, then both parts are updated
     /// (part 1 by `helper`, concurrently, if given). Returns the largest change (NaN if a
     /// value is not finite).
     fn pass_parts(
         &self,
         bi: usize,
-        dir: usize,
-        delta: f64,
-        kind: PassKind,
+        spec: PassSpec,
         parts: &mut Parts,
         helper: Option<&Helper<'_>>,
     ) -> Result<f64> {
@@ -1554,7 +1563,7 @@ impl GaussSeidelPlan {
         let Some(h) = helper.filter(|_| parts.bufs.len() == 2) else {
             let mut res: f64 = 0.0;
             for (p, buf) in parts.bufs.iter_mut().enumerate() {
-                res = nan_max(res, self.run_part(blk, p, dir, delta, kind, buf));
+                res = nan_max(res, self.run_part(blk, p, spec, buf));
             }
             return Ok(res);
         };
@@ -1562,13 +1571,11 @@ impl GaussSeidelPlan {
         if let Some(buf) = second.take() {
             h.to.put(Job {
                 block: bi,
-                dir,
-                delta,
-                kind,
+                spec,
                 buf,
             });
         }
-        let r0 = self.run_part(blk, 0, dir, delta, kind, &mut parts.bufs[0]);
+        let r0 = self.run_part(blk, 0, spec, &mut parts.bufs[0]);
         let Some((r1, buf)) = h.from.take(h.dead) else {
             return Err(Error::Numerical {
                 iteration: 0,
@@ -1581,15 +1588,13 @@ impl GaussSeidelPlan {
 
     /// One part's share of a pass: re-sums its expectations and the ghost expectations it
     /// reads, then updates its nodes in place. Returns the largest change.
-    fn run_part(
-        &self,
-        blk: &Block,
-        p: usize,
-        dir: usize,
-        delta: f64,
-        kind: PassKind,
-        buf: &mut PartBuf,
-    ) -> f64 {
+    fn run_part(&self, blk: &Block, p: usize, spec: PassSpec, buf: &mut PartBuf) -> f64 {
+        let PassSpec {
+            dir,
+            delta,
+            kind,
+            resum,
+        } = spec;
         let split = self.layer_split() && blk.parts.len() == 2;
         let (nodes, here): (&[u32], &[u32]) = if split {
             (&blk.parts[p][dir], &blk.here[p])
@@ -1617,7 +1622,9 @@ impl GaussSeidelPlan {
             gv,
             gev,
         };
-        self.resum_at(nodes, part.v, part.ev, part.lo);
+        if resum {
+            self.resum_at(nodes, part.v, part.ev, part.lo);
+        }
         self.resum_at(here, part.gv, part.gev, part.glo);
         match kind {
             PassKind::Max if self.block => self.pass_block(nodes, delta, &mut part, scratch),
@@ -1918,14 +1925,24 @@ impl Parts {
     }
 }
 
-/// A pass of part 1 for the helper thread: the block, direction, discount, kind, and the
-/// part's buffers (moved there and back, so that each thread owns what it writes).
+/// A pass of part 1 for the helper thread: the block, what the pass does, and the part's
+/// buffers (moved there and back, so that each thread owns what it writes).
 struct Job {
     block: usize,
+    spec: PassSpec,
+    buf: PartBuf,
+}
+
+/// What one pass does: direction (0 forward), discount, kind, and whether the parts first
+/// re-sum their expectations from the values (needed after the values were changed outside
+/// a pass; otherwise done before every forward pass, so that the rounding of the
+/// incremental updates cannot build up over more than two passes).
+#[derive(Debug, Clone, Copy)]
+struct PassSpec {
     dir: usize,
     delta: f64,
     kind: PassKind,
-    buf: PartBuf,
+    resum: bool,
 }
 
 /// A one-place mailbox between the two threads of a split solve. A waiting thread polls
