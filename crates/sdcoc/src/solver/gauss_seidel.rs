@@ -1440,7 +1440,12 @@ impl GaussSeidelPlan {
                     resum: dirty || dir == 0,
                 };
                 dirty = false;
-                let res = self.pass_parts(bi, spec, &mut parts, helper)?;
+                let res = self
+                    .pass_parts(bi, spec, &mut parts, helper)
+                    .ok_or_else(|| Error::Numerical {
+                        iteration: residuals.len() + 1,
+                        reason: "the helper thread of the split passes stopped".into(),
+                    })?;
                 work += b[dir].len();
                 residuals.push(res);
                 on_pass(residuals.len(), res);
@@ -1550,14 +1555,14 @@ impl GaussSeidelPlan {
     /// One pass over block `bi` as `spec` says: with the split, the ghost copies of
     /// the nodes each part reads from the other are refreshed, then both parts are updated
     /// (part 1 by `helper`, concurrently, if given). Returns the largest change (NaN if a
-    /// value is not finite).
+    /// value is not finite), or `None` if the helper stopped.
     fn pass_parts(
         &self,
         bi: usize,
         spec: PassSpec,
         parts: &mut Parts,
         helper: Option<&Helper<'_>>,
-    ) -> Result<f64> {
+    ) -> Option<f64> {
         let blk = &self.blocks[bi];
         parts.copy_ghosts(&blk.here, false);
         let Some(h) = helper.filter(|_| parts.bufs.len() == 2) else {
@@ -1565,7 +1570,7 @@ impl GaussSeidelPlan {
             for (p, buf) in parts.bufs.iter_mut().enumerate() {
                 res = nan_max(res, self.run_part(blk, p, spec, buf));
             }
-            return Ok(res);
+            return Some(res);
         };
         let mut second = parts.bufs.pop();
         if let Some(buf) = second.take() {
@@ -1576,14 +1581,9 @@ impl GaussSeidelPlan {
             });
         }
         let r0 = self.run_part(blk, 0, spec, &mut parts.bufs[0]);
-        let Some((r1, buf)) = h.from.take(h.dead) else {
-            return Err(Error::Numerical {
-                iteration: 0,
-                reason: "the helper thread of the split passes stopped".into(),
-            });
-        };
+        let (r1, buf) = h.from.take(h.dead)?;
         parts.bufs.push(buf);
-        Ok(nan_max(r0, r1))
+        Some(nan_max(r0, r1))
     }
 
     /// One part's share of a pass: re-sums its expectations and the ghost expectations it
