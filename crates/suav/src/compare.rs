@@ -34,12 +34,8 @@ pub struct CompareConfig {
 impl CompareConfig {
     /// Checks the settings.
     pub fn check(&self) -> Result<()> {
+        use crate::experiment::bad;
         let t = &self.thermostat;
-        let bad = |name: &str, value: f64, expected: &str| Error::InvalidParameter {
-            name: name.into(),
-            value: value.to_string(),
-            expected: expected.into(),
-        };
         if !(t.soc_low.is_finite() && (0.0..1.0).contains(&t.soc_low)) {
             return Err(bad(
                 "compare.thermostat.soc_low",

@@ -145,7 +145,8 @@ impl Default for SimulationConfig {
     }
 }
 
-fn bad(name: &str, value: impl ToString, expected: &str) -> Error {
+/// An [`Error::InvalidParameter`] naming the dotted key, the value and what was expected.
+pub(crate) fn bad(name: &str, value: impl ToString, expected: &str) -> Error {
     Error::InvalidParameter {
         name: name.to_string(),
         value: value.to_string(),

@@ -63,16 +63,27 @@ pub fn sdcoc_name(delta: f64) -> String {
     format!("sdcoc_delta_{}", delta.to_string().replace('.', "_"))
 }
 
+/// What [`write_comparison`] wrote: the comparison, the `settings` object of compare.json,
+/// and the text of compare.md.
+pub struct Written {
+    /// One comparison per scenario.
+    pub scenarios: Vec<ScenarioComparison>,
+    /// The `settings` of compare.json.
+    pub settings: Value,
+    /// The text of compare.md.
+    pub markdown: String,
+}
+
 /// Runs every strategy on the scenarios and writes `compare.json` and `compare.md` into `dir`;
-/// `solutions` are the SDCOC policies' solutions with their discount factors. Returns the
-/// comparison.
+/// `solutions` are the SDCOC policies' solutions with their discount factors, in the order
+/// of the table.
 pub fn write_comparison(
     dir: &Path,
     cfg: &suav::Config,
     setup: &Setup,
     solutions: &[(f64, &sdcoc::Solution)],
     grid_dp_runs: usize,
-) -> Result<Vec<ScenarioComparison>> {
+) -> Result<Written> {
     let t0 = std::time::Instant::now();
     let mean_pm = setup.mission.summary().mean_motor_power_w;
     let mut contenders = Vec::new();
@@ -118,8 +129,13 @@ pub fn write_comparison(
     });
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_atomic(&dir.join("compare.json"), &serde_json::to_vec_pretty(&doc)?)?;
-    write_atomic(&dir.join("compare.md"), markdown(&doc).as_bytes())?;
-    Ok(result)
+    let md = markdown(&doc);
+    write_atomic(&dir.join("compare.md"), md.as_bytes())?;
+    Ok(Written {
+        scenarios: result,
+        settings: doc["settings"].clone(),
+        markdown: md,
+    })
 }
 
 /// `compare.md`: one table per scenario, and which causal strategy flew longest.
@@ -274,11 +290,10 @@ pub fn run(a: CompareArgs) -> Result<()> {
         solved.push((delta, report.solution));
     }
     let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
-    write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
+    let written = write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
     let figures = crate::figures::render_compare(out).context("drawing the figures")?;
-    let md = std::fs::read_to_string(out.join("compare.md"))?;
     if !a.quiet {
-        println!("{md}");
+        println!("{}", written.markdown);
         eprintln!(
             "compare: {:.1} s; wrote {} ({} figure files)",
             t0.elapsed().as_secs_f64(),

@@ -259,10 +259,10 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     }
 
     // Every strategy on the same sequences as the scenarios above (`suav compare`).
+    // delta = 1 first, as in `suav compare`.
     let sols: Vec<(f64, &sdcoc::Solution)> = policies.iter().rev().map(|(d, s)| (*d, s)).collect();
-    let comparison =
-        super::compare::write_comparison(&out.join("compare"), &cfg, &setup, &sols, 0)?;
-    for sc in &comparison {
+    let written = super::compare::write_comparison(&out.join("compare"), &cfg, &setup, &sols, 0)?;
+    for sc in &written.scenarios {
         let best = sc
             .strategies
             .iter()
@@ -275,11 +275,9 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             sc.mean_clairvoyant_s
         ));
     }
-    let compare_doc: Value =
-        serde_json::from_slice(&std::fs::read(out.join("compare").join("compare.json"))?)?;
     let compare_summary = json!({
-        "settings": compare_doc["settings"],
-        "scenarios": comparison.iter().map(|sc| json!({
+        "settings": written.settings,
+        "scenarios": written.scenarios.iter().map(|sc| json!({
             "name": sc.name, "soc0": sc.soc0, "mean_clairvoyant_s": sc.mean_clairvoyant_s,
             "strategies": sc.strategies,
         })).collect::<Vec<_>>(),
