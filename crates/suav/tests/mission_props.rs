@@ -49,3 +49,23 @@ proptest! {
         }
     }
 }
+
+/// The minimal failing input a CI run of `mission_invariants` found: a two-sample flight
+/// that sees one climb angle (up to rounding); its chain must still be built.
+#[test]
+fn one_climb_angle_up_to_rounding_still_gives_a_chain() {
+    let trace = SpeedTrace::new("p", vec![0.0, 2.0], vec![33.041300726849165, 0.0]).unwrap();
+    let spacing = 321.9072780975982;
+    let elev = vec![0.0, 37.7710411405288, 0.0, 0.0, 0.0, 0.0];
+    let profile =
+        ElevationProfile::new("p", (0..6).map(|k| spacing * k as f64).collect(), elev).unwrap();
+    let cfg = MissionConfig {
+        repetitions: 1,
+        terrain_smoothing_window_m: 0.0,
+        ..MissionConfig::default()
+    };
+    let m = Mission::build(&SuavParams::default(), &cfg, &trace, &profile).unwrap();
+    let c = m.chain(&cfg.chain).unwrap();
+    let total: usize = c.cells().iter().map(|x| x.count).sum();
+    assert_eq!(total, m.len());
+}

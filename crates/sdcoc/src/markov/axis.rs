@@ -67,8 +67,9 @@ impl Axis {
 
     /// `n_bins` equal bins over `[lo, hi]`.
     ///
-    /// If `lo == hi` (constant data) the range is widened to `[lo - 0.5, hi + 0.5]` so that the
-    /// axis still has positive width.
+    /// If `lo == hi` (constant data), or the range is too narrow to hold `n_bins` distinct
+    /// edges in floating point (data equal up to rounding), the range is widened to
+    /// `[lo - 0.5, hi + 0.5]` so that the axis still has positive width.
     pub fn uniform(name: impl Into<String>, lo: f64, hi: f64, n_bins: usize) -> Result<Self> {
         let name = name.into();
         if n_bins == 0 {
@@ -85,7 +86,9 @@ impl Axis {
                 reason: "a finite range with lo <= hi is needed".into(),
             });
         }
-        let (lo, hi) = if hi > lo {
+        // Edges a few ulps apart are not reliably distinct: treat such data as constant.
+        let scale = lo.abs().max(hi.abs()).max(1.0);
+        let (lo, hi) = if hi - lo > 8.0 * n_bins as f64 * f64::EPSILON * scale {
             (lo, hi)
         } else {
             (lo - 0.5, hi + 0.5)
@@ -279,6 +282,21 @@ impl CellGrid {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn data_equal_up_to_rounding_is_treated_as_constant() {
+        // Two samples one ulp apart (a mission with one climb angle, found by a property
+        // test): twelve equal bins cannot be cut from that range.
+        let lo = 6.6922095022735215_f64;
+        let hi = f64::from_bits(lo.to_bits() + 1);
+        let a = Axis::from_data("g", &Binning::Count(12), &[lo, hi]).unwrap();
+        assert_eq!(a.edges().len(), 13);
+        assert_relative_eq!(a.edges()[0], lo - 0.5);
+        assert_relative_eq!(a.edges()[12], hi + 0.5);
+        // A narrow but representable range keeps its own edges.
+        let b = Axis::uniform("g", 1.0, 1.0 + 1e-9, 4).unwrap();
+        assert_relative_eq!(b.edges()[4], 1.0 + 1e-9, epsilon = 1e-15);
+    }
 
     #[test]
     fn rejects_bad_edges() {
