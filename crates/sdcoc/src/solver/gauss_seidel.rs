@@ -56,11 +56,14 @@
 // Index loops address several parallel arrays (values, plan, policy) by the same index.
 #![allow(clippy::needless_range_loop)]
 
+mod evaluation;
+
 use super::fast::nan_max;
 use super::validate;
 use crate::grid::{Grid, Interpolation, MAX_DIM};
 use crate::problem::{Problem, Transition};
 use crate::{Error, Result, TransitionMatrix};
+use evaluation::EvalRecord;
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::Mutex;
@@ -137,6 +140,9 @@ struct Block {
     /// Per part: the other part's nodes in earlier blocks that the part's backups read
     /// (final when the block starts; copied once).
     below: Vec<Vec<u32>>,
+    /// For `order` and then per part of `parts`: the position in the forward order of each
+    /// node of the backward order (where its evaluation records lie).
+    back_slots: Vec<Vec<u32>>,
 }
 
 /// What one in-place pass does at each state.
@@ -144,10 +150,12 @@ pub(super) enum Backup<'p> {
     /// The Bellman backup `max_u Q` (Gauss-Seidel value iteration).
     Max,
     /// `max_u Q`, recording the maximizing control per state (node-major) in the slice
-    /// (policy improvement of [`super::policy_iteration`]).
-    Improve(&'p mut [u32]),
-    /// `Q` of the given control per state (node-major): policy evaluation.
-    Evaluate(&'p [u32]),
+    /// (policy improvement of [`super::policy_iteration`]) and its compiled evaluation
+    /// backup in the records (`[slot][w]`, slot: the node's position in the forward order).
+    Improve(&'p mut [u32], &'p mut [EvalRecord]),
+    /// `Q` of the given control per state (node-major): policy evaluation, by the compiled
+    /// records where they are compiled.
+    Evaluate(&'p [u32], &'p [EvalRecord]),
 }
 
 /// One part of a block during a pass: its own nodes `lo..lo + len` (node-major values and
@@ -476,11 +484,13 @@ impl GaussSeidelPlan {
             .into_par_iter()
             .map(|order| {
                 let Some(sn) = self.split_node else {
+                    let back_slots = vec![back_slots(&order)];
                     return Block {
                         order,
                         parts: Vec::new(),
                         here: Vec::new(),
                         below: Vec::new(),
+                        back_slots,
                     };
                 };
                 let split_index = sn / self.strides[0];
@@ -491,6 +501,7 @@ impl GaussSeidelPlan {
                 let mut parts = Vec::with_capacity(2);
                 let mut here = Vec::with_capacity(2);
                 let mut below = Vec::with_capacity(2);
+                let mut slots = vec![back_slots(&order)];
                 for p in 0..2 {
                     let own = |k: usize| (k >= sn) == (p == 1);
                     let own_index = |a0: usize| (a0 >= split_index) == (p == 1);
@@ -523,6 +534,7 @@ impl GaussSeidelPlan {
                     foreign.dedup();
                     let (h, b): (Vec<u32>, Vec<u32>) =
                         foreign.into_iter().partition(|&c| in_block[c as usize]);
+                    slots.push(back_slots(&dirs));
                     parts.push(dirs);
                     here.push(h);
                     below.push(b);
@@ -532,6 +544,7 @@ impl GaussSeidelPlan {
                     parts,
                     here,
                     below,
+                    back_slots: slots,
                 }
             })
             .collect()
@@ -692,6 +705,12 @@ impl GaussSeidelPlan {
             return None;
         }
         (0..self.d).find(|&a| self.monotone[a] != 0)
+    }
+
+    /// The blocking axis' stride and number of points (`None`: the whole grid is one block).
+    fn layer_of(&self) -> Option<(usize, usize)> {
+        self.block_axis()
+            .map(|a| (self.strides[a], self.grid.shape()[a]))
     }
 
     /// Node visiting orders: blocks (layers of the blocking axis, or the whole grid), each
@@ -1096,20 +1115,24 @@ impl GaussSeidelPlan {
     }
 
     /// One in-place pass over `nodes` of `part` (w in the given direction at each node);
-    /// returns the largest change. The policy slices of `backup` cover the part's nodes.
+    /// returns the largest change. The policy slices of `backup` cover the part's nodes;
+    /// its records are at the nodes' slots (`slots[t]` for `nodes[t]`; `None`: `t`).
     fn pass(
         &self,
         nodes: &[u32],
+        slots: Option<&[u32]>,
         reverse_w: bool,
         delta: f64,
         part: &mut Part<'_>,
         backup: &mut Backup<'_>,
     ) -> f64 {
         let nw = self.n_w;
+        let layer = self.layer_of();
         let mut residual: f64 = 0.0;
-        for &k in nodes {
+        for (t, &k) in nodes.iter().enumerate() {
             let k = k as usize;
             let kl = (k - part.lo) * nw;
+            let slot = slots.map_or(t, |s| s[t] as usize) * nw;
             for ii in 0..nw {
                 let i = if reverse_w { nw - 1 - ii } else { ii };
                 let s = k * nw + i;
@@ -1125,7 +1148,7 @@ impl GaussSeidelPlan {
                         }
                         best
                     }
-                    Backup::Improve(pol) => {
+                    Backup::Improve(pol, rec) => {
                         let mut best = (f64::NEG_INFINITY, 0);
                         for u in 0..self.m {
                             let q = self.q(k, i, u, delta, &view);
@@ -1133,10 +1156,18 @@ impl GaussSeidelPlan {
                                 best = (q, u);
                             }
                         }
-                        pol[kl + i] = best.1 as u32;
+                        let old = std::mem::replace(&mut pol[kl + i], best.1 as u32);
+                        if old as usize != best.1 || !rec[slot + i].is_compiled() {
+                            rec[slot + i] = self.compile(k, i, best.1, delta, &view, layer);
+                        }
                         best.0
                     }
-                    Backup::Evaluate(pol) => self.q(k, i, pol[kl + i] as usize, delta, &view),
+                    Backup::Evaluate(pol, rec) => {
+                        match rec[slot + i].value(&view, part.v[kl + i]) {
+                            Some(q) => q,
+                            None => self.q(k, i, pol[kl + i] as usize, delta, &view),
+                        }
+                    }
                 };
                 let diff = best - part.v[kl + i];
                 if diff != 0.0 {
@@ -1419,6 +1450,8 @@ impl GaussSeidelPlan {
             parts.copy_ghosts(&blk.below, true);
             // Values changed outside a pass since the expectations were last summed.
             let mut dirty = true;
+            // No evaluation records for this block yet.
+            let mut uncompiled = true;
             gather(&parts, &mut snap);
             loop {
                 if residuals.len() >= max_passes {
@@ -1438,8 +1471,10 @@ impl GaussSeidelPlan {
                     delta,
                     kind,
                     resum: dirty || dir == 0,
+                    compile: uncompiled && kind != PassKind::Max,
                 };
                 dirty = false;
+                uncompiled &= kind == PassKind::Max;
                 let res = self
                     .pass_parts(bi, spec, &mut parts, helper)
                     .ok_or_else(|| Error::Numerical {
@@ -1594,13 +1629,16 @@ impl GaussSeidelPlan {
             delta,
             kind,
             resum,
+            compile,
         } = spec;
         let split = self.layer_split() && blk.parts.len() == 2;
-        let (nodes, here): (&[u32], &[u32]) = if split {
-            (&blk.parts[p][dir], &blk.here[p])
+        let (orders, here): (&[Vec<u32>; 2], &[u32]) = if split {
+            (&blk.parts[p], &blk.here[p])
         } else {
-            (&blk.order[dir], &[])
+            (&blk.order, &[])
         };
+        let nodes = &orders[dir];
+        let slots = (dir == 1).then(|| &blk.back_slots[if split { 1 + p } else { 0 }][..]);
         let PartBuf {
             lo,
             len,
@@ -1610,8 +1648,12 @@ impl GaussSeidelPlan {
             gv,
             gev,
             pol,
+            rec,
             scratch,
         } = buf;
+        if kind != PassKind::Max {
+            rec.resize(nodes.len() * self.n_w, EvalRecord::default());
+        }
         let mut part = Part {
             nw: self.n_w,
             lo: *lo,
@@ -1626,20 +1668,21 @@ impl GaussSeidelPlan {
             self.resum_at(nodes, part.v, part.ev, part.lo);
         }
         self.resum_at(here, part.gv, part.gev, part.glo);
-        match kind {
-            PassKind::Max if self.block => self.pass_block(nodes, delta, &mut part, scratch),
-            PassKind::Max => self.pass(nodes, dir == 1, delta, &mut part, &mut Backup::Max),
-            PassKind::Improve => {
-                self.pass(nodes, dir == 1, delta, &mut part, &mut Backup::Improve(pol))
+        if compile {
+            match kind {
+                PassKind::Evaluate => self.compile_all(&orders[0], delta, &part, pol, rec),
+                _ => rec.fill(EvalRecord::default()),
             }
-            PassKind::Evaluate => self.pass(
-                nodes,
-                dir == 1,
-                delta,
-                &mut part,
-                &mut Backup::Evaluate(pol),
-            ),
         }
+        let backup = &mut match kind {
+            PassKind::Max if self.block => {
+                return self.pass_block(nodes, delta, &mut part, scratch);
+            }
+            PassKind::Max => Backup::Max,
+            PassKind::Improve => Backup::Improve(pol, rec),
+            PassKind::Evaluate => Backup::Evaluate(pol, rec),
+        };
+        self.pass(nodes, slots, dir == 1, delta, &mut part, backup)
     }
 
     /// One application of the plain Bellman operator, in parallel over nodes: `out = T v`,
@@ -1808,6 +1851,9 @@ struct PartBuf {
     gev: Vec<f64>,
     /// Empty unless policy iteration.
     pol: Vec<u32>,
+    /// The compiled evaluation backups of the policy on the current block's nodes (policy
+    /// iteration only).
+    rec: Vec<EvalRecord>,
     scratch: BlockScratch,
 }
 
@@ -1856,6 +1902,7 @@ impl Parts {
                     gv: vec![0.0; (ghi - glo) * nw],
                     gev: vec![0.0; (ghi - glo) * nw],
                     pol: policy.map_or_else(Vec::new, |p| p[lo * nw..hi * nw].to_vec()),
+                    rec: Vec::new(),
                     scratch: BlockScratch::default(),
                 }
             })
@@ -1943,6 +1990,11 @@ struct PassSpec {
     delta: f64,
     kind: PassKind,
     resum: bool,
+    /// The first pass of the block that is not a max pass: the evaluation records are
+    /// compiled from the policy before the pass (when a fixed policy is evaluated), or reset
+    /// for the improvement pass to compile (records of an earlier block are then never used;
+    /// improvement passes compile a state's record when its control changes).
+    compile: bool,
 }
 
 /// A one-place mailbox between the two threads of a split solve. A waiting thread polls
@@ -2018,6 +2070,19 @@ struct BlockScratch {
     rhs: Vec<f64>,
     pol: Vec<usize>,
     vloc: Vec<f64>,
+}
+
+/// The position in `order[0]` of each node of `order[1]` (the same nodes in another order).
+fn back_slots(order: &[Vec<u32>; 2]) -> Vec<u32> {
+    let at: HashMap<u32, u32> = order[0]
+        .iter()
+        .enumerate()
+        .map(|(t, &k)| (k, t as u32))
+        .collect();
+    order[1]
+        .iter()
+        .map(|k| at.get(k).copied().unwrap_or(0))
+        .collect()
 }
 
 /// Solves `mat x = rhs` in place (`rhs` becomes `x`) by Gaussian elimination without

@@ -18,6 +18,10 @@
 //!    changes no value by more than `max(theta * change of the improvement, epsilon / 2)`
 //!    ([`EVALUATION_FRACTION`] is `theta`). The transition matrix is never formed: each pass
 //!    interpolates the expectation `EV_i = sum_j p_ij V(., w_j)`, kept up to date per node.
+//!    The improvement pass compiles, per state, the chosen control's backup into one
+//!    record (a constant that folds in the reward and the finished layers, the weights of
+//!    the stencil nodes inside the layer, and the self-loop factor); evaluation passes read
+//!    those records instead of the plan of every control.
 //!
 //! An evaluation pass evaluates one control instead of every control, so it costs about a
 //! third to a half of a Gauss-Seidel pass, and the policy settles after a few improvements
