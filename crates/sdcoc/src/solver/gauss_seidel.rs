@@ -1356,7 +1356,7 @@ impl GaussSeidelPlan {
                 let _dead = SetOnDrop(&dead);
                 while let Some(mut job) = to_helper.take(&stop) {
                     let blk = &self.blocks[job.block];
-                    let r = self.run_part(blk, 1, job.spec, &mut job.buf);
+                    let r = self.run_work(blk, 1, job.work, &mut job.buf);
                     from_helper.put((r, job.buf));
                 }
             });
@@ -1448,6 +1448,14 @@ impl GaussSeidelPlan {
                 }
             }
             parts.copy_ghosts(&blk.below, true);
+            if let Some(imp) = pi.as_deref_mut()
+                && imp.fixed
+                && self.extrapolate
+            {
+                imp.anderson.reset();
+                self.on_parts(bi, Work::Anderson(Step::Start), &mut parts, helper)
+                    .ok_or_else(|| helper_stopped_at(residuals.len()))?;
+            }
             // Values changed outside a pass since the expectations were last summed.
             let mut dirty = true;
             // No evaluation records for this block yet.
@@ -1472,15 +1480,18 @@ impl GaussSeidelPlan {
                     kind,
                     resum: dirty || dir == 0,
                     compile: uncompiled && kind != PassKind::Max,
+                    anderson: match kind {
+                        PassKind::Improve => Some(Step::Start),
+                        PassKind::Evaluate if dir == 1 => Some(Step::Measure),
+                        _ => None,
+                    }
+                    .filter(|_| self.extrapolate),
                 };
                 dirty = false;
                 uncompiled &= kind == PassKind::Max;
                 let res = self
-                    .pass_parts(bi, spec, &mut parts, helper)
-                    .ok_or_else(|| Error::Numerical {
-                        iteration: residuals.len() + 1,
-                        reason: "the helper thread of the split passes stopped".into(),
-                    })?;
+                    .on_parts(bi, Work::Pass(spec), &mut parts, helper)
+                    .ok_or_else(|| helper_stopped_at(residuals.len() + 1))?;
                 work += b[dir].len();
                 residuals.push(res);
                 on_pass(residuals.len(), res);
@@ -1501,8 +1512,8 @@ impl GaussSeidelPlan {
                         // extrapolation's history).
                         improving = false;
                         tolerance = (imp.tolerance)(res, epsilon);
+                        // (The parts started their share after the pass.)
                         imp.anderson.reset();
-                        gather(&parts, &mut snap);
                         continue;
                     }
                     if res <= tolerance {
@@ -1513,16 +1524,18 @@ impl GaussSeidelPlan {
                         continue;
                     }
                     if dir == 0 && self.extrapolate {
-                        // After a forward + backward pair of the evaluation: Anderson mixing.
-                        gather(&parts, &mut delta_v);
-                        imp.anderson.step(&snap, &mut delta_v);
-                        for (t, &k) in b[0].iter().enumerate() {
-                            parts
-                                .row_mut(k as usize)
-                                .copy_from_slice(&delta_v[t * nw..(t + 1) * nw]);
+                        // After a forward + backward pair of the evaluation: Anderson mixing,
+                        // the vector work in the parts (which measured after the pass).
+                        let mut sums = parts.bufs[0].anderson.dots.clone();
+                        for buf in &parts.bufs[1..] {
+                            for (s, &x) in sums.iter_mut().zip(&buf.anderson.dots) {
+                                *s += x;
+                            }
                         }
+                        let mix = imp.anderson.decide(&sums);
+                        self.on_parts(bi, Work::Anderson(Step::Mix(mix)), &mut parts, helper)
+                            .ok_or_else(|| helper_stopped_at(residuals.len()))?;
                         dirty = true;
-                        std::mem::swap(&mut snap, &mut delta_v);
                     }
                     continue;
                 } else if res <= epsilon {
@@ -1587,23 +1600,25 @@ impl GaussSeidelPlan {
         })
     }
 
-    /// One pass over block `bi` as `spec` says: with the split, the ghost copies of
-    /// the nodes each part reads from the other are refreshed, then both parts are updated
-    /// (part 1 by `helper`, concurrently, if given). Returns the largest change (NaN if a
-    /// value is not finite), or `None` if the helper stopped.
-    fn pass_parts(
+    /// `work` on every part of block `bi` (part 1 by `helper`, concurrently, if given); for
+    /// a pass, the ghost copies of the nodes each part reads from the other are refreshed
+    /// first. Returns the largest change of a pass (NaN if a value is not finite; 0 for other
+    /// work), or `None` if the helper stopped.
+    fn on_parts(
         &self,
         bi: usize,
-        spec: PassSpec,
+        work: Work,
         parts: &mut Parts,
         helper: Option<&Helper<'_>>,
     ) -> Option<f64> {
         let blk = &self.blocks[bi];
-        parts.copy_ghosts(&blk.here, false);
+        if let Work::Pass(_) = work {
+            parts.copy_ghosts(&blk.here, false);
+        }
         let Some(h) = helper.filter(|_| parts.bufs.len() == 2) else {
             let mut res: f64 = 0.0;
             for (p, buf) in parts.bufs.iter_mut().enumerate() {
-                res = nan_max(res, self.run_part(blk, p, spec, buf));
+                res = nan_max(res, self.run_work(blk, p, work, buf));
             }
             return Some(res);
         };
@@ -1611,14 +1626,53 @@ impl GaussSeidelPlan {
         if let Some(buf) = second.take() {
             h.to.put(Job {
                 block: bi,
-                spec,
+                work,
                 buf,
             });
         }
-        let r0 = self.run_part(blk, 0, spec, &mut parts.bufs[0]);
+        let r0 = self.run_work(blk, 0, work, &mut parts.bufs[0]);
         let (r1, buf) = h.from.take(h.dead)?;
         parts.bufs.push(buf);
         Some(nan_max(r0, r1))
+    }
+
+    /// One part's share of `work` (see [`Self::on_parts`]).
+    fn run_work(&self, blk: &Block, p: usize, work: Work, buf: &mut PartBuf) -> f64 {
+        match work {
+            Work::Pass(spec) => {
+                let res = self.run_part(blk, p, spec, buf);
+                if let Some(step) = spec.anderson {
+                    self.anderson_step(blk, p, step, buf);
+                }
+                res
+            }
+            Work::Anderson(step) => {
+                self.anderson_step(blk, p, step, buf);
+                0.0
+            }
+        }
+    }
+
+    /// One part's share of an Anderson step, on its values of the block.
+    fn anderson_step(&self, blk: &Block, p: usize, step: Step, buf: &mut PartBuf) {
+        let split = self.layer_split() && blk.parts.len() == 2;
+        let nodes = if split {
+            &blk.parts[p][0]
+        } else {
+            &blk.order[0]
+        };
+        let (nw, lo) = (self.n_w, buf.lo);
+        match step {
+            Step::Start => buf.anderson.start(rows(nodes, &buf.v, lo, nw)),
+            Step::Measure => buf.anderson.measure(rows(nodes, &buf.v, lo, nw)),
+            Step::Mix(mix) => {
+                let x = buf.anderson.apply(&mix);
+                for (&k, row) in nodes.iter().zip(x.chunks_exact(nw)) {
+                    let o = (k as usize - lo) * nw;
+                    buf.v[o..o + nw].copy_from_slice(row);
+                }
+            }
+        }
     }
 
     /// One part's share of a pass: re-sums its expectations and the ghost expectations it
@@ -1630,6 +1684,7 @@ impl GaussSeidelPlan {
             kind,
             resum,
             compile,
+            ..
         } = spec;
         let split = self.layer_split() && blk.parts.len() == 2;
         let (orders, here): (&[Vec<u32>; 2], &[u32]) = if split {
@@ -1650,6 +1705,7 @@ impl GaussSeidelPlan {
             pol,
             rec,
             scratch,
+            ..
         } = buf;
         if kind != PassKind::Max {
             rec.resize(nodes.len() * self.n_w, EvalRecord::default());
@@ -1854,6 +1910,8 @@ struct PartBuf {
     /// The compiled evaluation backups of the policy on the current block's nodes (policy
     /// iteration only).
     rec: Vec<EvalRecord>,
+    /// The part's share of the Anderson mixing (policy iteration only).
+    anderson: super::policy_iteration::AndersonPart,
     scratch: BlockScratch,
 }
 
@@ -1903,6 +1961,7 @@ impl Parts {
                     gev: vec![0.0; (ghi - glo) * nw],
                     pol: policy.map_or_else(Vec::new, |p| p[lo * nw..hi * nw].to_vec()),
                     rec: Vec::new(),
+                    anderson: Default::default(),
                     scratch: BlockScratch::default(),
                 }
             })
@@ -1972,12 +2031,55 @@ impl Parts {
     }
 }
 
-/// A pass of part 1 for the helper thread: the block, what the pass does, and the part's
-/// buffers (moved there and back, so that each thread owns what it writes).
+/// Work of part 1 for the helper thread: the block, the work, and the part's buffers (moved
+/// there and back, so that each thread owns what it writes).
 struct Job {
     block: usize,
-    spec: PassSpec,
+    work: Work,
     buf: PartBuf,
+}
+
+/// What the parts of a block do at one call of [`GaussSeidelPlan::on_parts`].
+#[derive(Debug, Clone, Copy)]
+enum Work {
+    /// A pass.
+    Pass(PassSpec),
+    /// Their share of an Anderson step of policy evaluation.
+    Anderson(Step),
+}
+
+/// One part's share of the Anderson mixing of an evaluation (see
+/// [`super::policy_iteration::Anderson`]), on the part's values of the block.
+#[derive(Debug, Clone, Copy)]
+enum Step {
+    /// Forget the history; the values are the current iterate.
+    Start,
+    /// The values are the image of the current iterate: the partial products.
+    Measure,
+    /// Carry out the decision and write the next iterate into the values.
+    Mix(super::policy_iteration::Mix),
+}
+
+/// The values `V(k, .)` of `nodes` one after the other, from node-major `v` starting at node
+/// `lo`.
+fn rows<'a>(
+    nodes: &'a [u32],
+    v: &'a [f64],
+    lo: usize,
+    nw: usize,
+) -> impl Iterator<Item = f64> + 'a {
+    nodes.iter().flat_map(move |&k| {
+        let o = (k as usize - lo) * nw;
+        v[o..o + nw].iter().copied()
+    })
+}
+
+/// The error of a solve whose helper thread stopped before `pass`.
+fn helper_stopped_at(pass: usize) -> Error {
+    Error::Numerical {
+        iteration: pass,
+        reason: "the helper thread of the split passes stopped".into(),
+    }
 }
 
 /// What one pass does: direction (0 forward), discount, kind, and whether the parts first
@@ -1990,6 +2092,9 @@ struct PassSpec {
     delta: f64,
     kind: PassKind,
     resum: bool,
+    /// Each part's share of an Anderson step after the pass: start (after an improvement
+    /// pass) or measure (after a backward evaluation pass).
+    anderson: Option<Step>,
     /// The first pass of the block that is not a max pass: the evaluation records are
     /// compiled from the policy before the pass (when a fixed policy is evaluated), or reset
     /// for the improvement pass to compile (records of an earlier block are then never used;

@@ -32,11 +32,12 @@
 //! the ratio of pass costs; the policy changes rarely once the values are close, so most
 //! passes are cheap evaluations. It does not help where the number of passes, not their cost,
 //! dominates and the policy keeps changing (then it degrades to Gauss-Seidel plus a small
-//! overhead). Its passes use the two fixed parts per layer of Gauss-Seidel (two threads);
-//! results do not depend on the number of threads.
+//! overhead). Its passes, and the vector work of the Anderson mixing, use the two fixed parts
+//! per layer of Gauss-Seidel (two threads); results do not depend on the number of threads.
 
 use super::gauss_seidel::{GaussSeidelOutcome, GaussSeidelPlan, Improvement, LayerSettings};
 use crate::Result;
+use std::collections::VecDeque;
 
 /// `theta`: an evaluation runs until a pass changes no value by more than `theta` times the
 /// change of the improvement pass before it (and at least to `epsilon / 2`).
@@ -165,94 +166,124 @@ pub const ANDERSON_DEPTH: usize = 5;
 /// `x+ = G(x) - dG gamma`, `gamma = argmin |f - dF gamma|_2`, `f = G(x) - x`, `dF`, `dG` the
 /// differences of the last [`ANDERSON_DEPTH`] residuals and images. The stopping rule does not
 /// depend on it (it is a pass's change, and the bounds are certified afterwards).
+///
+/// The vectors are split like the passes: each part of the layer holds its share in an
+/// [`AndersonPart`] (so both threads do the vector work), and this controller holds what is
+/// global (the Gram matrix `dF_p . dF_q` and the decisions). A step is
+/// [`AndersonPart::measure`] on every part, [`Anderson::decide`] on the sums of their partial
+/// products (added in the order of the parts, which does not depend on the thread count),
+/// then [`AndersonPart::apply`] on every part.
 #[derive(Debug, Default)]
 pub(super) struct Anderson {
-    /// Last residual `f` and image `g` (valid when `has_last`).
-    last_f: Vec<f64>,
-    last_g: Vec<f64>,
-    has_last: bool,
-    /// Differences `(dF, dG)`, oldest first.
-    diffs: std::collections::VecDeque<(Vec<f64>, Vec<f64>)>,
     /// `dF_p . dF_q` for the differences held (row `p`, column `q`), kept up to date as
     /// differences come and go (each product is computed once).
-    gram: std::collections::VecDeque<Vec<f64>>,
-    /// Buffers of dropped differences, for reuse.
-    spare: Vec<(Vec<f64>, Vec<f64>)>,
-    /// Work buffer: the current residual.
-    f: Vec<f64>,
+    gram: VecDeque<Vec<f64>>,
+    /// Whether the parts hold a last residual and image.
+    has_last: bool,
     /// `|f|_2` of the last step (a growth restarts the memory).
     last_norm: f64,
 }
 
+/// What every part does with the step it measured last (decided by [`Anderson::decide`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Mix {
+    /// Forget the history before the step (the residual grew): the step adds no difference.
+    restart: bool,
+    /// Add the step's difference (dropping the oldest first if `drop_oldest`).
+    push: bool,
+    drop_oldest: bool,
+    /// The coefficients of the differences held after the step (`m` of them; 0: the plain
+    /// iterate).
+    gamma: [f64; ANDERSON_DEPTH],
+    m: usize,
+    /// Forget the history after the step (the fit was singular).
+    forget: bool,
+}
+
 impl Anderson {
-    /// Forgets the history (a new policy or layer).
+    /// Forgets the history (a new policy or layer); the parts are reset by
+    /// [`AndersonPart::start`].
     pub(super) fn reset(&mut self) {
         self.has_last = false;
-        self.spare.extend(self.diffs.drain(..));
         self.gram.clear();
     }
 
-    /// Given the iterate `x` and its image `g = G(x)`, writes the next iterate into `g`.
-    pub(super) fn step(&mut self, x: &[f64], g: &mut [f64]) {
-        let mut f = std::mem::take(&mut self.f);
-        f.clear();
-        f.extend(g.iter().zip(x).map(|(a, b)| a - b));
-        let norm = f.iter().map(|a| a * a).sum::<f64>().sqrt();
-        if norm > 2.0 * self.last_norm && self.has_last {
+    /// Differences held.
+    fn held(&self) -> usize {
+        self.gram.len()
+    }
+
+    /// Given the sums over the parts of their partial products (the layout of
+    /// [`AndersonPart::measure`]), updates the Gram matrix and decides the step.
+    pub(super) fn decide(&mut self, sums: &[f64]) -> Mix {
+        let h = self.held();
+        let mut mix = Mix {
+            restart: false,
+            push: false,
+            drop_oldest: false,
+            gamma: [0.0; ANDERSON_DEPTH],
+            m: 0,
+            forget: false,
+        };
+        let norm = sums.first().copied().unwrap_or(0.0).sqrt();
+        let had_last = self.has_last && sums.len() == 2 * h + 3;
+        if had_last && norm > 2.0 * self.last_norm {
             // Diverging mixing: restart from the plain iterate.
+            mix.restart = true;
             self.reset();
         }
         self.last_norm = norm;
-        if self.has_last {
-            let (mut df, mut dg) = self.spare.pop().unwrap_or_default();
-            df.clear();
-            df.extend(f.iter().zip(&self.last_f).map(|(a, b)| a - b));
-            dg.clear();
-            dg.extend(g.iter().zip(&self.last_g).map(|(a, b)| a - b));
-            if self.diffs.len() == ANDERSON_DEPTH {
-                if let Some(old) = self.diffs.pop_front() {
-                    self.spare.push(old);
-                }
+        let mut b = Vec::with_capacity(ANDERSON_DEPTH);
+        if had_last && !mix.restart {
+            mix.push = true;
+            let (dots, rest) = sums[1..].split_at(h + 1);
+            let first = usize::from(h == ANDERSON_DEPTH);
+            if first == 1 {
+                mix.drop_oldest = true;
                 self.gram.pop_front();
                 for row in &mut self.gram {
                     row.remove(0);
                 }
             }
-            let mut row: Vec<f64> = self.diffs.iter().map(|(d, _)| dot(&df, d)).collect();
-            row.push(dot(&df, &df));
+            let row: Vec<f64> = dots[first..].to_vec();
             for (r, &x) in self.gram.iter_mut().zip(&row) {
                 r.push(x);
             }
             self.gram.push_back(row);
-            self.diffs.push_back((df, dg));
+            b.extend_from_slice(&rest[first..]);
         }
-        self.last_g.clear();
-        self.last_g.extend_from_slice(g);
         self.has_last = true;
-        let m = self.diffs.len();
+        let m = self.held();
         if m > 0 {
-            self.mix(&f, g, m);
+            match self.fit(&mut b) {
+                true => {
+                    mix.m = m;
+                    mix.gamma[..m].copy_from_slice(&b);
+                }
+                false => {
+                    mix.forget = true;
+                    self.reset();
+                }
+            }
         }
-        std::mem::swap(&mut self.last_f, &mut f);
-        self.f = f;
+        mix
     }
 
-    /// `g -= dG gamma` with `gamma` the least-squares fit of `f` by the `m` differences `dF`.
-    fn mix(&mut self, f: &[f64], g: &mut [f64], m: usize) {
+    /// Overwrites `b` (`dF_p . f`) with `gamma`, the least-squares fit of `f` by the
+    /// differences `dF`: false if the fit is singular.
+    fn fit(&self, b: &mut [f64]) -> bool {
         // Normal equations of the least-squares fit, scaled to unit diagonal, with a small
         // ridge; a singular fit falls back to the plain iterate.
+        let m = b.len();
         let mut a = vec![0.0; m * m];
-        let mut b = vec![0.0; m];
         for p in 0..m {
-            b[p] = dot(&self.diffs[p].0, f);
             for q in 0..m {
                 a[p * m + q] = self.gram[p][q];
             }
         }
         let scale: Vec<f64> = (0..m).map(|p| a[p * m + p].sqrt()).collect();
         if scale.iter().any(|&s| !(s > 0.0 && s.is_finite())) {
-            self.reset();
-            return;
+            return false;
         }
         for p in 0..m {
             b[p] /= scale[p];
@@ -261,16 +292,103 @@ impl Anderson {
             }
             a[p * m + p] += 1e-10;
         }
-        if !cholesky_solve(&mut a, &mut b, m) {
-            self.reset();
+        if !cholesky_solve(&mut a, b, m) {
+            return false;
+        }
+        for (g, s) in b.iter_mut().zip(&scale) {
+            *g /= s;
+        }
+        true
+    }
+}
+
+/// One part's share of the vectors of [`Anderson`]: the part's values on the layer, in a
+/// fixed order of its nodes.
+#[derive(Debug, Default)]
+pub(super) struct AndersonPart {
+    /// The current iterate, the image `G(x)` and the residual `f = G(x) - x`.
+    x: Vec<f64>,
+    g: Vec<f64>,
+    f: Vec<f64>,
+    /// Residual and image of the last step (valid when `has_last`).
+    last_f: Vec<f64>,
+    last_g: Vec<f64>,
+    has_last: bool,
+    /// Differences `(dF, dG)` held, oldest first, and the step's new one.
+    diffs: VecDeque<(Vec<f64>, Vec<f64>)>,
+    new: (Vec<f64>, Vec<f64>),
+    /// Buffers of dropped differences, for reuse.
+    spare: Vec<(Vec<f64>, Vec<f64>)>,
+    /// The partial products of the last [`Self::measure`].
+    pub(super) dots: Vec<f64>,
+}
+
+impl AndersonPart {
+    /// Forgets the history and takes `x` as the current iterate.
+    pub(super) fn start(&mut self, x: impl Iterator<Item = f64>) {
+        self.has_last = false;
+        self.spare.extend(self.diffs.drain(..));
+        self.x.clear();
+        self.x.extend(x);
+    }
+
+    /// Takes the image `g = G(x)` of the current iterate and writes the partial products
+    /// into `dots`: `|f|^2`, then (with a last step, `h` differences held) `dF_new . dF_p`
+    /// for `p < h`, `dF_new . dF_new`, `dF_p . f` for `p < h`, and `dF_new . f`.
+    pub(super) fn measure(&mut self, g: impl Iterator<Item = f64>) {
+        self.g.clear();
+        self.g.extend(g);
+        self.f.clear();
+        self.f
+            .extend(self.g.iter().zip(&self.x).map(|(a, b)| a - b));
+        self.dots.clear();
+        self.dots.push(dot(&self.f, &self.f));
+        if !self.has_last {
             return;
         }
-        for p in 0..m {
-            let gamma = b[p] / scale[p];
-            for (gi, &d) in g.iter_mut().zip(&self.diffs[p].1) {
+        let (df, dg) = &mut self.new;
+        df.clear();
+        df.extend(self.f.iter().zip(&self.last_f).map(|(a, b)| a - b));
+        dg.clear();
+        dg.extend(self.g.iter().zip(&self.last_g).map(|(a, b)| a - b));
+        self.dots
+            .extend(self.diffs.iter().map(|(d, _)| dot(&self.new.0, d)));
+        self.dots.push(dot(&self.new.0, &self.new.0));
+        self.dots
+            .extend(self.diffs.iter().map(|(d, _)| dot(d, &self.f)));
+        self.dots.push(dot(&self.new.0, &self.f));
+    }
+
+    /// Carries out `mix` on the step measured last; returns the next iterate (also the new
+    /// current one), in the order of the measured image.
+    pub(super) fn apply(&mut self, mix: &Mix) -> &[f64] {
+        if mix.restart {
+            self.spare.extend(self.diffs.drain(..));
+        } else if mix.push && self.has_last {
+            if mix.drop_oldest
+                && let Some(old) = self.diffs.pop_front()
+            {
+                self.spare.push(old);
+            }
+            let fresh = self.spare.pop().unwrap_or_default();
+            self.diffs
+                .push_back(std::mem::replace(&mut self.new, fresh));
+        }
+        self.last_g.clear();
+        self.last_g.extend_from_slice(&self.g);
+        std::mem::swap(&mut self.last_f, &mut self.f);
+        self.has_last = true;
+        for (gamma, (_, dg)) in mix.gamma[..mix.m].iter().zip(&self.diffs) {
+            for (gi, &d) in self.g.iter_mut().zip(dg) {
                 *gi -= gamma * d;
             }
         }
+        if mix.forget {
+            self.has_last = false;
+            self.spare.extend(self.diffs.drain(..));
+        }
+        std::mem::swap(&mut self.x, &mut self.g);
+        &self.x
     }
 }
 
@@ -314,4 +432,116 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], m: usize) -> bool {
         b[i] = s / a[i * m + i];
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `G(x) = M x + c` for a fixed contraction `M` (a slow one: spectral radius near 0.97,
+    /// the other modes faster).
+    fn image(x: &[f64]) -> Vec<f64> {
+        let n = x.len();
+        (0..n)
+            .map(|r| {
+                let mut s = 1.0 + r as f64;
+                for (q, &xq) in x.iter().enumerate() {
+                    let m = if q == r {
+                        0.5 + 0.4 * r as f64 / n as f64
+                    } else {
+                        0.07 / (n as f64) * (1.0 + ((r * 7 + q * 3) % 5) as f64 / 4.0)
+                    };
+                    s += m * xq;
+                }
+                s
+            })
+            .collect()
+    }
+
+    /// Anderson steps on `G` with the vector cut into parts at `cuts`; returns the iterates.
+    fn run(n: usize, cuts: &[usize], steps: usize) -> Vec<Vec<f64>> {
+        let mut bounds = vec![0];
+        bounds.extend_from_slice(cuts);
+        bounds.push(n);
+        let ranges: Vec<(usize, usize)> = bounds.windows(2).map(|w| (w[0], w[1])).collect();
+        let mut ctl = Anderson::default();
+        let mut parts: Vec<AndersonPart> = ranges.iter().map(|_| AndersonPart::default()).collect();
+        let mut x = vec![0.0; n];
+        for (p, &(a, b)) in parts.iter_mut().zip(&ranges) {
+            p.start(x[a..b].iter().copied());
+        }
+        let mut out = Vec::new();
+        for _ in 0..steps {
+            let g = image(&x);
+            for (p, &(a, b)) in parts.iter_mut().zip(&ranges) {
+                p.measure(g[a..b].iter().copied());
+            }
+            let mut sums = parts[0].dots.clone();
+            for p in &parts[1..] {
+                for (s, &d) in sums.iter_mut().zip(&p.dots) {
+                    *s += d;
+                }
+            }
+            let mix = ctl.decide(&sums);
+            for (p, &(a, b)) in parts.iter_mut().zip(&ranges) {
+                x[a..b].copy_from_slice(p.apply(&mix));
+            }
+            out.push(x.clone());
+        }
+        out
+    }
+
+    #[test]
+    fn anderson_in_parts_is_anderson_of_the_whole() {
+        // The same iterates up to rounding (which the least-squares fit amplifies as the
+        // differences become nearly dependent close to the fixed point).
+        let whole = run(12, &[], 30);
+        let split = run(12, &[5], 30);
+        let three = run(12, &[3, 8], 30);
+        for (step, ((a, b), c)) in whole.iter().zip(&split).zip(&three).enumerate() {
+            let tol = if step < 6 { 1e-9 } else { 1e-5 };
+            for ((&x, &y), &z) in a.iter().zip(b).zip(c) {
+                assert!((x - y).abs() <= tol * x.abs().max(1.0), "{step}: {x} {y}");
+                assert!((x - z).abs() <= tol * x.abs().max(1.0), "{step}: {x} {z}");
+            }
+        }
+    }
+
+    #[test]
+    fn anderson_accelerates_a_slow_affine_iteration() {
+        let n = 12;
+        let last = run(n, &[5], 40).pop().unwrap_or_default();
+        let residual = |x: &[f64]| {
+            image(x)
+                .iter()
+                .zip(x)
+                .map(|(g, x)| (g - x).abs())
+                .fold(0.0, f64::max)
+        };
+        // Plain iteration contracts by about 0.95 per step: 40 steps leave about 0.1 of the
+        // start's residual; the mixing (depth 5) is far below.
+        let mut plain = vec![0.0; n];
+        for _ in 0..40 {
+            plain = image(&plain);
+        }
+        assert!(
+            residual(&last) < 1e-6 * residual(&plain),
+            "{}",
+            residual(&last)
+        );
+    }
+
+    #[test]
+    fn anderson_at_a_fixed_point_keeps_it() {
+        // A zero residual makes the fit singular: the plain iterate, no NaN.
+        let mut ctl = Anderson::default();
+        let mut part = AndersonPart::default();
+        part.start([1.0, 2.0].into_iter());
+        for _ in 0..3 {
+            part.measure([1.0, 2.0].into_iter());
+            let sums = part.dots.clone();
+            let mix = ctl.decide(&sums);
+            assert_eq!(part.apply(&mix), &[1.0, 2.0]);
+        }
+    }
 }
