@@ -644,6 +644,46 @@ impl GaussSeidelPlan {
         aw
     }
 
+    /// [`Self::for_corners`] of the successor of triple `e` (the same weights, computed
+    /// directly for linear interpolation in three dimensions).
+    #[inline(always)]
+    fn for_corners_at(&self, e: usize, f: impl FnMut(usize, f64)) {
+        if !self.lin3 {
+            return self.for_corners(&self.axis_weights(e), f);
+        }
+        let (s0, s1) = (self.strides[0], self.strides[1]);
+        let c = &self.cells[e * 3..e * 3 + 3];
+        let t = &self.ts[e * 3..e * 3 + 3];
+        let base = c[0] as usize * s0 + c[1] as usize * s1 + c[2] as usize;
+        self.lin3_corners(base, [0, 1, 2].map(|a| [1.0 - t[a], t[a]]), f);
+    }
+
+    /// Calls `f(node, weight)` for the nonzero products of the axis weights `w` of linear
+    /// interpolation in three dimensions at the cell whose first node is `base`.
+    #[inline(always)]
+    fn lin3_corners(&self, base: usize, w: [[f64; 2]; 3], mut f: impl FnMut(usize, f64)) {
+        let (s0, s1) = (self.strides[0], self.strides[1]);
+        for b0 in 0..2 {
+            let w0 = w[0][b0];
+            if w0 == 0.0 {
+                continue;
+            }
+            for b1 in 0..2 {
+                let w01 = w0 * w[1][b1];
+                if w01 == 0.0 {
+                    continue;
+                }
+                let o = base + b0 * s0 + b1 * s1;
+                for b2 in 0..2 {
+                    let w = w01 * w[2][b2];
+                    if w != 0.0 {
+                        f(o + b2, w);
+                    }
+                }
+            }
+        }
+    }
+
     /// Calls `f(node, weight)` for every stencil node with a nonzero weight.
     #[inline]
     fn for_corners(&self, aw: &AxisWeights, mut f: impl FnMut(usize, f64)) {
@@ -651,26 +691,7 @@ impl GaussSeidelPlan {
         if self.kind == Interpolation::Linear && d == 3 {
             let (s0, s1) = (self.strides[0], self.strides[1]);
             let base = aw.start[0] * s0 + aw.start[1] * s1 + aw.start[2];
-            for b0 in 0..2 {
-                let w0 = aw.w[0][b0];
-                if w0 == 0.0 {
-                    continue;
-                }
-                for b1 in 0..2 {
-                    let w01 = w0 * aw.w[1][b1];
-                    if w01 == 0.0 {
-                        continue;
-                    }
-                    let o = base + b0 * s0 + b1 * s1;
-                    for b2 in 0..2 {
-                        let w = w01 * aw.w[2][b2];
-                        if w != 0.0 {
-                            f(o + b2, w);
-                        }
-                    }
-                }
-            }
-            return;
+            return self.lin3_corners(base, [0, 1, 2].map(|a| [aw.w[a][0], aw.w[a][1]]), f);
         }
         let mut idx = [0usize; MAX_DIM];
         loop {
@@ -837,11 +858,10 @@ impl GaussSeidelPlan {
             let (sum, self_w) = self.parts_lin3(k, i, e, view);
             return (r, sum, self_w);
         }
-        let aw = self.axis_weights(e);
         let mut sum = 0.0;
         let mut self_w = 0.0;
         if mk == FULL {
-            self.for_corners(&aw, |c, w| {
+            self.for_corners_at(e, |c, w| {
                 sum += w * view.ev(c, i);
                 if c == k {
                     self_w = w;
@@ -850,7 +870,7 @@ impl GaussSeidelPlan {
             self_w *= self.p_self[i];
         } else {
             let list = &self.partial[(mk - 2) as usize];
-            self.for_corners(&aw, |c, w| {
+            self.for_corners_at(e, |c, w| {
                 let vc = view.v_row(c);
                 let mut s = 0.0;
                 for &(j, p) in list {

@@ -131,7 +131,7 @@ impl GaussSeidelPlan {
         let mut self_w = 0.0;
         let mut used = 0;
         let mut ok = true;
-        self.for_corners(&self.axis_weights(e), |c, w| {
+        self.for_corners_at(e, |c, w| {
             if c == k {
                 self_w = w * self.p_self[i];
             }
