@@ -1146,8 +1146,56 @@ impl GaussSeidelPlan {
         part: &mut Part<'_>,
         backup: &mut Backup<'_>,
     ) -> f64 {
-        let nw = self.n_w;
         let layer = self.layer_of();
+        let m = self.m;
+        match backup {
+            Backup::Max => self.pass_with(nodes, slots, reverse_w, part, |part, k, i, _, _| {
+                let view = part.view();
+                let mut best = f64::NEG_INFINITY;
+                for u in 0..m {
+                    best = best.max(self.q(k, i, u, delta, &view));
+                }
+                best
+            }),
+            Backup::Improve(pol, rec) => {
+                self.pass_with(nodes, slots, reverse_w, part, |part, k, i, s, r| {
+                    let view = part.view();
+                    let mut best = (f64::NEG_INFINITY, 0);
+                    for u in 0..m {
+                        let q = self.q(k, i, u, delta, &view);
+                        if q > best.0 {
+                            best = (q, u);
+                        }
+                    }
+                    let old = std::mem::replace(&mut pol[s], best.1 as u32);
+                    if old as usize != best.1 || !rec[r].is_compiled() {
+                        rec[r] = self.compile(k, i, best.1, delta, &view, layer);
+                    }
+                    best.0
+                })
+            }
+            Backup::Evaluate(pol, rec) => {
+                self.pass_with(nodes, slots, reverse_w, part, |part, k, i, s, r| {
+                    rec[r]
+                        .value(part.ev, part.gev, part.v[s])
+                        .unwrap_or_else(|| self.q(k, i, pol[s] as usize, delta, &part.view()))
+                })
+            }
+        }
+    }
+
+    /// The loop of [`Self::pass`]: `backup(part, k, i, s, r)` is the new value of state
+    /// `(x_k, w_i)`, `s` its index in the part's values and `r` in the records.
+    #[inline(always)]
+    fn pass_with(
+        &self,
+        nodes: &[u32],
+        slots: Option<&[u32]>,
+        reverse_w: bool,
+        part: &mut Part<'_>,
+        mut backup: impl FnMut(&Part<'_>, usize, usize, usize, usize) -> f64,
+    ) -> f64 {
+        let nw = self.n_w;
         let mut residual: f64 = 0.0;
         for (t, &k) in nodes.iter().enumerate() {
             let k = k as usize;
@@ -1155,40 +1203,10 @@ impl GaussSeidelPlan {
             let slot = slots.map_or(t, |s| s[t] as usize) * nw;
             for ii in 0..nw {
                 let i = if reverse_w { nw - 1 - ii } else { ii };
-                let s = k * nw + i;
-                if !self.state_ok[s] {
+                if !self.state_ok[k * nw + i] {
                     continue;
                 }
-                let view = part.view();
-                let best = match backup {
-                    Backup::Max => {
-                        let mut best = f64::NEG_INFINITY;
-                        for u in 0..self.m {
-                            best = best.max(self.q(k, i, u, delta, &view));
-                        }
-                        best
-                    }
-                    Backup::Improve(pol, rec) => {
-                        let mut best = (f64::NEG_INFINITY, 0);
-                        for u in 0..self.m {
-                            let q = self.q(k, i, u, delta, &view);
-                            if q > best.0 {
-                                best = (q, u);
-                            }
-                        }
-                        let old = std::mem::replace(&mut pol[kl + i], best.1 as u32);
-                        if old as usize != best.1 || !rec[slot + i].is_compiled() {
-                            rec[slot + i] = self.compile(k, i, best.1, delta, &view, layer);
-                        }
-                        best.0
-                    }
-                    Backup::Evaluate(pol, rec) => {
-                        match rec[slot + i].value(&view, part.v[kl + i]) {
-                            Some(q) => q,
-                            None => self.q(k, i, pol[kl + i] as usize, delta, &view),
-                        }
-                    }
-                };
+                let best = backup(part, k, i, kl + i, slot + i);
                 let diff = best - part.v[kl + i];
                 if diff != 0.0 {
                     part.v[kl + i] = best;

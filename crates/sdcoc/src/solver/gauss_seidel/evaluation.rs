@@ -76,23 +76,24 @@ impl EvalRecord {
         self.at[0] != NEVER
     }
 
-    /// The backup from the current expectations of `view` and the state's own value `own`;
-    /// `None` if the state is to be evaluated through the plan.
+    /// The backup from the part's current expectations `ev` and ghost expectations `gev`
+    /// and the state's own value `own`; `None` if the state is to be evaluated through the
+    /// plan.
     #[inline(always)]
-    pub(super) fn value(&self, view: &View<'_>, own: f64) -> Option<f64> {
+    pub(super) fn value(&self, ev: &[f64], gev: &[f64], own: f64) -> Option<f64> {
         if self.at[0] >= FALLBACK {
             return None;
         }
-        let ev = |a: u32| {
+        let read = |a: u32| {
             if a & GHOST == 0 {
-                view.ev[a as usize]
+                ev[a as usize]
             } else {
-                view.gev[(a & !GHOST) as usize]
+                gev[(a & !GHOST) as usize]
             }
         };
-        let inner = self.w[0] * ev(self.at[0])
-            + self.w[1] * ev(self.at[1])
-            + (self.w[2] * ev(self.at[2]) + self.w[3] * ev(self.at[3]));
+        let inner = self.w[0] * read(self.at[0])
+            + self.w[1] * read(self.at[1])
+            + (self.w[2] * read(self.at[2]) + self.w[3] * read(self.at[3]));
         Some(self.c + inner - self.d * own)
     }
 }
@@ -247,7 +248,7 @@ mod tests {
                         let rec = plan.compile(k, i, u, 0.97, &view, layer);
                         assert!(rec.is_compiled());
                         let q = plan.q(k, i, u, 0.97, &view);
-                        match rec.value(&view, v[k * nw + i]) {
+                        match rec.value(&ev, &[], v[k * nw + i]) {
                             Some(x) => {
                                 compiled += 1;
                                 assert!((x - q).abs() <= 1e-12 * q.abs().max(1.0), "{x} {q}");
@@ -286,6 +287,6 @@ mod tests {
         assert_eq!(view.ev_index(6, 0), None);
         assert!(!EvalRecord::default().is_compiled());
         assert!(EvalRecord::FALLBACK.is_compiled());
-        assert_eq!(EvalRecord::FALLBACK.value(&view, 1.0), None);
+        assert_eq!(EvalRecord::FALLBACK.value(&ev, &gev, 1.0), None);
     }
 }
