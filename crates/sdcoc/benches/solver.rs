@@ -1,11 +1,13 @@
-//! Criterion benchmarks: interpolation, one Bellman sweep (fast and reference) on the
-//! paper-sized synthetic problem, the Gauss-Seidel plan and solve, one policy evaluation and a
+//! Criterion benchmarks: interpolation, one Bellman sweep (fast with stored and with separable
+//! stencils, and reference) on the paper-sized synthetic problem, the fast plan built from
+//! `step` and from the successor tables, the Gauss-Seidel plan and solve, one policy evaluation and a
 //! policy-iteration solve, one Monte Carlo batch.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sdcoc::grid::Interpolation;
 use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
-use sdcoc::solver::{FastBellman, reference};
+use sdcoc::solver::separable::Redeclared;
+use sdcoc::solver::{FastBellman, Stencils, reference};
 use sdcoc::test_problems::{RandomWalk, Synthetic};
 use std::hint::black_box;
 
@@ -29,7 +31,10 @@ fn sweeps(c: &mut Criterion) {
     let grid = p.grid().unwrap_or_else(|e| panic!("{e}"));
     let chain = p.chain().unwrap_or_else(|e| panic!("{e}"));
     let n = grid.n_nodes() * chain.n_states();
-    let fast = FastBellman::new(&p, &grid, &chain, Interpolation::Linear, 0.99)
+    let lin = Interpolation::Linear;
+    let fast = FastBellman::with_stencils(&p, &grid, &chain, lin, 0.99, Stencils::Stored)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let separable = FastBellman::with_stencils(&p, &grid, &chain, lin, 0.99, Stencils::Separable)
         .unwrap_or_else(|e| panic!("{e}"));
     let mut v = vec![0.0; n];
     let mut w = vec![0.0; n];
@@ -40,6 +45,9 @@ fn sweeps(c: &mut Criterion) {
     let mut g = c.benchmark_group("bellman_sweep_paper_size");
     g.sample_size(10);
     g.bench_function("fast", |b| b.iter(|| fast.apply(black_box(&v), &mut w)));
+    g.bench_function("separable", |b| {
+        b.iter(|| separable.apply(black_box(&v), &mut w))
+    });
     g.bench_function("reference", |b| {
         b.iter(|| {
             reference::bellman(
@@ -52,6 +60,20 @@ fn sweeps(c: &mut Criterion) {
                 &mut w,
             )
         })
+    });
+    g.finish();
+    let mut g = c.benchmark_group("fast_plan_paper_size");
+    g.sample_size(10);
+    let st = Stencils::Stored;
+    let undeclared = Redeclared::undeclared(&p);
+    g.bench_function("stored_from_step", |b| {
+        b.iter(|| FastBellman::with_stencils(&undeclared, &grid, &chain, lin, 0.99, st))
+    });
+    g.bench_function("stored_from_tables", |b| {
+        b.iter(|| FastBellman::with_stencils(&p, &grid, &chain, lin, 0.99, st))
+    });
+    g.bench_function("separable", |b| {
+        b.iter(|| FastBellman::with_stencils(&p, &grid, &chain, lin, 0.99, Stencils::Separable))
     });
     g.finish();
 }

@@ -47,6 +47,6 @@ pub use error::{Error, Result};
 pub use grid::{Axis, Grid, Interpolation, Stencil};
 pub use markov::TransitionMatrix;
 pub use montecarlo::sample_next;
-pub use problem::{ExitReason, Problem, Transition};
+pub use problem::{Dependence, ExitReason, Problem, StepDependencies, Transition};
 pub use solution::Solution;
 pub use solver::{Config, Termination, ValueIteration};

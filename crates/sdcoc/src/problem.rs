@@ -45,6 +45,50 @@ pub enum Transition {
     Exit(ExitReason),
 }
 
+/// What one output of [`Problem::step`] depends on, besides the disturbance `w` (on which
+/// everything may depend): a set of state coordinates and, optionally, the control.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Dependence {
+    /// The state coordinates (indices into `x`, each `< dim()`, no repeats).
+    pub state: Vec<usize>,
+    /// Whether it depends on the control `u`.
+    pub control: bool,
+}
+
+impl Dependence {
+    /// Depends on the given state coordinates and, if `control`, on `u`.
+    pub fn new(state: &[usize], control: bool) -> Self {
+        Self {
+            state: state.to_vec(),
+            control,
+        }
+    }
+}
+
+/// Which inputs of [`Problem::step`] each of its outputs depends on (the declaration of
+/// [`Problem::step_dependencies`]), so that a solver can tabulate the successors on 1-D (or
+/// low-dimensional) tables instead of calling `step` once per `(x_k, u, w_i)`.
+///
+/// **Contract**, for every disturbance `w` and every two grid nodes `x`, `y` (and controls
+/// `u`, `v`), where "agree on a [`Dependence`]" means `x[b] == y[b]` for every `b` in its
+/// `state`, and `u == v` if its `control` is set:
+///
+/// * if `x, u` and `y, v` agree on `exit`, then `step(x, u, w)` and `step(y, v, w)` both return
+///   [`Transition::Next`] or both return [`Transition::Exit`] with the same reason;
+/// * if both return `Next` and `x, u` and `y, v` agree on `successor[a]`, the two successors'
+///   coordinate `a` are the same **bit for bit**.
+///
+/// A declaration that is not true makes the solver's plans wrong; check one with
+/// [`crate::solver::separable::check_step_dependencies`] (every grid node, control and
+/// disturbance against `step`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StepDependencies {
+    /// Per successor coordinate `a` (`dim()` entries): what `next[a]` depends on.
+    pub successor: Vec<Dependence>,
+    /// What the outcome (`Next`, or `Exit` and its reason) depends on.
+    pub exit: Dependence,
+}
+
 /// A stochastic drift counteraction problem.
 ///
 /// Controls are the indices `0..n_controls()`, disturbances the indices
@@ -92,5 +136,14 @@ pub trait Problem: Sync {
     /// (always correct; slower when many `w` share admissibility).
     fn admissibility_key(&self, w: usize) -> usize {
         w
+    }
+
+    /// Which state coordinates and whether the control each coordinate of the successor, and
+    /// the outcome of the step, depend on (see [`StepDependencies`] for the exact contract).
+    /// Default `None`: unknown, and the solvers call `step` once per `(x_k, u, w_i)`. With a
+    /// declaration they call it once per entry of small tables
+    /// ([`crate::solver::separable::SuccessorTable`]) and get the same plans to the bit.
+    fn step_dependencies(&self) -> Option<StepDependencies> {
+        None
     }
 }

@@ -3,7 +3,7 @@
 //! of operating variables, 3 controls).
 
 use crate::grid::{Axis, Grid};
-use crate::problem::{ExitReason, Problem, Transition};
+use crate::problem::{Dependence, ExitReason, Problem, StepDependencies, Transition};
 use crate::{Error, Result, TransitionMatrix};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -392,5 +392,16 @@ impl Problem for Synthetic {
     }
     fn admissibility_key(&self, w: usize) -> usize {
         w / self.n_loads
+    }
+    /// `s'` on `(s, p)`, `m'` on `(m, p)`, `p'` and the exit on `(p, u)`.
+    fn step_dependencies(&self) -> Option<StepDependencies> {
+        Some(StepDependencies {
+            successor: vec![
+                Dependence::new(&[0, 2], false),
+                Dependence::new(&[1, 2], false),
+                Dependence::new(&[2], true),
+            ],
+            exit: Dependence::new(&[2], true),
+        })
     }
 }

@@ -7,7 +7,7 @@
 //! eq. (33), whose `P_FC` bound depends on the disturbance's climb angle.
 
 use crate::hybrid::{ExitCause, HybridModel, Operating, State};
-use sdcoc::{ExitReason, Problem, Transition};
+use sdcoc::{Dependence, ExitReason, Problem, StepDependencies, Transition};
 
 /// The control values `u` of the control indices `0, 1, 2`.
 pub const CONTROLS: [i8; 3] = [-1, 0, 1];
@@ -119,6 +119,21 @@ impl Problem for SuavProblem {
     fn admissibility_key(&self, w: usize) -> usize {
         self.keys[w]
     }
+
+    /// [`HybridModel::step`]: the battery current depends on `SOC` and `P_B = P_M - P_FC`,
+    /// so `SOC'` on `(SOC, P_FC)`; the stack current on `P_FC` and `gamma`, so `M_FR'` on
+    /// `(M_FR, P_FC)`; `P_FC'` on `(P_FC, u)`; an exit (the stack current, then the battery
+    /// current, failing) on `(SOC, P_FC)`, never on `M_FR` or `u`. Everything also on `w`.
+    fn step_dependencies(&self) -> Option<StepDependencies> {
+        Some(StepDependencies {
+            successor: vec![
+                Dependence::new(&[0, 2], false),
+                Dependence::new(&[1, 2], false),
+                Dependence::new(&[2], true),
+            ],
+            exit: Dependence::new(&[0, 2], false),
+        })
+    }
 }
 
 #[cfg(test)]
@@ -154,5 +169,50 @@ mod tests {
         let x = [0.5, 5.0, 700.0]; // above P_FC,max(5 deg) = 588 W
         assert!(p.admissible(&x, 0) && !p.admissible(&x, 2));
         assert_eq!(p.inadmissibility_reason(&x, 2).label, "fc_power_above_max");
+    }
+
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    /// The declared step dependencies are true on the paper's grid (every node, control and
+    /// disturbance of the default mission), and the plans built from them are the ones built
+    /// from `step`: the same sweeps to the bit, stored or separable stencils, and the same
+    /// Gauss-Seidel passes.
+    #[test]
+    fn step_dependencies_hold_on_the_paper_grid() {
+        use sdcoc::solver::separable::{Redeclared, SuccessorTable, check_step_dependencies};
+        use sdcoc::solver::{FastBellman, GaussSeidelPlan, Stencils};
+        let setup = crate::experiment::Setup::build(&crate::Config::default()).unwrap();
+        let (p, g, c) = (&setup.problem, &setup.grid, &setup.transitions);
+        check_step_dependencies(p, g).unwrap();
+        let table = SuccessorTable::for_plan(p, g).unwrap().unwrap();
+        let triples = g.n_nodes() * 3 * c.n_states();
+        assert!(table.step_calls() * 10 < triples, "{}", table.step_calls());
+        let size = g.n_nodes() * c.n_states();
+        let v: Vec<f64> = (0..size)
+            .map(|s| ((s * 7919) % 1009) as f64 * 0.37)
+            .collect();
+        let kind = sdcoc::Interpolation::Linear;
+        let u = Redeclared::undeclared(p);
+        let reference = FastBellman::new(&u, g, c, kind, 0.95).unwrap();
+        assert_eq!(reference.stencils(), Stencils::Stored);
+        let mut want = vec![0.0; size];
+        reference.apply(&v, &mut want).unwrap();
+        for st in [Stencils::Stored, Stencils::Separable] {
+            let f = FastBellman::with_stencils(p, g, c, kind, 0.95, st).unwrap();
+            assert_eq!(f.stencils(), st);
+            let mut got = vec![0.0; size];
+            f.apply(&v, &mut got).unwrap();
+            assert!(same_bits(&got, &want), "{st:?}");
+        }
+        let a = GaussSeidelPlan::new(p, g, c, kind).unwrap();
+        let b = GaussSeidelPlan::new(&u, g, c, kind).unwrap();
+        assert_eq!(a.monotone_axes(), b.monotone_axes());
+        assert_eq!(a.plan_bytes(), b.plan_bytes());
+        let sa = a.solve(0.95, 1e-10, 40, Some(&v), |_, _| {}).unwrap();
+        let sb = b.solve(0.95, 1e-10, 40, Some(&v), |_, _| {}).unwrap();
+        assert!(same_bits(&sa.value, &sb.value));
+        assert!(same_bits(&sa.residuals, &sb.residuals));
     }
 }

@@ -15,18 +15,43 @@
 //! processed in parallel, each output computed by one task in a fixed order, so results do not
 //! depend on the number of threads.
 //!
-//! Memory of the precomputed plan: `4` bytes per `(w_i, x_k, u)` and `12 d` more for each
-//! whose successor can count (not an exit, admissible for some group).
+//! Memory of the precomputed plan: `4` bytes per `(w_i, x_k, u)` and, with stored stencils,
+//! `12 d` more for each whose successor can count (not an exit, admissible for some group).
+//!
+//! **Stored or 1-D stencils.** When the problem declares which state coordinates each
+//! successor coordinate depends on ([`Problem::step_dependencies`]), the plan is built from a
+//! [`SuccessorTable`] (`step` called once per table entry instead of once per triple; the plan
+//! is the same to the bit), and the sweep can form each triple's stencil from the table's
+//! small per-axis lists of cells and local coordinates instead of reading a stored one
+//! ([`Stencils::Separable`]): the same numbers, so the same sweep to the bit, with a plan of
+//! 4 bytes per triple. The default is [`Stencils::Stored`] (built from the table when there is
+//! one): on the sUAV problem a sweep with stored stencils is 10 to 25% faster, the separable
+//! plan 4.5 to 5 times smaller (see `docs/performance.md`, "1-D stencils").
 
+use super::separable::{RowAxis, SuccessorTable};
 use super::validate;
-use crate::grid::{Grid, Interpolation, eval_linear, eval_positions};
+use crate::grid::{Grid, Interpolation, MAX_DIM, eval_linear, eval_positions};
 use crate::policy::choose;
 use crate::problem::{Problem, Transition};
 use crate::{Error, Result, TransitionMatrix};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
+/// Where the sweep finds each triple's successor stencil.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stencils {
+    /// Cells and local coordinates stored per triple (`12 d` bytes each; default).
+    #[default]
+    Stored,
+    /// Formed per triple from the [`SuccessorTable`]'s per-axis lists; requires the problem
+    /// to declare [`Problem::step_dependencies`].
+    Separable,
+}
+
 /// Per-row plan: groups, masks and successor positions for one `w_i`.
+#[derive(Debug, Clone, PartialEq)]
 struct RowPlan {
     /// Local groups: the `(j, p_ij)` of each group, in increasing `j`.
     groups: Vec<Vec<(usize, f64)>>,
@@ -43,7 +68,8 @@ struct RowPlan {
     /// Per `(k, u)`: the mask id.
     mask_id: Vec<u32>,
     /// Cell index on each axis, `d` per `(k, u)` with a non-empty mask, in `(k, u)` order
-    /// (triples whose successor counts for nothing store no position).
+    /// (triples whose successor counts for nothing store no position). Empty with separable
+    /// stencils.
     cells: Vec<u32>,
     /// Local coordinate on each axis, laid out like `cells`.
     ts: Vec<f64>,
@@ -56,11 +82,14 @@ pub struct FastBellman<'a, P: Problem> {
     kind: Interpolation,
     delta: f64,
     plans: Vec<RowPlan>,
+    /// The successor table the sweep reads stencils from (separable stencils), else `None`.
+    table: Option<Box<SuccessorTable>>,
 }
 
 impl<'a, P: Problem> FastBellman<'a, P> {
-    /// Builds the plan: calls `step` once per `(w_i, x_k, u)` and `admissible` once per
-    /// successor and group (in parallel).
+    /// Builds the plan with the default [`Stencils::Stored`]: calls `step` once per
+    /// `(w_i, x_k, u)` (or, if the problem declares its step dependencies, once per entry of
+    /// a [`SuccessorTable`]) and `admissible` once per successor and group (in parallel).
     pub fn new(
         problem: &'a P,
         grid: &'a Grid,
@@ -68,10 +97,37 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         kind: Interpolation,
         delta: f64,
     ) -> Result<Self> {
+        Self::with_stencils(problem, grid, chain, kind, delta, Stencils::default())
+    }
+
+    /// Builds the plan with the given choice of stencils ([`Stencils::Separable`] is an error
+    /// if the problem declares no step dependencies).
+    pub fn with_stencils(
+        problem: &'a P,
+        grid: &'a Grid,
+        chain: &TransitionMatrix,
+        kind: Interpolation,
+        delta: f64,
+        stencils: Stencils,
+    ) -> Result<Self> {
         validate(problem, grid, chain)?;
+        let table = SuccessorTable::for_plan(problem, grid)?;
+        let separable = match (stencils, &table) {
+            (Stencils::Stored, _) => false,
+            (Stencils::Separable, Some(_)) => true,
+            (Stencils::Separable, None) => {
+                return Err(Error::InvalidParameter {
+                    name: "stencils".into(),
+                    value: "separable".into(),
+                    reason: "the problem declares no step dependencies (or they do not \
+                             separate)"
+                        .into(),
+                });
+            }
+        };
         let plans = (0..problem.n_disturbances())
             .into_par_iter()
-            .map(|i| build_row(problem, grid, chain, kind, i))
+            .map(|i| build_row(problem, grid, chain, kind, i, table.as_ref(), !separable))
             .collect();
         Ok(Self {
             problem,
@@ -79,7 +135,17 @@ impl<'a, P: Problem> FastBellman<'a, P> {
             kind,
             delta,
             plans,
+            table: if separable { table.map(Box::new) } else { None },
         })
+    }
+
+    /// Which stencils the sweep uses ([`Stencils::Stored`] or [`Stencils::Separable`]).
+    pub fn stencils(&self) -> Stencils {
+        if self.table.is_some() {
+            Stencils::Separable
+        } else {
+            Stencils::Stored
+        }
     }
 
     /// The discount factor.
@@ -92,7 +158,8 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         self.plans
             .iter()
             .map(|p| p.cells.len() * 4 + p.ts.len() * 8 + p.mask_id.len() * 4 + p.node_ok.len())
-            .sum()
+            .sum::<usize>()
+            + self.table.as_ref().map_or(0, |t| t.bytes())
     }
 
     /// One sweep: `v_new = T(v_old)`, both laid out `[w][node]`; returns
@@ -158,13 +225,11 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         plan: &RowPlan,
         v_old: &[f64],
         out: &mut [f64],
-        mut policy: Option<(&mut [u32], f64)>,
+        policy: Option<(&mut [u32], f64)>,
         ev: &mut Vec<f64>,
     ) -> f64 {
         let n = self.grid.n_nodes();
         let d = self.grid.dim();
-        let m = self.problem.n_controls();
-        let neutral = self.problem.neutral_control();
         // Expected next values per group, then materialized combinations.
         let ng = plan.groups.len();
         // The buffer is reused across rows: every slot is fully overwritten below.
@@ -215,6 +280,56 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 }
             }
         }
+        match &self.table {
+            None => self.triples(
+                i,
+                plan,
+                v_old,
+                out,
+                policy,
+                ev,
+                Stored {
+                    cells: &plan.cells,
+                    ts: &plan.ts,
+                    d,
+                },
+            ),
+            Some(table) => self.triples(
+                i,
+                plan,
+                v_old,
+                out,
+                policy,
+                ev,
+                Tabled {
+                    table,
+                    axes: (0..d).map(|a| table.row_axis(a, i)).collect(),
+                    cells: [0; MAX_DIM],
+                    ts: [0.0; MAX_DIM],
+                    off: [0; MAX_DIM],
+                    d,
+                },
+            ),
+        }
+    }
+
+    /// The backups of row `i` from its expected values `ev`, the stencils from `positions`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn triples<S: Positions>(
+        &self,
+        i: usize,
+        plan: &RowPlan,
+        v_old: &[f64],
+        out: &mut [f64],
+        mut policy: Option<(&mut [u32], f64)>,
+        ev: &[f64],
+        mut positions: S,
+    ) -> f64 {
+        let n = self.grid.n_nodes();
+        let d = self.grid.dim();
+        let m = self.problem.n_controls();
+        let neutral = self.problem.neutral_control();
         let linear = self.kind == Interpolation::Linear;
         let strides = self.grid.strides();
         let interp = |cells: &[u32], ts: &[f64], vals: &[f64]| {
@@ -257,14 +372,14 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 residual = residual.max(v_old[i * n + k].abs());
                 continue;
             }
+            positions.node(k);
             for (u, qu) in q.iter_mut().enumerate() {
                 let r = self.problem.reward(&x, u, i);
                 let ku = k * m + u;
                 let mid = plan.mask_id[ku] as usize;
                 let mut acc = 0.0;
                 if mid != 0 {
-                    let cells = &plan.cells[pos * d..(pos + 1) * d];
-                    let ts = &plan.ts[pos * d..(pos + 1) * d];
+                    let (cells, ts) = positions.get(u, pos);
                     pos += 1;
                     for &s in &plan.sources[mid] {
                         let s = s as usize;
@@ -285,6 +400,73 @@ impl<'a, P: Problem> FastBellman<'a, P> {
             return f64::NAN;
         }
         residual
+    }
+}
+
+/// Where [`FastBellman::triples`] reads a triple's stencil: cells and local coordinates per
+/// axis.
+trait Positions {
+    /// Called once per admissible node `k`, before its controls.
+    fn node(&mut self, k: usize);
+    /// The stencil of control `u` at the last node, the `pos`-th triple of the row with a
+    /// non-empty mask.
+    fn get(&mut self, u: usize, pos: usize) -> (&[u32], &[f64]);
+}
+
+/// Stencils stored per triple.
+struct Stored<'p> {
+    cells: &'p [u32],
+    ts: &'p [f64],
+    d: usize,
+}
+
+impl Positions for Stored<'_> {
+    #[inline(always)]
+    fn node(&mut self, _k: usize) {}
+    #[inline(always)]
+    fn get(&mut self, _u: usize, pos: usize) -> (&[u32], &[f64]) {
+        let d = self.d;
+        (
+            &self.cells[pos * d..(pos + 1) * d],
+            &self.ts[pos * d..(pos + 1) * d],
+        )
+    }
+}
+
+/// Stencils formed from the successor table's per-axis lists of the row: the axes that do
+/// not depend on the control once per node, the others per control.
+struct Tabled<'p> {
+    table: &'p SuccessorTable,
+    axes: Vec<RowAxis<'p>>,
+    cells: [u32; MAX_DIM],
+    ts: [f64; MAX_DIM],
+    off: [usize; MAX_DIM],
+    d: usize,
+}
+
+impl Positions for Tabled<'_> {
+    #[inline(always)]
+    fn node(&mut self, k: usize) {
+        let off = self.table.node_offsets(k);
+        for (a, ax) in self.axes.iter().enumerate() {
+            let e = off[a] as usize;
+            self.off[a] = e;
+            if !ax.control {
+                self.cells[a] = ax.cells[e];
+                self.ts[a] = ax.ts[e];
+            }
+        }
+    }
+    #[inline(always)]
+    fn get(&mut self, u: usize, _pos: usize) -> (&[u32], &[f64]) {
+        for (a, ax) in self.axes.iter().enumerate() {
+            if ax.control {
+                let e = u * ax.len + self.off[a];
+                self.cells[a] = ax.cells[e];
+                self.ts[a] = ax.ts[e];
+            }
+        }
+        (&self.cells[..self.d], &self.ts[..self.d])
     }
 }
 
@@ -311,12 +493,16 @@ fn is_subset(a: &[u32], b: &[u32]) -> bool {
     a.iter().all(|g| b.binary_search(g).is_ok())
 }
 
+/// The plan of row `i`; successors from `table` when given (the same to the bit as from
+/// `step`); the stencils stored only if `store`.
 fn build_row<P: Problem>(
     problem: &P,
     grid: &Grid,
     chain: &TransitionMatrix,
     kind: Interpolation,
     i: usize,
+    table: Option<&SuccessorTable>,
+    store: bool,
 ) -> RowPlan {
     let n = grid.n_nodes();
     let d = grid.dim();
@@ -355,16 +541,25 @@ fn build_row<P: Problem>(
         for u in 0..m {
             let ku = k * m + u;
             admits.clear();
-            if let Transition::Next = problem.step(&x, u, i, &mut next) {
+            let outcome = match table {
+                Some(t) => t.successor_located(k, u, i, &mut next, &mut pos_cells, &mut pos_ts),
+                None => {
+                    let o = problem.step(&x, u, i, &mut next);
+                    if o == Transition::Next {
+                        for a in 0..d {
+                            let (c, t) = grid.axes()[a].locate(next[a]);
+                            pos_cells[a] = c as u32;
+                            pos_ts[a] = t;
+                        }
+                    }
+                    o
+                }
+            };
+            if let Transition::Next = outcome {
                 for (g, &j) in reps.iter().enumerate() {
                     if problem.admissible(&next, j) {
                         admits.push(g as u32);
                     }
-                }
-                for a in 0..d {
-                    let (c, t) = grid.axes()[a].locate(next[a]);
-                    pos_cells[a] = c as u32;
-                    pos_ts[a] = t;
                 }
             }
             let id = match mask_index.get(&admits) {
@@ -379,7 +574,7 @@ fn build_row<P: Problem>(
             };
             mask_count[id as usize] += 1;
             mask_id[ku] = id;
-            if id != 0 {
+            if id != 0 && store {
                 cells.extend_from_slice(&pos_cells);
                 ts.extend_from_slice(&pos_ts);
             }
@@ -441,5 +636,83 @@ fn build_row<P: Problem>(
         mask_id,
         cells,
         ts,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::separable::Redeclared;
+    use crate::test_problems::Synthetic;
+
+    fn synthetic() -> (Synthetic, Grid, TransitionMatrix) {
+        let p = Synthetic::new([7, 6, 21], 4, 3, 4, 3).unwrap();
+        let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
+        (p, g, c)
+    }
+
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    /// A value without structure: any differing position or weight shows in the sweep.
+    fn rough(size: usize) -> Vec<f64> {
+        (0..size)
+            .map(|s| ((s * 7919) % 1009) as f64 * 0.37)
+            .collect()
+    }
+
+    #[test]
+    fn stored_plan_is_the_same_from_tables() {
+        let (p, g, c) = synthetic();
+        for kind in [Interpolation::Linear, Interpolation::Cubic] {
+            let a = FastBellman::with_stencils(&p, &g, &c, kind, 0.9, Stencils::Stored).unwrap();
+            let u = Redeclared::undeclared(&p);
+            let b = FastBellman::with_stencils(&u, &g, &c, kind, 0.9, Stencils::Stored).unwrap();
+            for (x, y) in a.plans.iter().zip(&b.plans) {
+                assert_eq!(x.mask_id, y.mask_id);
+                assert_eq!(x.node_ok, y.node_ok);
+                assert_eq!(x.cells, y.cells);
+                assert!(same_bits(&x.ts, &y.ts));
+                assert_eq!(x.sources, y.sources);
+                assert_eq!(x.combo_build, y.combo_build);
+            }
+            assert_eq!(a.stencils(), Stencils::Stored);
+        }
+    }
+
+    #[test]
+    fn separable_sweep_is_the_stored_sweep() {
+        let (p, g, c) = synthetic();
+        let size = g.n_nodes() * c.n_states();
+        let v = rough(size);
+        for kind in [Interpolation::Linear, Interpolation::Cubic] {
+            let s = FastBellman::with_stencils(&p, &g, &c, kind, 0.9, Stencils::Stored).unwrap();
+            let t = FastBellman::with_stencils(&p, &g, &c, kind, 0.9, Stencils::Separable).unwrap();
+            assert_eq!(t.stencils(), Stencils::Separable);
+            assert!(
+                t.plans
+                    .iter()
+                    .all(|r| r.cells.is_empty() && r.ts.is_empty())
+            );
+            assert!(t.plan_bytes() < s.plan_bytes());
+            let (mut a, mut b) = (vec![0.0; size], vec![0.0; size]);
+            let (mut pa, mut pb) = (vec![0u32; size], vec![0u32; size]);
+            let ra = s.apply_with_policy(&v, &mut a, &mut pa, 1e-9).unwrap();
+            let rb = t.apply_with_policy(&v, &mut b, &mut pb, 1e-9).unwrap();
+            assert_eq!(ra.to_bits(), rb.to_bits());
+            assert!(same_bits(&a, &b));
+            assert_eq!(pa, pb);
+        }
+    }
+
+    #[test]
+    fn separable_needs_a_declaration() {
+        let (p, g, c) = synthetic();
+        let u = Redeclared::undeclared(&p);
+        let kind = Interpolation::Linear;
+        assert!(FastBellman::with_stencils(&u, &g, &c, kind, 0.9, Stencils::Separable).is_err());
+        let default = FastBellman::new(&p, &g, &c, kind, 0.9).unwrap();
+        assert_eq!(default.stencils(), Stencils::Stored);
     }
 }

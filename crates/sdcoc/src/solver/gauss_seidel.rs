@@ -295,6 +295,9 @@ impl GaussSeidelPlan {
         let mut mask = vec![NONE; n * n_w * m];
         let mut cells = vec![0u32; n * n_w * m * d];
         let mut ts = vec![0.0; n * n_w * m * d];
+        // Successors from 1-D tables when the problem declares its step dependencies (the
+        // same to the bit as `step`; see `super::separable`).
+        let table = super::separable::SuccessorTable::for_plan(problem, grid)?;
         let parts: Vec<NodePart> = state_ok
             .par_chunks_mut(n_w)
             .zip(reward.par_chunks_mut(n_w * m))
@@ -326,7 +329,11 @@ impl GaussSeidelPlan {
                         part.r_min = part.r_min.min(r);
                         admitted.clear();
                         let mut all = true;
-                        if let Transition::Next = problem.step(&x, u, i, &mut next) {
+                        let outcome = match &table {
+                            Some(t) => t.successor(k, u, i, &mut next),
+                            None => problem.step(&x, u, i, &mut next),
+                        };
+                        if let Transition::Next = outcome {
                             for &(j, _) in &rows[i] {
                                 if problem.admissible(&next, j as usize) {
                                     admitted.push(j);

@@ -26,10 +26,11 @@ pub mod fast;
 pub mod gauss_seidel;
 pub mod policy_iteration;
 pub mod reference;
+pub mod separable;
 
 pub use bounds::Bounds;
 pub use config::{CheckedConfig, Config, Method};
-pub use fast::FastBellman;
+pub use fast::{FastBellman, Stencils};
 pub use gauss_seidel::GaussSeidelPlan;
 
 use crate::grid::Grid;

@@ -4,14 +4,18 @@
 //! bound gap, difference to plain value iteration and peak memory.
 //!
 //! `--json` prints one object:
-//! `{"sweep": {"reference_s", "fast_s", "ratio", ...}, "solves": [{"method", "delta",
+//! `{"sweep": {"reference_s", "fast_s", "ratio", "separable_s", "separable_ratio",
+//! "fast_plan_s", "fast_plan_tables_s", "separable_plan_s", "gauss_seidel_plan_s",
+//! "gauss_seidel_plan_tables_s", ...}, "solves": [{"method", "delta",
 //! "sweeps", "seconds", "residual", "bound_gap", "max_abs_diff_vs_vi", ...}], "grid": {...},
 //! "threads"}`.
 
 use anyhow::Result;
 use clap::Args;
+use sdcoc::solver::separable::{Redeclared, SuccessorTable};
 use sdcoc::solver::{
-    Config, FastBellman, Method, NoObserver, Report, Start, ValueIteration, reference,
+    Config, FastBellman, GaussSeidelPlan, Method, NoObserver, Report, Start, Stencils,
+    ValueIteration, reference,
 };
 // Solves run inside the bench's pool (`Config::threads` unset: the current pool).
 use serde_json::{Value, json};
@@ -43,6 +47,9 @@ pub struct BenchArgs {
     /// policy_iteration; default all). Without `fast`, `max_abs_diff_vs_vi` is null.
     #[arg(long, value_delimiter = ',', value_parser = super::solve::parse_method)]
     pub methods: Vec<Method>,
+    /// Only the sweep and plan timings, no full solves.
+    #[arg(long)]
+    pub sweep_only: bool,
 }
 
 /// Peak resident memory of this process so far [MiB] (Linux `VmHWM`; `None` elsewhere).
@@ -116,22 +123,89 @@ fn bench(a: BenchArgs) -> Result<()> {
         t_ref.push(t.elapsed().as_secs_f64());
     }
     let reference_s = median(t_ref);
-    let t = Instant::now();
-    let fast = FastBellman::new(problem, grid, chain, kind, 0.95)?;
-    let plan_s = t.elapsed().as_secs_f64();
-    let mut t_fast = Vec::new();
+    // Plans: the fast operator's stored plan from one `step` per triple (the problem's
+    // declaration hidden) and from the successor tables, its separable plan, and the
+    // Gauss-Seidel plan both ways; alternately, best of `reps_plan`.
+    let undeclared = Redeclared::undeclared(problem);
+    let reps_plan = if a.quick { 2 } else { 3 };
+    let mut t_plan = [(); 6].map(|_| Vec::new());
+    for _ in 0..reps_plan {
+        let time = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
+            let t = Instant::now();
+            f()?;
+            Ok(t.elapsed().as_secs_f64())
+        };
+        let st = Stencils::Stored;
+        t_plan[0].push(time(&mut || {
+            FastBellman::with_stencils(&undeclared, grid, chain, kind, 0.95, st).map(drop)?;
+            Ok(())
+        })?);
+        t_plan[1].push(time(&mut || {
+            FastBellman::with_stencils(problem, grid, chain, kind, 0.95, st).map(drop)?;
+            Ok(())
+        })?);
+        t_plan[2].push(time(&mut || {
+            FastBellman::with_stencils(problem, grid, chain, kind, 0.95, Stencils::Separable)
+                .map(drop)?;
+            Ok(())
+        })?);
+        t_plan[3].push(time(&mut || {
+            GaussSeidelPlan::new(&undeclared, grid, chain, kind).map(drop)?;
+            Ok(())
+        })?);
+        t_plan[4].push(time(&mut || {
+            GaussSeidelPlan::new(problem, grid, chain, kind).map(drop)?;
+            Ok(())
+        })?);
+        t_plan[5].push(time(&mut || {
+            SuccessorTable::for_plan(problem, grid).map(drop)?;
+            Ok(())
+        })?);
+    }
+    let [
+        plan_s,
+        plan_tables_s,
+        sep_plan_s,
+        gs_plan_s,
+        gs_plan_tables_s,
+        table_s,
+    ] = t_plan.map(|t| t.into_iter().fold(f64::INFINITY, f64::min));
+    let table_calls = SuccessorTable::for_plan(problem, grid)?.map_or(0, |t| t.step_calls());
+    let fast = FastBellman::with_stencils(problem, grid, chain, kind, 0.95, Stencils::Stored)?;
+    let sep = FastBellman::with_stencils(problem, grid, chain, kind, 0.95, Stencils::Separable)?;
+    // One sweep of each, alternately.
+    let (mut t_fast, mut t_sep) = (Vec::new(), Vec::new());
+    let mut out2 = vec![0.0; size];
     for _ in 0..if a.quick { 5 } else { 21 } {
         let t = Instant::now();
         fast.apply(&v, &mut out)?;
         t_fast.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        sep.apply(&v, &mut out2)?;
+        t_sep.push(t.elapsed().as_secs_f64());
     }
+    let same = out
+        .iter()
+        .zip(&out2)
+        .all(|(x, y)| x.to_bits() == y.to_bits());
     let fast_s = median(t_fast);
-    let plan_mib = fast.plan_bytes() as f64 / (1024.0 * 1024.0);
-    drop(fast);
+    let separable_s = median(t_sep);
+    let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
+    let plan_mib = mib(fast.plan_bytes());
+    let sep_plan_mib = mib(sep.plan_bytes());
+    drop((fast, sep));
     say(format!(
         "one sweep: reference {reference_s:.3} s, fast {:.2} ms (plan {plan_s:.2} s, {plan_mib:.1} MiB): ratio {:.0}",
         fast_s * 1e3,
         reference_s / fast_s
+    ));
+    say(format!(
+        "separable stencils: sweep {:.2} ms (stored / separable {:.2}, same bits: {same}), \
+         plan {sep_plan_s:.3} s, {sep_plan_mib:.1} MiB; stored plan from tables \
+         {plan_tables_s:.3} s (from step {plan_s:.3} s); tables {table_s:.3} s, {table_calls} \
+         step calls; Gauss-Seidel plan {gs_plan_tables_s:.3} s (from step {gs_plan_s:.3} s)",
+        separable_s * 1e3,
+        fast_s / separable_s,
     ));
 
     // Full solves.
@@ -156,6 +230,9 @@ fn bench(a: BenchArgs) -> Result<()> {
     }
     if !a.methods.is_empty() {
         runs.retain(|r| a.methods.contains(&r.0));
+    }
+    if a.sweep_only {
+        runs.clear();
     }
     // Plain value iteration first at each delta, so that the others can be compared to it.
     runs.sort_by(|x, y| {
@@ -248,6 +325,16 @@ fn bench(a: BenchArgs) -> Result<()> {
                 "ratio": reference_s / fast_s,
                 "fast_plan_s": plan_s,
                 "fast_plan_mib": plan_mib,
+                "fast_plan_tables_s": plan_tables_s,
+                "separable_s": separable_s,
+                "separable_ratio": fast_s / separable_s,
+                "separable_same_bits": same,
+                "separable_plan_s": sep_plan_s,
+                "separable_plan_mib": sep_plan_mib,
+                "tables_s": table_s,
+                "tables_step_calls": table_calls,
+                "gauss_seidel_plan_s": gs_plan_s,
+                "gauss_seidel_plan_tables_s": gs_plan_tables_s,
             },
             "solves": solves,
             "grid": {
