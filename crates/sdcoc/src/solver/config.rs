@@ -34,6 +34,25 @@ pub enum Method {
     PolicyIteration,
 }
 
+/// How plain value iteration ([`Method::Fast`]) stores `V` between sweeps.
+///
+/// With [`Precision::F32`] the two value arrays are `f32` (half the memory of `V`); every
+/// backup is still computed in `f64` and rounded once when stored. An `f32` iterate cannot
+/// settle to an `epsilon` below its own spacing (about `6e-8 |V|`: `4.9e-4` at the sUAV's
+/// 6 000 steps), so the stopping rule becomes `max |V_n - V_{n-1}| <= max(epsilon, 2 ulp)`,
+/// `ulp` the `f32` spacing at `max |V_n|`; [`super::Report::stop_tolerance`] says which was
+/// applied. The solution is converted to `f64` (exactly) and its policy table and bounds are
+/// computed in `f64`, so the certified bounds stay valid; the value is `f32`-accurate at best.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Precision {
+    /// `f64` storage (default).
+    #[default]
+    F64,
+    /// `f32` storage, `f64` arithmetic; only with [`Method::Fast`].
+    F32,
+}
+
 /// Value iteration settings. Every field has a default (`Config::default()`); validate with
 /// [`Config::check`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -61,6 +80,8 @@ pub struct Config {
     pub checkpoint_path: Option<PathBuf>,
     /// Bellman operator implementation. Default [`Method::Fast`].
     pub method: Method,
+    /// Storage precision of `V` in plain value iteration. Default [`Precision::F64`].
+    pub precision: Precision,
 }
 
 impl Default for Config {
@@ -75,6 +96,7 @@ impl Default for Config {
             checkpoint_every: 0,
             checkpoint_path: None,
             method: Method::Fast,
+            precision: Precision::F64,
         }
     }
 }
@@ -121,6 +143,13 @@ impl Config {
                 "checkpoint_path",
                 "none",
                 "is required when checkpoint_every > 0",
+            ));
+        }
+        if self.precision == Precision::F32 && self.method != Method::Fast {
+            return Err(invalid(
+                "precision",
+                "f32",
+                "is only available with method = fast (plain value iteration)",
             ));
         }
         Ok(CheckedConfig(self))
@@ -179,6 +208,11 @@ mod tests {
             },
             Config {
                 policy_epsilon: f64::NAN,
+                ..Config::default()
+            },
+            Config {
+                precision: Precision::F32,
+                method: Method::GaussSeidel,
                 ..Config::default()
             },
         ] {

@@ -163,8 +163,15 @@ impl<'a, P: Problem> FastBellman<'a, P> {
     }
 
     /// One sweep: `v_new = T(v_old)`, both laid out `[w][node]`; returns
-    /// `max |v_new - v_old|` (NaN if a value is not finite).
-    pub fn apply(&self, v_old: &[f64], v_new: &mut [f64]) -> Result<f64> {
+    /// `max |v_new - v_old|` (NaN if a value is not finite). Values may be stored as `f64` or
+    /// `f32` ([`Storage`]); the arithmetic is in `f64` either way, each new value rounded once
+    /// when stored.
+    pub fn apply<T: Storage>(&self, v_old: &[T], v_new: &mut [T]) -> Result<f64> {
+        self.apply_stats(v_old, v_new).map(|s| s.0)
+    }
+
+    /// Like [`FastBellman::apply`], returning `(max |v_new - v_old|, max |v_new|)`.
+    pub fn apply_stats<T: Storage>(&self, v_old: &[T], v_new: &mut [T]) -> Result<(f64, f64)> {
         self.check_len(v_old.len(), v_new.len(), None)?;
         Ok(self.sweep(v_old, v_new, None))
     }
@@ -191,10 +198,17 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         policy_epsilon: f64,
     ) -> Result<f64> {
         self.check_len(v_old.len(), v_new.len(), Some(policy.len()))?;
-        Ok(self.sweep(v_old, v_new, Some((policy, policy_epsilon))))
+        Ok(self.sweep(v_old, v_new, Some((policy, policy_epsilon))).0)
     }
 
-    fn sweep(&self, v_old: &[f64], v_new: &mut [f64], policy: Option<(&mut [u32], f64)>) -> f64 {
+    /// `(max |v_new - v_old|, max |v_new|)`, both NaN if a value is not finite.
+    fn sweep<T: Storage>(
+        &self,
+        v_old: &[T],
+        v_new: &mut [T],
+        policy: Option<(&mut [u32], f64)>,
+    ) -> (f64, f64) {
+        let both = |a: (f64, f64), b: (f64, f64)| (nan_max(a.0, b.0), nan_max(a.1, b.1));
         let n = self.grid.n_nodes();
         debug_assert_eq!(v_old.len(), n * self.plans.len());
         debug_assert_eq!(v_new.len(), v_old.len());
@@ -206,7 +220,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 .map_init(Vec::new, |buf, (i, (out, plan))| {
                     self.row(i, plan, v_old, out, None, buf)
                 })
-                .reduce(|| 0.0, nan_max),
+                .reduce(|| (0.0, 0.0), both),
             Some((pol, eps)) => v_new
                 .par_chunks_mut(n)
                 .zip(pol.par_chunks_mut(n))
@@ -215,19 +229,19 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 .map_init(Vec::new, |buf, (i, ((out, p), plan))| {
                     self.row(i, plan, v_old, out, Some((p, eps)), buf)
                 })
-                .reduce(|| 0.0, nan_max),
+                .reduce(|| (0.0, 0.0), both),
         }
     }
 
-    fn row(
+    fn row<T: Storage>(
         &self,
         i: usize,
         plan: &RowPlan,
-        v_old: &[f64],
-        out: &mut [f64],
+        v_old: &[T],
+        out: &mut [T],
         policy: Option<(&mut [u32], f64)>,
         ev: &mut Vec<f64>,
-    ) -> f64 {
+    ) -> (f64, f64) {
         let n = self.grid.n_nodes();
         let d = self.grid.dim();
         // Expected next values per group, then materialized combinations.
@@ -243,24 +257,24 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 match (c, pair.get(1)) {
                     (0, None) => {
                         for (a, &b) in dst.iter_mut().zip(s1) {
-                            *a = p1 * b;
+                            *a = p1 * b.get();
                         }
                     }
                     (0, Some(&(j2, p2))) => {
                         let s2 = &v_old[j2 * n..(j2 + 1) * n];
                         for ((a, &b1), &b2) in dst.iter_mut().zip(s1).zip(s2) {
-                            *a = p1 * b1 + p2 * b2;
+                            *a = p1 * b1.get() + p2 * b2.get();
                         }
                     }
                     (_, None) => {
                         for (a, &b) in dst.iter_mut().zip(s1) {
-                            *a += p1 * b;
+                            *a += p1 * b.get();
                         }
                     }
                     (_, Some(&(j2, p2))) => {
                         let s2 = &v_old[j2 * n..(j2 + 1) * n];
                         for ((a, &b1), &b2) in dst.iter_mut().zip(s1).zip(s2) {
-                            *a = *a + p1 * b1 + p2 * b2;
+                            *a = *a + p1 * b1.get() + p2 * b2.get();
                         }
                     }
                 }
@@ -316,16 +330,16 @@ impl<'a, P: Problem> FastBellman<'a, P> {
     /// The backups of row `i` from its expected values `ev`, the stencils from `positions`.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn triples<S: Positions>(
+    fn triples<S: Positions, T: Storage>(
         &self,
         i: usize,
         plan: &RowPlan,
-        v_old: &[f64],
-        out: &mut [f64],
+        v_old: &[T],
+        out: &mut [T],
         mut policy: Option<(&mut [u32], f64)>,
         ev: &[f64],
         mut positions: S,
-    ) -> f64 {
+    ) -> (f64, f64) {
         let n = self.grid.n_nodes();
         let d = self.grid.dim();
         let m = self.problem.n_controls();
@@ -365,11 +379,11 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 }
             }
             if !plan.node_ok[k] {
-                out[k] = 0.0;
+                out[k] = T::put(0.0);
                 if let Some((p, _)) = policy.as_mut() {
                     p[k] = crate::policy::NO_CONTROL;
                 }
-                residual = residual.max(v_old[i * n + k].abs());
+                residual = residual.max(v_old[i * n + k].get().abs());
                 continue;
             }
             positions.node(k);
@@ -392,14 +406,20 @@ impl<'a, P: Problem> FastBellman<'a, P> {
             if let Some((p, eps)) = policy.as_mut() {
                 p[k] = choose(&q, neutral, *eps) as u32;
             }
-            out[k] = best;
-            residual = residual.max((best - v_old[i * n + k]).abs());
+            let stored = T::put(best);
+            out[k] = stored;
+            residual = residual.max((stored.get() - v_old[i * n + k].get()).abs());
         }
         // NaN-propagating: a NaN value makes the residual NaN.
-        if out.iter().any(|v| !v.is_finite()) {
-            return f64::NAN;
+        let mut vmax: f64 = 0.0;
+        for v in out.iter() {
+            let v = v.get();
+            if !v.is_finite() {
+                return (f64::NAN, f64::NAN);
+            }
+            vmax = vmax.max(v.abs());
         }
-        residual
+        (residual, vmax)
     }
 }
 
@@ -467,6 +487,53 @@ impl Positions for Tabled<'_> {
             }
         }
         (&self.cells[..self.d], &self.ts[..self.d])
+    }
+}
+
+/// How values are stored between sweeps: `f64` (the default everywhere) or `f32` (half the
+/// memory; see [`crate::solver::Precision`]). Sealed: implemented for `f64` and `f32` only.
+pub trait Storage: Copy + Send + Sync + sealed::Sealed + 'static {
+    /// The stored value as `f64` (exact).
+    fn get(self) -> f64;
+    /// `x` rounded to the storage type (to nearest).
+    fn put(x: f64) -> Self;
+    /// The spacing of stored values at magnitude `x` (0 for `f64`, whose rounding the
+    /// stopping rule ignores): the distance from `|x|` rounded to the next larger value.
+    fn spacing(x: f64) -> f64;
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for f64 {}
+    impl Sealed for f32 {}
+}
+
+impl Storage for f64 {
+    #[inline(always)]
+    fn get(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn put(x: f64) -> Self {
+        x
+    }
+    fn spacing(_x: f64) -> f64 {
+        0.0
+    }
+}
+
+impl Storage for f32 {
+    #[inline(always)]
+    fn get(self) -> f64 {
+        f64::from(self)
+    }
+    #[inline(always)]
+    fn put(x: f64) -> Self {
+        x as f32
+    }
+    fn spacing(x: f64) -> f64 {
+        let r = (x.abs() as f32).min(f32::MAX);
+        f64::from(r.next_up()) - f64::from(r)
     }
 }
 

@@ -29,8 +29,8 @@ pub mod reference;
 pub mod separable;
 
 pub use bounds::Bounds;
-pub use config::{CheckedConfig, Config, Method};
-pub use fast::{FastBellman, Stencils};
+pub use config::{CheckedConfig, Config, Method, Precision};
+pub use fast::{FastBellman, Stencils, Storage};
 pub use gauss_seidel::GaussSeidelPlan;
 
 use crate::grid::Grid;
@@ -111,6 +111,92 @@ pub struct Report {
     pub sweeps: f64,
     /// Seconds of the solve proper (plan, iterations), without the policy table and bounds.
     pub solve_seconds: f64,
+    /// The tolerance on `max |V_n - V_{n-1}|` that the stopping rule applied at the end:
+    /// `epsilon`, or with [`Precision::F32`] `max(epsilon, 2 ulp)` of `f32` at `max |V|`
+    /// (the floor an `f32` iterate can reach).
+    pub stop_tolerance: f64,
+}
+
+/// The Jacobi iteration of plain value iteration, its history and checkpoints.
+struct Iteration<'c> {
+    cfg: &'c Config,
+    n_nodes: usize,
+    n_w: usize,
+    residuals: &'c mut Vec<f64>,
+    seconds: &'c mut Vec<f64>,
+}
+
+impl Iteration<'_> {
+    /// Iterates `v <- sweep(v)` on values stored as `T` from `v0` until
+    /// `max |V_n - V_{n-1}| <= max(epsilon, 2 T::spacing(max |V_n|))` or the cap; `sweep`
+    /// returns `(max change, max |V_n|)`. Returns the value (as `f64`), why it stopped, the
+    /// iteration count and the tolerance applied last.
+    fn iterate<T: Storage, O: Observer>(
+        &mut self,
+        v0: Vec<f64>,
+        observer: &mut O,
+        mut sweep: impl FnMut(&[T], &mut [T]) -> Result<(f64, f64)>,
+    ) -> Result<(Vec<f64>, Termination, usize, f64)> {
+        let cfg = self.cfg;
+        let mut v: Vec<T> = v0.iter().map(|&x| T::put(x)).collect();
+        drop(v0);
+        let mut v_new = vec![T::put(0.0); v.len()];
+        let mut termination = Termination::MaxIterations;
+        let mut iteration = self.residuals.len();
+        let mut tolerance = cfg.epsilon;
+        if self
+            .residuals
+            .last()
+            .is_some_and(|&last| last <= cfg.epsilon)
+        {
+            termination = Termination::Converged;
+        }
+        while termination != Termination::Converged && iteration < cfg.max_iterations {
+            let ti = Instant::now();
+            let (residual, vmax) = sweep(&v, &mut v_new)?;
+            iteration += 1;
+            if !residual.is_finite() {
+                return Err(Error::Numerical {
+                    iteration,
+                    reason: "a value is not finite (check the problem's step and reward)".into(),
+                });
+            }
+            std::mem::swap(&mut v, &mut v_new);
+            let seconds = ti.elapsed().as_secs_f64();
+            self.residuals.push(residual);
+            self.seconds.push(seconds);
+            observer.observe(&IterationRecord {
+                iteration,
+                residual,
+                seconds,
+            });
+            tolerance = cfg.epsilon.max(2.0 * T::spacing(vmax));
+            if residual <= tolerance {
+                termination = Termination::Converged;
+            }
+            if let Some(path) = &cfg.checkpoint_path
+                && cfg.checkpoint_every > 0
+                && iteration.is_multiple_of(cfg.checkpoint_every)
+            {
+                let v64: Vec<f64> = v.iter().map(|x| x.get()).collect();
+                save_checkpoint(
+                    path,
+                    cfg,
+                    self.n_nodes,
+                    self.n_w,
+                    &v64,
+                    self.residuals,
+                    self.seconds,
+                )?;
+            }
+        }
+        Ok((
+            v.iter().map(|x| x.get()).collect(),
+            termination,
+            iteration,
+            tolerance,
+        ))
+    }
 }
 
 /// The states with infinite value at `delta = 1`: some control keeps the state admissible
@@ -307,7 +393,7 @@ impl ValueIteration {
         let size = grid.n_nodes() * problem.n_disturbances();
         let mut residuals = Vec::new();
         let mut iteration_seconds = Vec::new();
-        let mut v = match start {
+        let v = match start {
             Start::Zero => vec![0.0; size],
             Start::Value(v0) => {
                 if v0.len() != size {
@@ -358,64 +444,34 @@ impl ValueIteration {
                 chain,
             },
         };
-        let mut v_new = vec![0.0; size];
-        let mut termination = Termination::MaxIterations;
-        let mut iteration = residuals.len();
-        if residuals.last().is_some_and(|&last| last <= cfg.epsilon) {
-            termination = Termination::Converged;
-        }
-        while termination != Termination::Converged && iteration < cfg.max_iterations {
-            let ti = Instant::now();
-            let residual = match &op {
-                Op::Fast(f) => in_pool(&pool, || f.apply(&v, &mut v_new))?,
+        let n_w = problem.n_disturbances();
+        let mut run = Iteration {
+            cfg,
+            n_nodes: grid.n_nodes(),
+            n_w,
+            residuals: &mut residuals,
+            seconds: &mut iteration_seconds,
+        };
+        let (v, termination, iteration, stop_tolerance) = match (&op, cfg.precision) {
+            (Op::Fast(f), Precision::F32) => {
+                run.iterate::<f32, _>(v, observer, |a, b| in_pool(&pool, || f.apply_stats(a, b)))?
+            }
+            (Op::Fast(f), Precision::F64) => {
+                run.iterate::<f64, _>(v, observer, |a, b| in_pool(&pool, || f.apply_stats(a, b)))?
+            }
+            (
                 Op::Reference {
                     problem,
                     grid,
                     chain,
-                } => reference::bellman(
-                    *problem,
-                    grid,
-                    chain,
-                    cfg.interpolation,
-                    cfg.delta,
-                    &v,
-                    &mut v_new,
-                )?,
-            };
-            iteration += 1;
-            if !residual.is_finite() {
-                return Err(Error::Numerical {
-                    iteration,
-                    reason: "a value is not finite (check the problem's step and reward)".into(),
-                });
-            }
-            std::mem::swap(&mut v, &mut v_new);
-            let seconds = ti.elapsed().as_secs_f64();
-            residuals.push(residual);
-            iteration_seconds.push(seconds);
-            observer.observe(&IterationRecord {
-                iteration,
-                residual,
-                seconds,
-            });
-            if residual <= cfg.epsilon {
-                termination = Termination::Converged;
-            }
-            if let Some(path) = &cfg.checkpoint_path
-                && cfg.checkpoint_every > 0
-                && iteration % cfg.checkpoint_every == 0
-            {
-                save_checkpoint(
-                    path,
-                    cfg,
-                    grid.n_nodes(),
-                    problem.n_disturbances(),
-                    &v,
-                    &residuals,
-                    &iteration_seconds,
-                )?;
-            }
-        }
+                },
+                _,
+            ) => run.iterate::<f64, _>(v, observer, |a, b| {
+                reference::bellman(*problem, grid, chain, cfg.interpolation, cfg.delta, a, b)
+                    .map(|r| (r, 0.0))
+            })?,
+        };
+        let mut v_new = vec![0.0; size];
         let solve_seconds = t0.elapsed().as_secs_f64();
         // Policy table: greedy on the final value.
         let mut policy = vec![NO_CONTROL; size];
@@ -455,6 +511,7 @@ impl ValueIteration {
             bounds,
             sweeps,
             solve_seconds,
+            stop_tolerance,
         })
     }
 
@@ -544,6 +601,7 @@ impl ValueIteration {
             bounds,
             sweeps: out.sweeps,
             solve_seconds,
+            stop_tolerance: cfg.epsilon,
         })
     }
 }

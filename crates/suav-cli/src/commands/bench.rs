@@ -1,20 +1,23 @@
 //! `suav bench`: on the paper's grid with the default mission's chain, the time of one
-//! Bellman sweep of the reference (literal nested loops) and of the fast path, then a full
-//! solve per method at `delta` 0.95, 0.99 and 1 with sweeps, seconds, residual, certified
-//! bound gap, difference to plain value iteration and peak memory.
+//! Bellman sweep of the reference (literal nested loops) and of the fast path with stored and
+//! with separable (1-D) stencils, the plans' build times from `step` and from the successor
+//! tables, then a full solve per method at `delta` 0.95, 0.99 and 1 (and plain value iteration
+//! with `V` stored as `f32` at 0.95) with sweeps, seconds, residual, certified bound gap,
+//! difference to plain value iteration and peak memory.
 //!
 //! `--json` prints one object:
 //! `{"sweep": {"reference_s", "fast_s", "ratio", "separable_s", "separable_ratio",
 //! "fast_plan_s", "fast_plan_tables_s", "separable_plan_s", "gauss_seidel_plan_s",
 //! "gauss_seidel_plan_tables_s", ...}, "solves": [{"method", "delta",
-//! "sweeps", "seconds", "residual", "bound_gap", "max_abs_diff_vs_vi", ...}], "grid": {...},
+//! "precision", "sweeps", "seconds", "residual", "stop_tolerance", "bound_gap",
+//! "max_abs_diff_vs_vi", "value_arrays_mib", ...}], "grid": {...},
 //! "threads"}`.
 
 use anyhow::Result;
 use clap::Args;
 use sdcoc::solver::separable::{Redeclared, SuccessorTable};
 use sdcoc::solver::{
-    Config, FastBellman, GaussSeidelPlan, Method, NoObserver, Report, Start, Stencils,
+    Config, FastBellman, GaussSeidelPlan, Method, NoObserver, Precision, Report, Start, Stencils,
     ValueIteration, reference,
 };
 // Solves run inside the bench's pool (`Config::threads` unset: the current pool).
@@ -210,23 +213,26 @@ fn bench(a: BenchArgs) -> Result<()> {
 
     // Full solves.
     let eps = a.epsilon;
-    let mut runs: Vec<(Method, f64, f64)> = vec![
-        (Method::Fast, 0.95, eps),
-        (Method::GaussSeidel, 0.95, eps),
-        (Method::GaussSeidel, 0.99, eps),
-        (Method::GaussSeidel, 1.0, eps),
+    let f64s = Precision::F64;
+    let mut runs: Vec<(Method, Precision, f64, f64)> = vec![
+        (Method::Fast, f64s, 0.95, eps),
+        // V stored as f32 (arithmetic in f64), against the f64 run above.
+        (Method::Fast, Precision::F32, 0.95, eps),
+        (Method::GaussSeidel, f64s, 0.95, eps),
+        (Method::GaussSeidel, f64s, 0.99, eps),
+        (Method::GaussSeidel, f64s, 1.0, eps),
         // Enough for a certified relative gap of about 1e-6 at delta = 1.
-        (Method::GaussSeidel, 1.0, 1e-7),
-        (Method::PolicyIteration, 0.95, eps),
-        (Method::PolicyIteration, 0.99, eps),
-        (Method::PolicyIteration, 1.0, eps),
-        (Method::PolicyIteration, 1.0, 1e-7),
+        (Method::GaussSeidel, f64s, 1.0, 1e-7),
+        (Method::PolicyIteration, f64s, 0.95, eps),
+        (Method::PolicyIteration, f64s, 0.99, eps),
+        (Method::PolicyIteration, f64s, 1.0, eps),
+        (Method::PolicyIteration, f64s, 1.0, 1e-7),
     ];
     if !a.quick {
-        runs.insert(2, (Method::Fast, 0.99, eps));
+        runs.insert(3, (Method::Fast, f64s, 0.99, eps));
     }
     if a.vi_delta_one {
-        runs.push((Method::Fast, 1.0, eps));
+        runs.push((Method::Fast, f64s, 1.0, eps));
     }
     if !a.methods.is_empty() {
         runs.retain(|r| a.methods.contains(&r.0));
@@ -234,11 +240,10 @@ fn bench(a: BenchArgs) -> Result<()> {
     if a.sweep_only {
         runs.clear();
     }
-    // Plain value iteration first at each delta, so that the others can be compared to it.
-    runs.sort_by(|x, y| {
-        x.1.total_cmp(&y.1)
-            .then((x.0 != Method::Fast).cmp(&(y.0 != Method::Fast)))
-    });
+    // Plain value iteration (f64) first at each delta, so that the others can be compared to
+    // it.
+    let plain = |r: &(Method, Precision, f64, f64)| r.0 == Method::Fast && r.1 == f64s;
+    runs.sort_by(|x, y| x.2.total_cmp(&y.2).then(plain(y).cmp(&plain(x))));
     let mut vi_values: Vec<(f64, Vec<f64>)> = Vec::new();
     // Gauss-Seidel's value per (delta, epsilon), for policy iteration at delta = 1, where
     // plain value iteration is not run.
@@ -250,11 +255,20 @@ fn bench(a: BenchArgs) -> Result<()> {
             .fold(0.0, f64::max)
     };
     let mut solves = Vec::new();
-    for (method, delta, epsilon) in runs {
+    for (method, precision, delta, epsilon) in runs {
+        let name = match precision {
+            Precision::F32 => "value_iteration_f32",
+            _ => method_name(method),
+        };
+        let value_bytes = match precision {
+            Precision::F32 => 4,
+            _ => 8,
+        };
         let c = Config {
             delta,
             epsilon,
             method,
+            precision,
             max_iterations: 1_000_000,
             ..Config::default()
         }
@@ -276,7 +290,7 @@ fn bench(a: BenchArgs) -> Result<()> {
                     .map(|(_, gs)| max_abs_diff(gs, &sol.value))
             })
             .flatten();
-        if method == Method::Fast && epsilon == eps {
+        if method == Method::Fast && precision == f64s && epsilon == eps {
             vi_values.push((delta, sol.value.clone()));
         }
         if method == Method::GaussSeidel {
@@ -289,7 +303,7 @@ fn bench(a: BenchArgs) -> Result<()> {
         say(format!(
             "{:>16} delta {delta:<5} eps {epsilon:.0e} sweeps {:>9.1} ({} iterations/passes) {seconds:>8.2} s \
              residual {:.2e} jacobi {:.2e} gap {:.2e} max V {vmax:.2} diff vs VI {} peak {:.0} MiB",
-            method_name(method),
+            name,
             rep.sweeps,
             sol.iterations,
             sol.final_residual(),
@@ -299,7 +313,10 @@ fn bench(a: BenchArgs) -> Result<()> {
             peak_rss_mib().unwrap_or(f64::NAN),
         ));
         solves.push(json!({
-            "method": method_name(method),
+            "method": name,
+            "precision": precision,
+            "stop_tolerance": rep.stop_tolerance,
+            "value_arrays_mib": (2 * size * value_bytes) as f64 / (1024.0 * 1024.0),
             "delta": delta,
             "epsilon": epsilon,
             "sweeps": rep.sweeps,
