@@ -167,13 +167,14 @@ impl<'a, P: Problem> FastBellman<'a, P> {
     /// `f32` ([`Storage`]); the arithmetic is in `f64` either way, each new value rounded once
     /// when stored.
     pub fn apply<T: Storage>(&self, v_old: &[T], v_new: &mut [T]) -> Result<f64> {
-        self.apply_stats(v_old, v_new).map(|s| s.0)
+        self.check_len(v_old.len(), v_new.len(), None)?;
+        Ok(self.sweep(v_old, v_new, None, false).0)
     }
 
     /// Like [`FastBellman::apply`], returning `(max |v_new - v_old|, max |v_new|)`.
     pub fn apply_stats<T: Storage>(&self, v_old: &[T], v_new: &mut [T]) -> Result<(f64, f64)> {
         self.check_len(v_old.len(), v_new.len(), None)?;
-        Ok(self.sweep(v_old, v_new, None))
+        Ok(self.sweep(v_old, v_new, None, true))
     }
 
     fn check_len(&self, a: usize, b: usize, c: Option<usize>) -> Result<()> {
@@ -198,15 +199,19 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         policy_epsilon: f64,
     ) -> Result<f64> {
         self.check_len(v_old.len(), v_new.len(), Some(policy.len()))?;
-        Ok(self.sweep(v_old, v_new, Some((policy, policy_epsilon))).0)
+        Ok(self
+            .sweep(v_old, v_new, Some((policy, policy_epsilon)), false)
+            .0)
     }
 
-    /// `(max |v_new - v_old|, max |v_new|)`, both NaN if a value is not finite.
+    /// `(max |v_new - v_old|, max |v_new|)`, both NaN if a value is not finite; the second
+    /// is 0 unless `want_max` (it costs a pass over the values).
     fn sweep<T: Storage>(
         &self,
         v_old: &[T],
         v_new: &mut [T],
         policy: Option<(&mut [u32], f64)>,
+        want_max: bool,
     ) -> (f64, f64) {
         let both = |a: (f64, f64), b: (f64, f64)| (nan_max(a.0, b.0), nan_max(a.1, b.1));
         let n = self.grid.n_nodes();
@@ -218,7 +223,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 .zip(self.plans.par_iter())
                 .enumerate()
                 .map_init(Vec::new, |buf, (i, (out, plan))| {
-                    self.row(i, plan, v_old, out, None, buf)
+                    self.row(i, plan, v_old, out, None, buf, want_max)
                 })
                 .reduce(|| (0.0, 0.0), both),
             Some((pol, eps)) => v_new
@@ -227,12 +232,13 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 .zip(self.plans.par_iter())
                 .enumerate()
                 .map_init(Vec::new, |buf, (i, ((out, p), plan))| {
-                    self.row(i, plan, v_old, out, Some((p, eps)), buf)
+                    self.row(i, plan, v_old, out, Some((p, eps)), buf, want_max)
                 })
                 .reduce(|| (0.0, 0.0), both),
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn row<T: Storage>(
         &self,
         i: usize,
@@ -241,6 +247,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         out: &mut [T],
         policy: Option<(&mut [u32], f64)>,
         ev: &mut Vec<f64>,
+        want_max: bool,
     ) -> (f64, f64) {
         let n = self.grid.n_nodes();
         let d = self.grid.dim();
@@ -307,6 +314,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                     ts: &plan.ts,
                     d,
                 },
+                want_max,
             ),
             Some(table) => self.triples(
                 i,
@@ -323,6 +331,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                     off: [0; MAX_DIM],
                     d,
                 },
+                want_max,
             ),
         }
     }
@@ -339,6 +348,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         mut policy: Option<(&mut [u32], f64)>,
         ev: &[f64],
         mut positions: S,
+        want_max: bool,
     ) -> (f64, f64) {
         let n = self.grid.n_nodes();
         let d = self.grid.dim();
@@ -411,14 +421,14 @@ impl<'a, P: Problem> FastBellman<'a, P> {
             residual = residual.max((stored.get() - v_old[i * n + k].get()).abs());
         }
         // NaN-propagating: a NaN value makes the residual NaN.
-        let mut vmax: f64 = 0.0;
-        for v in out.iter() {
-            let v = v.get();
-            if !v.is_finite() {
-                return (f64::NAN, f64::NAN);
-            }
-            vmax = vmax.max(v.abs());
+        if out.iter().any(|v| !v.get().is_finite()) {
+            return (f64::NAN, f64::NAN);
         }
+        let vmax = if want_max {
+            out.iter().fold(0.0, |a: f64, v| a.max(v.get().abs()))
+        } else {
+            0.0
+        };
         (residual, vmax)
     }
 }

@@ -456,9 +456,10 @@ impl ValueIteration {
             (Op::Fast(f), Precision::F32) => {
                 run.iterate::<f32, _>(v, observer, |a, b| in_pool(&pool, || f.apply_stats(a, b)))?
             }
-            (Op::Fast(f), Precision::F64) => {
-                run.iterate::<f64, _>(v, observer, |a, b| in_pool(&pool, || f.apply_stats(a, b)))?
-            }
+            // The f64 stopping rule does not use max |V|: the sweep need not compute it.
+            (Op::Fast(f), Precision::F64) => run.iterate::<f64, _>(v, observer, |a, b| {
+                in_pool(&pool, || f.apply(a, b)).map(|r| (r, 0.0))
+            })?,
             (
                 Op::Reference {
                     problem,
