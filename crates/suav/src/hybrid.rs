@@ -154,6 +154,12 @@ impl HybridModel {
 
     /// Whether `(x, w)` lies in the admissible set `G` (eq. 33), or the first bound violated.
     pub fn check_admissible(&self, x: &State, gamma_deg: f64) -> Result<(), ExitCause> {
+        self.check_admissible_below(x, self.fc_max_w(gamma_deg))
+    }
+
+    /// [`HybridModel::check_admissible`] with `P_FC,max(gamma)` given (`fc_max_w`), for
+    /// callers that have it at hand.
+    pub fn check_admissible_below(&self, x: &State, fc_max_w: f64) -> Result<(), ExitCause> {
         let l = &self.params.limits;
         if !(x.soc.is_finite() && x.m_fr_g.is_finite() && x.p_fc_w.is_finite()) {
             return Err(ExitCause::NonFinite);
@@ -173,7 +179,7 @@ impl HybridModel {
         if x.p_fc_w < 0.0 {
             return Err(ExitCause::FcPowerNegative);
         }
-        if x.p_fc_w > self.fc_max_w(gamma_deg) {
+        if x.p_fc_w > fc_max_w {
             return Err(ExitCause::FcPowerAboveMax);
         }
         Ok(())

@@ -18,17 +18,21 @@ pub struct SuavProblem {
     model: HybridModel,
     w: Vec<Operating>,
     keys: Vec<usize>,
+    /// `P_FC,max(gamma)` per disturbance (the admissibility bound; computed once, it has a
+    /// sine in it and the plans ask for it about 9 M times).
+    fc_max: Vec<f64>,
 }
 
 impl SuavProblem {
     /// A problem over the disturbance states `w` (the chain's cells, in its order).
     pub fn new(model: HybridModel, w: Vec<Operating>) -> Self {
         // Disturbances with the same P_FC bound have the same admissible set: group them.
+        let fc_max: Vec<f64> = w.iter().map(|o| model.fc_max_w(o.gamma_deg)).collect();
         let mut bounds: Vec<u64> = Vec::new();
-        let keys = w
+        let keys = fc_max
             .iter()
-            .map(|o| {
-                let b = model.fc_max_w(o.gamma_deg).to_bits();
+            .map(|f| {
+                let b = f.to_bits();
                 match bounds.iter().position(|&x| x == b) {
                     Some(k) => k,
                     None => {
@@ -38,7 +42,12 @@ impl SuavProblem {
                 }
             })
             .collect();
-        Self { model, w, keys }
+        Self {
+            model,
+            w,
+            keys,
+            fc_max,
+        }
     }
 
     /// The hybrid model.
@@ -102,14 +111,14 @@ impl Problem for SuavProblem {
 
     fn admissible(&self, x: &[f64], w: usize) -> bool {
         self.model
-            .check_admissible(&Self::state(x), self.w[w].gamma_deg)
+            .check_admissible_below(&Self::state(x), self.fc_max[w])
             .is_ok()
     }
 
     fn inadmissibility_reason(&self, x: &[f64], w: usize) -> ExitReason {
         match self
             .model
-            .check_admissible(&Self::state(x), self.w[w].gamma_deg)
+            .check_admissible_below(&Self::state(x), self.fc_max[w])
         {
             Err(cause) => Self::reason(cause),
             Ok(()) => ExitReason::INADMISSIBLE,
@@ -169,6 +178,25 @@ mod tests {
         let x = [0.5, 5.0, 700.0]; // above P_FC,max(5 deg) = 588 W
         assert!(p.admissible(&x, 0) && !p.admissible(&x, 2));
         assert_eq!(p.inadmissibility_reason(&x, 2).label, "fc_power_above_max");
+    }
+
+    proptest::proptest! {
+        /// The cached bound gives the model's admissibility and reason.
+        #[test]
+        fn admissible_is_the_models(soc in 0.1f64..0.9, m in 1.0f64..10.0, pfc in -50.0f64..900.0,
+                                    g in -30.0f64..30.0) {
+            let model = HybridModel::new(SuavParams::default()).unwrap();
+            let w = vec![Operating { p_m_w: 100.0, gamma_deg: g }, Operating { p_m_w: 50.0, gamma_deg: 0.0 }];
+            let p = SuavProblem::new(model.clone(), w.clone());
+            let x = [soc, m, pfc];
+            for (i, o) in w.iter().enumerate() {
+                let want = model.check_admissible(&SuavProblem::state(&x), o.gamma_deg);
+                proptest::prop_assert_eq!(p.admissible(&x, i), want.is_ok());
+                if let Err(c) = want {
+                    proptest::prop_assert_eq!(p.inadmissibility_reason(&x, i), SuavProblem::reason(c));
+                }
+            }
+        }
     }
 
     fn same_bits(a: &[f64], b: &[f64]) -> bool {
