@@ -482,8 +482,9 @@ impl Positions for Tabled<'_> {
             let e = off[a] as usize;
             self.off[a] = e;
             if !ax.control {
-                self.cells[a] = ax.cells[e];
-                self.ts[a] = ax.ts[e];
+                let p = ax.pos[e];
+                self.cells[a] = p.cell;
+                self.ts[a] = p.t;
             }
         }
     }
@@ -491,9 +492,9 @@ impl Positions for Tabled<'_> {
     fn get(&mut self, u: usize, _pos: usize) -> (&[u32], &[f64]) {
         for (a, ax) in self.axes.iter().enumerate() {
             if ax.control {
-                let e = u * ax.len + self.off[a];
-                self.cells[a] = ax.cells[e];
-                self.ts[a] = ax.ts[e];
+                let p = ax.pos[u * ax.len + self.off[a]];
+                self.cells[a] = p.cell;
+                self.ts[a] = p.t;
             }
         }
         (&self.cells[..self.d], &self.ts[..self.d])

@@ -99,7 +99,7 @@ impl Layout {
 
 /// The tabulated successors of a problem that declares [`StepDependencies`], on one grid.
 ///
-/// Memory: per successor axis `a`, 20 bytes per entry (coordinate, cell, local coordinate)
+/// Memory: per successor axis `a`, 24 bytes per entry (coordinate, local coordinate, cell)
 /// times `prod_{b in deps(a)} n_b * (m if it depends on u) * n_w`; the outcome 2 bytes per
 /// entry of its own table; and `4 (d + 1)` bytes per grid node (the offsets).
 #[derive(Debug, Clone)]
@@ -111,10 +111,8 @@ pub struct SuccessorTable {
     layouts: Vec<Layout>,
     /// Per axis: the successor coordinate per entry.
     coord: Vec<Vec<f64>>,
-    /// Per axis: [`crate::grid::Axis::locate`]'s cell of the coordinate.
-    cell: Vec<Vec<u32>>,
-    /// Per axis: the local coordinate in that cell.
-    t: Vec<Vec<f64>>,
+    /// Per axis: [`crate::grid::Axis::locate`]'s cell and local coordinate of it.
+    pos: Vec<Vec<Located>>,
     /// Outcome per entry of `layouts[d]`: 0 for next, `r + 1` for `reasons[r]`.
     outcome: Vec<u16>,
     reasons: Vec<ExitReason>,
@@ -263,8 +261,7 @@ impl SuccessorTable {
             })
             .collect();
         let mut coord = Vec::with_capacity(d);
-        let mut cell = Vec::with_capacity(d);
-        let mut t = Vec::with_capacity(d);
+        let mut pos = Vec::with_capacity(d);
         for a in 0..d {
             let la = &layouts[a];
             let per_w = la.len * la.n_u(m);
@@ -280,13 +277,11 @@ impl SuccessorTable {
             let free_n: usize = free.iter().map(|&b| shape[b]).product();
             let u_free = lo.control && !la.control;
             let mut ca = vec![f64::NAN; per_w * n_w];
-            let mut cc = vec![0u32; per_w * n_w];
-            let mut ct = vec![0.0; per_w * n_w];
+            let mut cp = vec![Located::default(); per_w * n_w];
             ca.par_chunks_mut(per_w)
-                .zip(cc.par_chunks_mut(per_w))
-                .zip(ct.par_chunks_mut(per_w))
+                .zip(cp.par_chunks_mut(per_w))
                 .enumerate()
-                .for_each(|(w, ((ca, cc), ct))| {
+                .for_each(|(w, (ca, cp))| {
                     let (mut idx, mut x, mut next) = (vec![0; d], vec![0.0; d], vec![0.0; d]);
                     let out_w = &outcome[w * lo.len * lo.n_u(m)..(w + 1) * lo.len * lo.n_u(m)];
                     for e in 0..per_w {
@@ -316,14 +311,15 @@ impl SuccessorTable {
                         if let Transition::Next = problem.step(&x, u, w, &mut next) {
                             let (c, tt) = axes[a].locate(next[a]);
                             ca[e] = next[a];
-                            cc[e] = c as u32;
-                            ct[e] = tt;
+                            cp[e] = Located {
+                                t: tt,
+                                cell: c as u32,
+                            };
                         }
                     }
                 });
             coord.push(ca);
-            cell.push(cc);
-            t.push(ct);
+            pos.push(cp);
         }
         let mut node_off = vec![0u32; n * (d + 1)];
         node_off
@@ -343,8 +339,7 @@ impl SuccessorTable {
             n,
             layouts,
             coord,
-            cell,
-            t,
+            pos,
             outcome,
             reasons,
             node_off,
@@ -360,7 +355,7 @@ impl SuccessorTable {
 
     /// Bytes held by the table.
     pub fn bytes(&self) -> usize {
-        self.coord.iter().map(|c| c.len() * 20).sum::<usize>()
+        self.coord.iter().map(|c| c.len() * 24).sum::<usize>()
             + self.outcome.len() * 2
             + self.node_off.len() * 4
     }
@@ -406,8 +401,9 @@ impl SuccessorTable {
         if out == Transition::Next {
             for a in 0..self.d {
                 let e = self.index(a, k, u, w);
-                cells[a] = self.cell[a][e];
-                ts[a] = self.t[a][e];
+                let p = self.pos[a][e];
+                cells[a] = p.cell;
+                ts[a] = p.t;
             }
         }
         out
@@ -418,8 +414,7 @@ impl SuccessorTable {
         let l = &self.layouts[a];
         let per_w = l.len * l.n_u(self.m);
         RowAxis {
-            cells: &self.cell[a][w * per_w..(w + 1) * per_w],
-            ts: &self.t[a][w * per_w..(w + 1) * per_w],
+            pos: &self.pos[a][w * per_w..(w + 1) * per_w],
             len: l.len,
             control: l.control,
         }
@@ -433,12 +428,18 @@ impl SuccessorTable {
     }
 }
 
+/// A successor coordinate's cell and local coordinate on its axis (together: one load).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Located {
+    pub(crate) t: f64,
+    pub(crate) cell: u32,
+}
+
 /// One axis's table for one disturbance: cells and local coordinates at
 /// `u * len + offset` (`u = 0` if it does not depend on the control).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct RowAxis<'t> {
-    pub(crate) cells: &'t [u32],
-    pub(crate) ts: &'t [f64],
+    pub(crate) pos: &'t [Located],
     pub(crate) len: usize,
     pub(crate) control: bool,
 }
