@@ -60,6 +60,54 @@ fn solve_writes_the_solution_folder() {
 }
 
 #[test]
+fn single_precision_storage_is_reported_and_close_to_double() {
+    let dir = tempfile::tempdir().unwrap();
+    let (d64, d32) = (dir.path().join("f64"), dir.path().join("f32"));
+    solve(&d64, &["--delta", "0.9"]);
+    solve(&d32, &["--delta", "0.9", "--precision", "f32"]);
+    let (s64, s32) = (json(&d64.join("solve.json")), json(&d32.join("solve.json")));
+    assert_eq!(s64["precision"], "f64");
+    assert_eq!(s64["stop_tolerance"], s64["epsilon"]);
+    assert_eq!(s32["precision"], "f32");
+    assert_eq!(s32["termination"], "converged");
+    // V <= 1 / (1 - 0.9) = 10: the f32 floor is 2 ulp there, 2 * 2^-20 ~ 1.9e-6.
+    let floor = s32["stop_tolerance"].as_f64().unwrap();
+    assert!(floor > 1e-10 && floor <= 2.0 * 2f64.powi(-20), "{floor}");
+    // Rounded value iteration stays within (ulp / 2 + floor) / (1 - delta) of the f64 one.
+    let v = |d: &Path| {
+        sdcoc::Solution::load(&d.join("solution.sdcoc"))
+            .unwrap()
+            .value
+    };
+    let (a, b) = (v(&d64), v(&d32));
+    assert_eq!(a.len(), b.len());
+    let diff = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        diff > 0.0 && diff <= 10.0 * (2f64.powi(-21) + floor),
+        "{diff}"
+    );
+    // The layered methods keep V in f64: asking for f32 there is an error naming the field.
+    suav()
+        .args(["solve", "--quiet", "--config"])
+        .arg(small_config())
+        .args([
+            "--precision",
+            "f32",
+            "--method",
+            "policy_iteration",
+            "--out",
+        ])
+        .arg(dir.path().join("pi"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("solver.precision"));
+}
+
+#[test]
 fn an_iteration_cap_is_reported_as_not_converged() {
     let dir = tempfile::tempdir().unwrap();
     suav()

@@ -8,7 +8,7 @@ use crate::params::SuavParams;
 use crate::problem::SuavProblem;
 use crate::{Config, Error, Result};
 use sdcoc::markov::EstimatedChain;
-use sdcoc::solver::Method;
+use sdcoc::solver::{Method, Precision};
 use sdcoc::{Axis, Grid, Interpolation, TransitionMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -81,6 +81,10 @@ pub struct SolverConfig {
     pub policy_epsilon: f64,
     /// Write a checkpoint every this many iterations (0: never). Default 0.
     pub checkpoint_every: usize,
+    /// Storage of `V` between sweeps of plain value iteration: `f64` (default) or `f32`
+    /// (half the memory of the value arrays; stops at `max(epsilon, 2 f32 ulp of max |V|)`,
+    /// see [`sdcoc::solver::Precision`]). `f32` needs the method `fast` for the delta solved.
+    pub precision: Precision,
 }
 
 impl Default for SolverConfig {
@@ -93,6 +97,7 @@ impl Default for SolverConfig {
             undiscounted_method: Method::PolicyIteration,
             policy_epsilon: 1e-9,
             checkpoint_every: 0,
+            precision: Precision::F64,
         }
     }
 }
@@ -111,6 +116,7 @@ impl SolverConfig {
             } else {
                 self.method
             },
+            precision: self.precision,
             ..sdcoc::solver::Config::default()
         }
     }
@@ -690,5 +696,19 @@ mod tests {
         assert_eq!(c.to_sdcoc().method, Method::PolicyIteration);
         let c = SolverConfig::default();
         assert_eq!(c.to_sdcoc().method, Method::Fast);
+    }
+
+    #[test]
+    fn f32_storage_is_passed_on_and_needs_plain_value_iteration() {
+        let c = SolverConfig {
+            precision: Precision::F32,
+            ..SolverConfig::default()
+        };
+        assert_eq!(c.to_sdcoc().precision, Precision::F32);
+        c.check().unwrap();
+        // At delta = 1 the default method is policy iteration, which stores V in f64 only.
+        let c = SolverConfig { delta: 1.0, ..c };
+        let e = c.check().unwrap_err().to_string();
+        assert!(e.contains("solver.precision"), "{e}");
     }
 }

@@ -11,7 +11,7 @@ use crate::io::{load_config, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
 use sdcoc::ValueIteration;
-use sdcoc::solver::Method;
+use sdcoc::solver::{Method, Precision};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use suav::experiment::Setup;
@@ -29,9 +29,13 @@ pub struct SolveArgs {
     #[arg(long)]
     pub epsilon: Option<f64>,
     /// Solution method, for every delta: fast, reference, gauss_seidel or policy_iteration
-    /// (default: the configuration's, fast for delta < 1 and gauss_seidel for delta = 1).
+    /// (default: the configuration's, fast for delta < 1 and policy_iteration for delta = 1).
     #[arg(long, value_parser = parse_method)]
     pub method: Option<Method>,
+    /// Storage of V in plain value iteration (`--method fast`): f64 or f32 (default: the
+    /// configuration's, f64). f32 halves the value arrays and stops at its own rounding floor.
+    #[arg(long, value_parser = parse_precision)]
+    pub precision: Option<Precision>,
     /// Iteration cap (default: the configuration's).
     #[arg(long)]
     pub max_iterations: Option<usize>,
@@ -63,6 +67,15 @@ pub fn parse_method(s: &str) -> Result<Method, String> {
     }
 }
 
+/// Parses a storage precision.
+pub fn parse_precision(s: &str) -> Result<Precision, String> {
+    match s {
+        "f64" => Ok(Precision::F64),
+        "f32" => Ok(Precision::F32),
+        _ => Err(format!("unknown precision `{s}`: expected `f64` or `f32`")),
+    }
+}
+
 /// Runs `suav solve`.
 pub fn run(a: SolveArgs) -> Result<()> {
     let mut cfg = load_config(a.config.as_deref())?;
@@ -75,6 +88,9 @@ pub fn run(a: SolveArgs) -> Result<()> {
     if let Some(m) = a.method {
         cfg.solver.method = m;
         cfg.solver.undiscounted_method = m;
+    }
+    if let Some(p) = a.precision {
+        cfg.solver.precision = p;
     }
     if let Some(n) = a.max_iterations {
         cfg.solver.max_iterations = n;
@@ -208,6 +224,8 @@ pub fn write_solution_dir(
         "delta": sol.config.delta,
         "epsilon": sol.config.epsilon,
         "method": sol.config.method,
+        "precision": sol.config.precision,
+        "stop_tolerance": report.stop_tolerance,
         "iterations": sol.iterations,
         "final_residual": sol.final_residual(),
         "seconds": sol.seconds,
