@@ -119,6 +119,20 @@ fn gauss_seidel_synthetic_delta_one() {
 }
 
 #[test]
+fn a_warm_start_that_is_not_finite_is_refused() {
+    let p = Synthetic::new([3, 4, 5], 3, 2, 3, 7).unwrap();
+    let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
+    let plan = GaussSeidelPlan::new(&p, &g, &c, Interpolation::Linear).unwrap();
+    let mut v0 = vec![1.0; g.n_nodes() * c.n_states()];
+    v0[7] = f64::NAN;
+    let e = plan
+        .solve(0.9, 1e-8, 100, Some(&v0), |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("warm-start value [7] = NaN"), "{e}");
+}
+
+#[test]
 fn gauss_seidel_independent_of_threads() {
     // The layers' passes are split in two fixed parts along axis 0, run concurrently with 2
     // or more threads: the results must be the same bits for any thread count.

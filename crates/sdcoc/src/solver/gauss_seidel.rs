@@ -1320,6 +1320,12 @@ impl GaussSeidelPlan {
                     n * nw
                 )));
             }
+            if let Some(at) = v0.iter().position(|x| !x.is_finite()) {
+                return Err(Error::InvalidInput(format!(
+                    "warm-start value [{at}] = {}: expected a finite number",
+                    v0[at]
+                )));
+            }
             for i in 0..nw {
                 for k in 0..n {
                     v[k * nw + i] = if self.state_ok[k * nw + i] {
@@ -2231,7 +2237,14 @@ fn back_slots(order: &[Vec<u32>; 2]) -> Vec<u32> {
         .collect();
     order[1]
         .iter()
-        .map(|k| at.get(k).copied().unwrap_or(0))
+        .map(|k| {
+            let t = at.get(k).copied();
+            debug_assert!(
+                t.is_some(),
+                "node {k} of the backward order is not in the forward one"
+            );
+            t.unwrap_or(0)
+        })
         .collect()
 }
 

@@ -226,6 +226,12 @@ impl Anderson {
             forget: false,
         };
         let norm = sums.first().copied().unwrap_or(0.0).sqrt();
+        // The parts and this controller start and drop history together, so the parts'
+        // sums always have this length once a step was taken.
+        debug_assert!(
+            !self.has_last || sums.len() == 2 * h + 3,
+            "Anderson parts out of step with the controller"
+        );
         let had_last = self.has_last && sums.len() == 2 * h + 3;
         if had_last && norm > 2.0 * self.last_norm {
             // Diverging mixing: restart from the plain iterate.
