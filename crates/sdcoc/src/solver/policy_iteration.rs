@@ -21,7 +21,10 @@
 //!    The improvement pass compiles, per state, the chosen control's backup into one
 //!    record (a constant that folds in the reward and the finished layers, the weights of
 //!    the stencil nodes inside the layer, and the self-loop factor); evaluation passes read
-//!    those records instead of the plan of every control.
+//!    those records instead of the plan of every control. States whose successor has
+//!    more than four stencil nodes inside the layer (no monotone axis to block on, or more
+//!    than three dimensions) or only some admissible `w_j` are evaluated from the plan
+//!    instead (see `gauss_seidel/evaluation.rs`).
 //!
 //! An evaluation pass evaluates one control instead of every control, so it costs about a
 //! third to a half of a Gauss-Seidel pass, and the policy settles after a few improvements
