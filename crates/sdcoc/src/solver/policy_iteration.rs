@@ -46,7 +46,7 @@ use std::collections::VecDeque;
 /// change of the improvement pass before it (and at least to `epsilon / 2`).
 pub const EVALUATION_FRACTION: f64 = 0.05;
 
-/// What [`solve`] returns besides the value.
+/// What a policy-iteration solve returns besides the value.
 #[derive(Debug, Clone)]
 pub struct PolicyIterationOutcome {
     /// Value (node-major inside the solver, see [`GaussSeidelPlan::solve_policy_iteration`]
