@@ -25,8 +25,9 @@
 //! small per-axis lists of cells and local coordinates instead of reading a stored one
 //! ([`Stencils::Separable`]): the same numbers, so the same sweep to the bit, with a plan of
 //! 4 bytes per triple. The default is [`Stencils::Stored`] (built from the table when there is
-//! one): on the sUAV problem a sweep with stored stencils is 10 to 25% faster, the separable
-//! plan 4.5 to 5 times smaller (see `docs/performance.md`, "1-D stencils").
+//! one): on the sUAV problem a sweep with stored stencils is 1.2 to 1.3 times faster on the
+//! paper grid and 1.1 times at `--refine 2`, the separable plan 4.5 to 5 times smaller (see
+//! `docs/performance.md`, "1-D stencils").
 
 use super::separable::{RowAxis, SuccessorTable};
 use super::validate;
