@@ -39,6 +39,9 @@ enum Command {
     /// Every strategy (SDCOC at delta 0.95 and 1, four baselines) on the same disturbance
     /// sequences, with the clairvoyant bound.
     Compare(commands::compare::CompareArgs),
+    /// The predicted flight time against the closed loop, for the paper's grid and the
+    /// default grid side by side.
+    Accuracy(commands::accuracy::AccuracyArgs),
     /// Time one Bellman sweep (reference vs fast) and a full solve per method and delta.
     Bench(commands::bench::BenchArgs),
 }
@@ -56,6 +59,7 @@ fn main() -> std::process::ExitCode {
         Command::Reproduce(a) => commands::reproduce::run(a),
         Command::Bench(a) => commands::bench::run(a),
         Command::Compare(a) => commands::compare::run(a),
+        Command::Accuracy(a) => commands::accuracy::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

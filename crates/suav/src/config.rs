@@ -1,11 +1,15 @@
 //! The configuration file: everything a run needs, in one TOML document.
 //!
-//! `configs/paper.toml` holds the paper's setup with a comment on every field; parsing it
-//! gives exactly [`Config::default`]. Unknown keys are rejected by the parser (it names the
-//! key and the line); impossible values by [`Config::validate`] (it names the dotted key, the
-//! value and the valid range).
+//! `configs/paper.toml` holds the paper's exact setup with a comment on every field; parsing it
+//! gives exactly [`Config::paper`]. The tool's own defaults ([`Config::default`], what every
+//! command uses without `--config` and what `suav config init` writes, [`default_toml`]) are
+//! the paper's setup with the SOC axis of the state grid graded toward `SOC_min`
+//! ([`crate::grid`]; docs/accuracy.md gives the study that chose it). Unknown keys are
+//! rejected by the parser (it names the key and the line); impossible values by
+//! [`Config::validate`] (it names the dotted key, the value and the valid range).
 
-use crate::experiment::{GridConfig, SimulationConfig, SolverConfig};
+use crate::experiment::{SimulationConfig, SolverConfig};
+use crate::grid::GridConfig;
 use crate::mission::MissionConfig;
 use crate::params::SuavParams;
 use crate::{Error, Result};
@@ -13,8 +17,28 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The paper's configuration file, with a comment on every field (symbol, meaning, unit,
-/// source); what `suav config init` writes.
+/// source): exactly [`Config::paper`].
 pub const PAPER_TOML: &str = include_str!("../../../configs/paper.toml");
+
+/// The `[grid.soc]` block of [`PAPER_TOML`] (replaced in [`default_toml`]).
+const PAPER_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of SOC grid points [-] (Section 5.1: step 0.05)\npoints = 13\n";
+
+/// The tool's default grid block: the paper's SOC axis graded toward SOC_min.
+const DEFAULT_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of equally spaced SOC points before grading [-] (Section 5.1: step 0.05)\npoints = 13\n# grading of the end cell toward SOC_min: steps first_step, first_step*growth, ... (docs/accuracy.md; the paper grid is uniform)\ngrade = { toward = \"min\", first_step = 0.0005, growth = 1.5 }\n";
+
+/// The documented default configuration that `suav config init` writes: [`PAPER_TOML`] with
+/// the SOC axis graded toward `SOC_min` (parsing it gives exactly [`Config::default`]).
+pub fn default_toml() -> String {
+    let head = "# sUAV stochastic drift counteraction: the paper's setup.\n";
+    PAPER_TOML
+        .replacen(
+            head,
+            "# sUAV stochastic drift counteraction: the tool's defaults, the paper's setup with the\n\
+             # SOC grid graded toward SOC_min (configs/paper.toml is the paper's exact grid).\n",
+            1,
+        )
+        .replacen(PAPER_SOC_BLOCK, DEFAULT_SOC_BLOCK, 1)
+}
 
 /// A whole configuration file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -39,12 +63,22 @@ impl Config {
     /// Parses a TOML document; `origin` names it in error messages (a path or `<string>`).
     /// The result is validated.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self> {
-        let cfg: Config = toml::from_str(text).map_err(|e| Error::Config {
+        let mut cfg: Config = toml::from_str(text).map_err(|e| Error::Config {
             file: origin.to_string(),
             message: e.to_string(),
         })?;
+        cfg.grid.normalize()?;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// The paper's exact setup ([`PAPER_TOML`]): the defaults with the paper's uniform state
+    /// grid ([`GridConfig::paper`]).
+    pub fn paper() -> Self {
+        Self {
+            grid: GridConfig::paper(),
+            ..Self::default()
+        }
     }
 
     /// Reads and parses a TOML file.
@@ -60,7 +94,7 @@ impl Config {
     pub fn validate(&self) -> Result<()> {
         self.params.validate()?;
         self.mission.check()?;
-        self.grid.check()?;
+        self.grid.check(&self.params)?;
         self.solver.check()?;
         self.simulation.check()?;
         self.compare.check()?;
@@ -82,42 +116,29 @@ impl Config {
                 ),
             });
         }
-        let g = &self.grid;
-        let covers = |name: &str, lo: f64, hi: f64, min: f64, max: f64| -> Result<()> {
+        let [soc, fuel, p_fc] = self.grid.axis_nodes(&self.params)?;
+        let covers = |name: &str, nodes: &[f64], min: f64, max: f64| -> Result<()> {
+            let (lo, hi) = (nodes[0], nodes[nodes.len() - 1]);
             if lo > min + 1e-12 {
                 return Err(Error::InvalidParameter {
-                    name: format!("grid.{name}.min"),
-                    value: lo.to_string(),
+                    name: format!("grid.{name}"),
+                    value: format!("lowest node {lo}"),
                     expected: format!("at most the admissible set's lower bound {min}"),
                 });
             }
             if hi < max - 1e-12 {
                 return Err(Error::InvalidParameter {
-                    name: format!("grid.{name}.max"),
-                    value: hi.to_string(),
+                    name: format!("grid.{name}"),
+                    value: format!("highest node {hi}"),
                     expected: format!("at least the admissible set's upper bound {max}"),
                 });
             }
             Ok(())
         };
-        covers("soc", g.soc.min, g.soc.max, l.soc_min, l.soc_max)?;
-        covers(
-            "fuel_g",
-            g.fuel_g.min,
-            g.fuel_g.max,
-            l.fuel_min_g,
-            l.fuel_max_g,
-        )?;
-        if let Some(p) = g.p_fc_max_w {
-            let need = crate::components::fuel_cell::max_load_power_w(&self.params.fuel_cell, 0.0);
-            if p < need - 1e-9 {
-                return Err(Error::InvalidParameter {
-                    name: "grid.p_fc_max_w".into(),
-                    value: p.to_string(),
-                    expected: format!("at least P_FC,max(0) = {need} W (or unset)"),
-                });
-            }
-        }
+        covers("soc", &soc, l.soc_min, l.soc_max)?;
+        covers("fuel_g", &fuel, l.fuel_min_g, l.fuel_max_g)?;
+        let need = crate::components::fuel_cell::max_load_power_w(&self.params.fuel_cell, 0.0);
+        covers("p_fc", &p_fc, 0.0, need)?;
         Ok(())
     }
 }
@@ -126,37 +147,118 @@ impl Config {
 mod tests {
     use super::*;
 
+    /// configs/paper.toml is the paper's values (Table 3, Section 5.1), not whatever the
+    /// defaults are: its grid is the paper's uniform one.
     #[test]
-    fn paper_toml_is_exactly_the_defaults() {
+    fn paper_toml_is_the_papers_setup() {
         let cfg = Config::from_toml_str(PAPER_TOML, "configs/paper.toml").unwrap();
+        assert_eq!(cfg, Config::paper());
+        let g = cfg.grid.grid(&cfg.params).unwrap();
+        // Section 5.1: SOC 0.2:0.05:0.8, M_FR 2:0.5:9 g; paper-notes: 51 P_FC points.
+        assert_eq!(g.shape(), vec![13, 15, 51]);
+        assert!((g.axes()[0].points()[1] - 0.25).abs() < 1e-15);
+        assert!((g.axes()[1].points()[1] - 2.5).abs() < 1e-15);
+        assert_eq!(cfg.params.limits.soc_min, 0.2);
+        assert_eq!(cfg.solver.delta, 0.95);
+        assert_eq!(cfg.solver.epsilon, 1e-10);
+        assert_eq!(cfg.simulation.runs, 100);
+    }
+
+    #[test]
+    fn default_toml_is_exactly_the_defaults() {
+        let text = default_toml();
+        assert_ne!(text, PAPER_TOML, "the SOC block was not replaced");
+        let cfg = Config::from_toml_str(&text, "default").unwrap();
         assert_eq!(cfg, Config::default());
+        assert_ne!(Config::default().grid, Config::paper().grid);
+    }
+
+    #[test]
+    fn old_p_fc_keys_still_parse() {
+        let cfg =
+            Config::from_toml_str("[grid]\np_fc_points = 21\np_fc_max_w = 800.0\n", "old").unwrap();
+        assert_eq!(cfg.grid.p_fc.points, Some(21));
+        assert_eq!(cfg.grid.p_fc.max, Some(800.0));
+        assert_eq!(cfg.grid.p_fc_points, None);
+        let cfg = Config::from_toml_str("[grid.p_fc]\npoints = 21\n", "new").unwrap();
+        assert_eq!(cfg.grid.grid(&cfg.params).unwrap().shape()[2], 21);
+    }
+
+    #[test]
+    fn axis_forms_parse_and_are_checked() {
+        let cfg = Config::from_toml_str(
+            "[grid.soc]\nnodes = [0.2, 0.201, 0.21, 0.25, 0.5, 0.8]\n[grid.fuel_g]\nmin = 2.0\nmax = 9.0\npoints = 8\ngrade = { toward = \"min\", first_step = 0.05 }\n",
+            "x",
+        )
+        .unwrap();
+        let g = cfg.grid.grid(&cfg.params).unwrap();
+        assert_eq!(g.shape()[0], 6);
+        assert!(g.shape()[1] > 8);
+        for (text, key) in [
+            (
+                "[grid.soc]\nnodes = [0.2, 0.5, 0.4, 0.8]\n",
+                "grid.soc.nodes[2]",
+            ),
+            ("[grid.soc]\nnodes = [0.25, 0.5, 0.8]\n", "grid.soc"),
+            ("[grid.soc]\nnodes = [0.2, 0.5, 0.7]\n", "grid.soc"),
+            (
+                "[grid.soc]\nnodes = [0.2, 0.8]\npoints = 4\n",
+                "grid.soc.points",
+            ),
+            (
+                "[grid.soc]\nmin = 0.2\nmax = 0.8\npoints = 4\ngrade = { toward = \"min\", first_step = 0.5 }\n",
+                "grid.soc.grade.first_step",
+            ),
+            ("[grid.p_fc]\nnodes = [0.0, 400.0]\n", "grid.p_fc"),
+            (
+                "[grid.p_fc]\nnodes = [0.0, 800.0]\n[grid]\np_fc_points = 3\n",
+                "grid",
+            ),
+        ] {
+            let err = Config::from_toml_str(text, "x").unwrap_err().to_string();
+            assert!(err.contains(key), "{text}: {err}");
+        }
+        let err = Config::from_toml_str(
+            "[grid.soc]\ngrade = { toward = \"middle\", first_step = 0.01 }\n",
+            "x",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("toward") || err.contains("middle"), "{err}");
     }
 
     /// Every key of the default configuration appears in paper.toml with a comment line
     /// directly above it, so `suav config init` documents every field.
     #[test]
-    fn paper_toml_comments_every_field() {
-        let value = toml::Value::try_from(Config::default()).unwrap();
-        let mut keys = Vec::new();
-        collect_leaf_keys(&value, &mut keys);
-        assert!(keys.len() > 40, "only {} keys", keys.len());
-        let lines: Vec<&str> = PAPER_TOML.lines().collect();
-        for key in keys {
-            let pos = lines
-                .iter()
-                .position(|l| l.trim_start().starts_with(&format!("{key} =")))
-                .unwrap_or_else(|| panic!("key `{key}` missing from paper.toml"));
-            assert!(
-                pos > 0 && lines[pos - 1].trim_start().starts_with('#'),
-                "key `{key}` has no comment above it"
-            );
+    fn paper_and_default_toml_comment_every_field() {
+        let default_text = default_toml();
+        for (cfg, text) in [
+            (Config::paper(), PAPER_TOML),
+            (Config::default(), default_text.as_str()),
+        ] {
+            let value = toml::Value::try_from(cfg).unwrap();
+            let mut keys = Vec::new();
+            collect_leaf_keys(&value, &mut keys);
+            assert!(keys.len() > 40, "only {} keys", keys.len());
+            let lines: Vec<&str> = text.lines().collect();
+            for key in keys {
+                let pos = lines
+                    .iter()
+                    .position(|l| l.trim_start().starts_with(&format!("{key} =")))
+                    .unwrap_or_else(|| panic!("key `{key}` missing"));
+                assert!(
+                    pos > 0 && lines[pos - 1].trim_start().starts_with('#'),
+                    "key `{key}` has no comment above it"
+                );
+            }
         }
     }
 
     fn collect_leaf_keys(v: &toml::Value, out: &mut Vec<String>) {
         if let toml::Value::Table(t) = v {
             for (k, v) in t {
-                if v.is_table() {
+                // `grade` is written as an inline table on one line.
+                if v.is_table() && k != "grade" {
                     collect_leaf_keys(v, out);
                 } else {
                     out.push(k.clone());
@@ -170,7 +272,7 @@ mod tests {
         let err = Config::from_toml_str("[grid.soc]\nmin = 0.3\nmax = 0.8\npoints = 6\n", "x")
             .unwrap_err()
             .to_string();
-        assert!(err.contains("grid.soc.min"), "{err}");
+        assert!(err.contains("grid.soc") && err.contains("0.3"), "{err}");
         let err = Config::from_toml_str("[mission]\ntime_step_s = 2.0\n", "x")
             .unwrap_err()
             .to_string();
@@ -178,7 +280,7 @@ mod tests {
         let err = Config::from_toml_str("[grid]\np_fc_max_w = 500.0\n", "x")
             .unwrap_err()
             .to_string();
-        assert!(err.contains("grid.p_fc_max_w"), "{err}");
+        assert!(err.contains("grid.p_fc") && err.contains("500"), "{err}");
     }
 
     #[test]

@@ -4,59 +4,14 @@
 
 use crate::hybrid::{HybridModel, Operating};
 use crate::mission::Mission;
-use crate::params::SuavParams;
 use crate::problem::SuavProblem;
 use crate::{Config, Error, Result};
 use sdcoc::markov::EstimatedChain;
 use sdcoc::solver::{Method, Precision};
-use sdcoc::{Axis, Grid, Interpolation, TransitionMatrix};
+use sdcoc::{Grid, Interpolation, TransitionMatrix};
 use serde::{Deserialize, Serialize};
 
-/// One axis of the state grid: `points` equally spaced values over `[min, max]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AxisSpec {
-    /// Lowest grid value.
-    pub min: f64,
-    /// Highest grid value.
-    pub max: f64,
-    /// Number of grid points (>= 2).
-    pub points: usize,
-}
-
-/// The state grid (Section 5.1). The paper gives the SOC and M_FR steps; its P_FC grid is not
-/// given (paper-notes: the figures suggest 51 points over `[0, P_FC,max(0)]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct GridConfig {
-    /// SOC axis \[-\]. Default 0.2:0.05:0.8 (13 points; Section 5.1).
-    pub soc: AxisSpec,
-    /// Hydrogen axis \[g\]. Default 2:0.5:9 (15 points; Section 5.1).
-    pub fuel_g: AxisSpec,
-    /// Number of P_FC grid points over `[0, p_fc_max_w]`. Default 51 (paper-notes).
-    pub p_fc_points: usize,
-    /// Upper end of the P_FC axis \[W\]; unset (default): `P_FC,max(0)` of eq. (26), 795 W.
-    pub p_fc_max_w: Option<f64>,
-}
-
-impl Default for GridConfig {
-    fn default() -> Self {
-        Self {
-            soc: AxisSpec {
-                min: 0.2,
-                max: 0.8,
-                points: 13,
-            },
-            fuel_g: AxisSpec {
-                min: 2.0,
-                max: 9.0,
-                points: 15,
-            },
-            p_fc_points: 51,
-            p_fc_max_w: None,
-        }
-    }
-}
+pub use crate::grid::{AxisSpec, GridConfig};
 
 /// Settings of the value iteration (Section 4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -157,46 +112,6 @@ pub(crate) fn bad(name: &str, value: impl ToString, expected: &str) -> Error {
         name: name.to_string(),
         value: value.to_string(),
         expected: expected.to_string(),
-    }
-}
-
-impl GridConfig {
-    /// Checks the axes.
-    pub fn check(&self) -> Result<()> {
-        for (name, a) in [("grid.soc", &self.soc), ("grid.fuel_g", &self.fuel_g)] {
-            if a.points < 2 {
-                return Err(bad(&format!("{name}.points"), a.points, "an integer >= 2"));
-            }
-            if !(a.min.is_finite() && a.max.is_finite() && a.max > a.min) {
-                return Err(bad(
-                    &format!("{name}.max"),
-                    a.max,
-                    &format!("a number > {name}.min = {}", a.min),
-                ));
-            }
-        }
-        if self.p_fc_points < 2 {
-            return Err(bad("grid.p_fc_points", self.p_fc_points, "an integer >= 2"));
-        }
-        if let Some(m) = self.p_fc_max_w
-            && !(m.is_finite() && m > 0.0)
-        {
-            return Err(bad("grid.p_fc_max_w", m, "a number > 0 (or unset)"));
-        }
-        Ok(())
-    }
-
-    /// The state grid `(SOC, M_FR, P_FC)`.
-    pub fn grid(&self, params: &SuavParams) -> Result<Grid> {
-        self.check()?;
-        let pmax = self.p_fc_max_w.unwrap_or_else(|| {
-            crate::components::fuel_cell::max_load_power_w(&params.fuel_cell, 0.0)
-        });
-        Ok(Grid::new(vec![
-            Axis::uniform(self.soc.min, self.soc.max, self.soc.points)?,
-            Axis::uniform(self.fuel_g.min, self.fuel_g.max, self.fuel_g.points)?,
-            Axis::uniform(0.0, pmax, self.p_fc_points)?,
-        ])?)
     }
 }
 
@@ -659,9 +574,15 @@ mod tests {
     fn small() -> Config {
         let mut cfg = Config::default();
         cfg.mission.repetitions = 1;
-        cfg.grid.soc.points = 4;
-        cfg.grid.fuel_g.points = 3;
-        cfg.grid.p_fc_points = 5;
+        cfg.grid = GridConfig {
+            soc: AxisSpec::uniform(0.2, 0.8, 4),
+            fuel_g: AxisSpec::uniform(2.0, 9.0, 3),
+            p_fc: AxisSpec {
+                points: Some(5),
+                ..AxisSpec::default()
+            },
+            ..GridConfig::paper()
+        };
         cfg
     }
 

@@ -12,6 +12,7 @@
 //! assert!((max_load_power_w(&p.fuel_cell, 0.0) - 795.0).abs() < 1.0);
 //! ```
 
+pub mod accuracy;
 pub mod clairvoyant;
 pub mod compare;
 pub mod components;
@@ -19,6 +20,7 @@ pub mod config;
 pub mod derived;
 pub mod error;
 pub mod experiment;
+pub mod grid;
 pub mod hybrid;
 pub mod mission;
 pub mod params;

@@ -16,10 +16,10 @@ use suav::strategies::Baseline;
 
 /// The default mission on a coarse grid (that of `suav reproduce --quick`), 12 runs.
 fn small_config() -> suav::Config {
-    let mut cfg = suav::Config::default();
-    cfg.grid.soc.points = 7;
-    cfg.grid.fuel_g.points = 8;
-    cfg.grid.p_fc_points = 21;
+    let mut cfg = suav::Config::paper();
+    cfg.grid.soc.points = Some(7);
+    cfg.grid.fuel_g.points = Some(8);
+    cfg.grid.p_fc.points = Some(21);
     cfg.simulation.runs = 12;
     cfg.solver.delta = 1.0;
     cfg

@@ -1,9 +1,11 @@
-//! `suav bench`: on the paper's grid with the default mission's chain, the time of one
+//! `suav bench`: on the paper's grid (`configs/paper.toml`) with the default mission's chain, the time of one
 //! Bellman sweep of the reference (literal nested loops) and of the fast path with stored and
 //! with separable (1-D) stencils, the plans' build times from `step` and from the successor
 //! tables, then a full solve per method at `delta` 0.95, 0.99 and 1 (and plain value iteration
 //! with `V` stored as `f32` at 0.95) with sweeps, seconds, residual, certified bound gap,
-//! difference to plain value iteration and peak memory.
+//! difference to plain value iteration and peak memory; last, the policy iteration solve at
+//! `delta = 1` on the tool's default grid (the SOC axis graded toward `SOC_min`), so that its
+//! cost is measured beside the paper grid's in the same run (`"grid": "default"`).
 //!
 //! `--json` prints one object:
 //! `{"sweep": {"reference_s", "fast_s", "ratio", "separable_s", "separable_ratio",
@@ -88,11 +90,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
 }
 
 fn bench(a: BenchArgs) -> Result<()> {
-    let mut cfg = suav::Config::default();
-    for _ in 0..a.refine {
-        cfg.grid.soc.points = 2 * cfg.grid.soc.points - 1;
-        cfg.grid.p_fc_points = 2 * cfg.grid.p_fc_points - 1;
-    }
+    let mut cfg = suav::Config::paper();
+    cfg.grid = cfg
+        .grid
+        .refined(&cfg.params, a.refine, [true, false, true])?;
     let t0 = Instant::now();
     let setup = Setup::build(&cfg)?;
     let setup_s = t0.elapsed().as_secs_f64();
@@ -255,6 +256,8 @@ fn bench(a: BenchArgs) -> Result<()> {
             .fold(0.0, f64::max)
     };
     let mut solves = Vec::new();
+    let default_grid_row =
+        !a.sweep_only && (a.methods.is_empty() || a.methods.contains(&Method::PolicyIteration));
     for (method, precision, delta, epsilon) in runs {
         let name = match precision {
             Precision::F32 => "value_iteration_f32",
@@ -313,6 +316,7 @@ fn bench(a: BenchArgs) -> Result<()> {
             peak_rss_mib().unwrap_or(f64::NAN),
         ));
         solves.push(json!({
+            "grid": "paper",
             "method": name,
             "precision": precision,
             "stop_tolerance": rep.stop_tolerance,
@@ -333,6 +337,9 @@ fn bench(a: BenchArgs) -> Result<()> {
             "max_abs_diff_vs_gauss_seidel": diff_gs,
             "peak_rss_mib": peak_rss_mib(),
         }));
+    }
+    if default_grid_row {
+        solves.push(default_grid_solve(&a, &say)?);
     }
     if a.json {
         let obj = json!({
@@ -369,4 +376,55 @@ fn bench(a: BenchArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&obj)?);
     }
     Ok(())
+}
+
+/// Policy iteration at `delta = 1` on the tool's default grid (refined like the paper grid by
+/// `--refine`), for the row `"grid": "default"`.
+fn default_grid_solve(a: &BenchArgs, say: &dyn Fn(String)) -> Result<Value> {
+    let mut cfg = suav::Config::default();
+    cfg.grid = cfg
+        .grid
+        .refined(&cfg.params, a.refine, [true, false, true])?;
+    let setup = Setup::build(&cfg)?;
+    let (problem, grid, chain) = (&setup.problem, &setup.grid, &setup.transitions);
+    let c = Config {
+        delta: 1.0,
+        epsilon: a.epsilon,
+        method: Method::PolicyIteration,
+        max_iterations: 1_000_000,
+        ..Config::default()
+    }
+    .check()?;
+    let t = Instant::now();
+    let rep = ValueIteration::new(c).solve(problem, grid, chain, Start::Zero, &mut NoObserver)?;
+    let seconds = t.elapsed().as_secs_f64();
+    let sol = &rep.solution;
+    let gap = rep.bounds.map_or(f64::NAN, |b| b.rel_gap);
+    say(format!(
+        "default grid {:?} ({} nodes): policy_iteration delta 1 eps {:.0e} sweeps {:.1} \
+         {seconds:.2} s gap {gap:.2e} peak {:.0} MiB",
+        grid.shape(),
+        grid.n_nodes(),
+        a.epsilon,
+        rep.sweeps,
+        peak_rss_mib().unwrap_or(f64::NAN),
+    ));
+    Ok(json!({
+        "grid": "default",
+        "shape": grid.shape(),
+        "nodes": grid.n_nodes(),
+        "method": method_name(Method::PolicyIteration),
+        "precision": Precision::F64,
+        "delta": 1.0,
+        "epsilon": a.epsilon,
+        "sweeps": rep.sweeps,
+        "iterations": sol.iterations,
+        "seconds": seconds,
+        "solve_seconds": rep.solve_seconds,
+        "converged": sol.termination == sdcoc::Termination::Converged,
+        "residual": finite_or_null(sol.final_residual()),
+        "bound_gap": finite_or_null(gap),
+        "bounds_verified": rep.bounds.is_some_and(|b| b.verified),
+        "peak_rss_mib": peak_rss_mib(),
+    }))
 }

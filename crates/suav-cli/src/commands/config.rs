@@ -8,7 +8,8 @@ use std::path::PathBuf;
 /// Configuration subcommands.
 #[derive(Debug, Subcommand)]
 pub enum ConfigCommand {
-    /// Write the default configuration (the paper's setup) with a comment on every field.
+    /// Write the default configuration (the paper's setup with the SOC grid graded toward
+    /// SOC_min) with a comment on every field.
     Init {
         /// Where to write it; `-` for standard output.
         #[arg(default_value = "suav.toml")]
@@ -24,13 +25,13 @@ pub fn run(cmd: ConfigCommand) -> Result<()> {
     match cmd {
         ConfigCommand::Init { path, force } => {
             if path.as_os_str() == "-" {
-                print!("{}", suav::config::PAPER_TOML);
+                print!("{}", suav::config::default_toml());
                 return Ok(());
             }
             if path.exists() && !force {
                 bail!("{} exists; pass --force to overwrite it", path.display());
             }
-            write_atomic(&path, suav::config::PAPER_TOML.as_bytes())?;
+            write_atomic(&path, suav::config::default_toml().as_bytes())?;
             eprintln!("wrote {}", path.display());
             Ok(())
         }

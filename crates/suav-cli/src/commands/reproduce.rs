@@ -10,7 +10,14 @@
 //!   seconds and the mean exit time from SOC_0 = 0.2 (flown from 0.21, labelled so) and 0.8;
 //! * the comparison of `suav compare` (the SDCOC policies and four baselines on the scenarios'
 //!   own disturbance sequences, with the clairvoyant bound), in `compare/`;
-//! * `summary.json` and `summary.md`, with the paper's numbers beside this run's.
+//! * `summary.json` and `summary.md`, with the paper's numbers beside this run's;
+//! * then the tool's own answer: the same scenarios and comparison on the default grid (the
+//!   SOC axis graded toward `SOC_min`, `default_grid/`, 200 runs per scenario), and the
+//!   accuracy of the predicted flight time on both grids (`accuracy/`, as `suav accuracy`).
+//!
+//! Without `--config` the paper part runs the paper's exact setup (`configs/paper.toml`);
+//! with it, the given configuration, and the default-grid part that configuration with the
+//! default grid (skipped when its grid already is the default).
 //!
 //! Folder layout: `polarization.csv`, `mission/` (mission.csv, chain.json),
 //! `solve_delta_<d>/` (solution folders), `scenarios/delta_<d>/<name>/` (runs.csv,
@@ -33,7 +40,7 @@ use suav::experiment::{self, ClosedLoop, Setup};
 /// Arguments of `suav reproduce`.
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
-    /// Configuration file (default: the paper's setup).
+    /// Configuration file (default: the paper's setup, configs/paper.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Coarser grids and fewer runs (about a minute; for tests and CI).
@@ -87,12 +94,16 @@ pub fn paper_numbers() -> Value {
     })
 }
 
-/// The settings `--quick` changes: a coarser state grid (7 x 8 x 21) and 20 runs instead of
-/// 100.
+/// The settings `--quick` changes: a coarser state grid (7 x 8 x 21 before any grading; an
+/// axis given by its explicit nodes is kept) and 20 runs instead of 100.
 pub fn quick(cfg: &mut suav::Config) {
-    cfg.grid.soc.points = 7;
-    cfg.grid.fuel_g.points = 8;
-    cfg.grid.p_fc_points = 21;
+    cfg.grid.normalize().ok();
+    let g = &mut cfg.grid;
+    for (axis, points) in [(&mut g.soc, 7), (&mut g.fuel_g, 8), (&mut g.p_fc, 21)] {
+        if axis.nodes.is_none() {
+            axis.points = Some(points);
+        }
+    }
     cfg.simulation.runs = 20;
 }
 
@@ -160,7 +171,18 @@ fn tag(delta: f64) -> String {
 /// Runs `suav reproduce`.
 pub fn run(a: ReproduceArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
-    let mut cfg = load_config(a.config.as_deref())?;
+    let mut cfg = match a.config.as_deref() {
+        Some(p) => load_config(Some(p))?,
+        None => suav::Config::paper(),
+    };
+    let mut default_cfg = suav::Config {
+        grid: suav::grid::GridConfig::default(),
+        ..cfg.clone()
+    };
+    default_cfg.simulation.runs = DEFAULT_GRID_RUNS;
+    if a.quick {
+        quick(&mut default_cfg);
+    }
     if a.quick {
         quick(&mut cfg);
     }
@@ -335,7 +357,15 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         table2.push(row);
     }
 
+    // The tool's own answer: the default grid, and the accuracy of both grids.
+    let default_part = if default_cfg.grid != cfg.grid {
+        Some(default_grid_part(out, &cfg, &default_cfg, &setup, a.quiet)?)
+    } else {
+        None
+    };
+
     let summary = json!({
+        "default_grid": default_part.as_ref().map(|d| &d.summary),
         "mission": {
             "mean_motor_power_w": msum.mean_motor_power_w,
             "max_motor_power_w": msum.max_motor_power_w,
@@ -361,7 +391,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         },
         "provenance": {
             "tool": format!("suav {}", env!("CARGO_PKG_VERSION")),
-            "config": a.config.as_ref().map_or("defaults (configs/paper.toml)".to_string(), |p| p.display().to_string()),
+            "config": a.config.as_ref().map_or("the paper's setup (configs/paper.toml)".to_string(), |p| p.display().to_string()),
             "seed": cfg.simulation.seed,
             "speed_source": setup.mission.speed_source.display().to_string(),
             "elevation_source": setup.mission.elevation_source.display().to_string(),
@@ -375,7 +405,10 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     let md = summary_markdown(&summary);
     write_atomic(&out.join("summary.md"), md.as_bytes())?;
     // Figures and the report, from the files just written (as `suav report --from` does).
-    let figures = crate::figures::render_all(out).context("drawing the figures")?;
+    let mut figures = crate::figures::render_all(out).context("drawing the figures")?;
+    if default_part.is_some() {
+        figures.extend(default_grid_figures(out)?);
+    }
     crate::report::write_report(out, &figures).context("writing report.html")?;
     say(&format!(
         "{} figures in {}, report {}",
@@ -392,6 +425,119 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Runs per scenario and per start of the default-grid part (the accuracy criteria are
+/// stated for 200 runs).
+pub const DEFAULT_GRID_RUNS: usize = 200;
+
+/// What the default-grid part of `reproduce` gives `summary.json`.
+struct DefaultPart {
+    summary: Value,
+}
+
+/// The default grid's policies (delta 1 and 0.95) in `default_grid/solve_delta_<d>/`, the
+/// comparison of `suav compare` on them in `default_grid/compare/`, and the accuracy study of
+/// the paper grid (`cfg`'s) and the default grid (`dcfg`'s) in `accuracy/`.
+fn default_grid_part(
+    out: &Path,
+    cfg: &suav::Config,
+    dcfg: &suav::Config,
+    setup: &Setup,
+    quiet: bool,
+) -> Result<DefaultPart> {
+    let say = |s: &str| {
+        if !quiet {
+            eprintln!("{s}");
+        }
+    };
+    let mut dsetup = setup.clone();
+    dsetup.grid = dcfg.grid.grid(&dcfg.params)?;
+    let ddir = out.join("default_grid");
+    say(&format!(
+        "default grid: {}",
+        dcfg.grid.describe(&dcfg.params)?
+    ));
+    let mut solved = Vec::new();
+    let mut solves = Vec::new();
+    for delta in [1.0, 0.95] {
+        let mut c = dcfg.clone();
+        c.solver.delta = delta;
+        let dir = ddir.join(format!("solve_{}", tag(delta)));
+        std::fs::create_dir_all(&dir)?;
+        let label = format!("solve delta={delta} (default grid)");
+        let report = solve_setup(&c, &dsetup, &dir, false, &label, quiet)?;
+        write_solution_dir(&dir, &c, &dsetup, &report)?;
+        let sol = report.solution;
+        solves.push(json!({
+            "delta": delta, "iterations": sol.iterations, "seconds": sol.seconds,
+            "converged": sol.termination == sdcoc::Termination::Converged,
+            "method": sol.config.method, "certified_rel_gap": report.bounds.map(|b| b.rel_gap),
+            "nodes": sol.grid.n_nodes(), "shape": sol.grid.shape(),
+            "dir": format!("default_grid/solve_{}", tag(delta)),
+        }));
+        solved.push((delta, sol));
+    }
+    let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
+    let written = super::compare::write_comparison(&ddir.join("compare"), dcfg, &dsetup, &sols, 0)?;
+    for sc in &written.scenarios {
+        let best = sc
+            .strategies
+            .iter()
+            .max_by(|a, b| a.mean_exit_s.total_cmp(&b.mean_exit_s));
+        say(&format!(
+            "  default grid, compare {:>3}: longest mean {} ({:.0} s), clairvoyant bound {:.0} s",
+            sc.name,
+            best.map_or("?", |b| b.name.as_str()),
+            best.map_or(f64::NAN, |b| b.mean_exit_s),
+            sc.mean_clairvoyant_s
+        ));
+    }
+    // The accuracy of both grids, as `suav accuracy` computes it.
+    let adir = out.join("accuracy");
+    std::fs::create_dir_all(&adir)?;
+    let grids = vec![
+        ("paper".to_string(), cfg.grid.clone()),
+        ("default".to_string(), dcfg.grid.clone()),
+    ];
+    let quick = dcfg.simulation.runs < DEFAULT_GRID_RUNS;
+    let settings = super::accuracy::settings(quick, 20);
+    let report = super::accuracy::study(dcfg, setup, &grids, &settings, &adir, quiet)?;
+    super::accuracy::write_report(&adir, &report)?;
+    Ok(DefaultPart {
+        summary: json!({
+            "grid": dcfg.grid,
+            "description": dcfg.grid.describe(&dcfg.params)?,
+            "solves": solves,
+            "compare": {
+                "settings": written.settings,
+                "scenarios": written.scenarios.iter().map(|sc| json!({
+                    "name": sc.name, "soc0": sc.soc0, "mean_clairvoyant_s": sc.mean_clairvoyant_s,
+                    "strategies": sc.strategies,
+                })).collect::<Vec<_>>(),
+                "dir": "default_grid/compare",
+            },
+            "accuracy": report,
+            "accuracy_dir": "accuracy",
+        }),
+    })
+}
+
+/// The comparison figure of the default grid, with its paths relative to the run folder.
+fn default_grid_figures(out: &Path) -> Result<Vec<crate::figures::FigureInfo>> {
+    let rel = Path::new("default_grid").join("compare");
+    let mut infos = crate::figures::render_compare(&out.join(&rel))?;
+    for f in &mut infos {
+        f.name = format!("default_grid_{}", f.name);
+        f.caption = format!(
+            "On the tool's default grid (SOC graded toward SOC_min): {}",
+            f.caption
+        );
+        for p in &mut f.files {
+            *p = rel.join(&*p);
+        }
+    }
+    Ok(infos)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -540,6 +686,23 @@ pub fn summary_markdown(s: &Value) -> String {
     if s["compare"].is_object() {
         md.push('\n');
         md.push_str(&super::compare::markdown(&s["compare"]));
+    }
+    let d = &s["default_grid"];
+    if d.is_object() {
+        let _ = writeln!(
+            md,
+            "\n# The tool's default grid: {}\n\nThe paper's setup with the SOC axis graded toward \
+             SOC_min (docs/accuracy.md); {} runs per scenario.\n",
+            d["description"].as_str().unwrap_or(""),
+            d["compare"]["settings"]["runs"]
+        );
+        md.push_str(&super::compare::markdown(&d["compare"]));
+        if let Ok(r) =
+            serde_json::from_value::<suav::accuracy::AccuracyReport>(d["accuracy"].clone())
+        {
+            md.push('\n');
+            md.push_str(&super::accuracy::markdown(&r));
+        }
     }
     md
 }

@@ -6,9 +6,11 @@
 //!
 //! One file per figure family: [`model`] (Fig. 2), [`mission`] (Figs. 3, 4), [`convergence`]
 //! (Fig. 5), [`policy`] (Fig. 6), [`scenario`] (Figs. 7-18 and the Monte Carlo figures),
-//! [`compare`] (the exit times of `suav compare`).
+//! [`compare`] (the exit times of `suav compare`), [`accuracy`] (the predicted flight time
+//! against the closed loop, `suav accuracy`).
 //! [`render_all`] draws every figure whose input is present and lists the others as missing.
 
+pub mod accuracy;
 pub mod compare;
 pub mod convergence;
 pub mod draw;
@@ -88,6 +90,13 @@ pub fn render_all(dir: &Path) -> Result<Vec<FigureInfo>> {
             compare::exit_times(dir).map(|s| vec![s]),
         ));
     }
+    if accuracy::accuracy_json(dir).is_some() {
+        results.push((
+            "accuracy_exit_time".into(),
+            None,
+            accuracy::exit_time(dir).map(|s| vec![s]),
+        ));
+    }
     for tag in scenario::delta_tags(dir) {
         for name in scenario::scenario_names(dir, &tag) {
             for (n, paper, r) in scenario::figures(dir, &tag, &name) {
@@ -118,6 +127,14 @@ pub fn render_all(dir: &Path) -> Result<Vec<FigureInfo>> {
 /// Draws only the figure of `suav compare` (from `dir/compare.json`) into `dir/figures/`.
 pub fn render_compare(dir: &Path) -> Result<Vec<FigureInfo>> {
     let spec = compare::exit_times(dir)?;
+    let out = figures_dir(dir);
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    Ok(vec![write_spec(dir, &spec)?])
+}
+
+/// Draws only the figure of `suav accuracy` (from `dir/accuracy.json`) into `dir/figures/`.
+pub fn render_accuracy(dir: &Path) -> Result<Vec<FigureInfo>> {
+    let spec = accuracy::exit_time(dir)?;
     let out = figures_dir(dir);
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     Ok(vec![write_spec(dir, &spec)?])

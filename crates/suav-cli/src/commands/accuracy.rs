@@ -1,0 +1,247 @@
+//! `suav accuracy`: the predicted flight time against the closed loop, for the paper's
+//! uniform grid and the tool's default grid side by side (see `suav::accuracy`).
+//!
+//! Solves `delta = 1` on each grid (`solve_<grid>/`, solution folders), flies the policy from
+//! SOC_0 = 0.205, 0.21, 0.25, 0.3, ..., 0.8 (M_FR,0 and P_FC,0 of the configuration) and from
+//! random starts over G, and writes `accuracy.json`, `accuracy.md` and
+//! `figures/accuracy_exit_time.*`.
+
+use super::solve::{solve_setup, write_solution_dir};
+use crate::io::{load_config, write_atomic};
+use anyhow::{Context, Result};
+use clap::Args;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use suav::accuracy::{AccuracyReport, AccuracySettings, grid_accuracy};
+use suav::experiment::Setup;
+use suav::grid::GridConfig;
+
+/// Arguments of `suav accuracy`.
+#[derive(Debug, Args)]
+pub struct AccuracyArgs {
+    /// Configuration file (default: the tool's defaults). Its grid is the one studied beside
+    /// the paper's uniform grid.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Monte Carlo runs per start (default 200).
+    #[arg(long, default_value_t = 200)]
+    pub runs: usize,
+    /// Seed of the random streams (default: the configuration's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Number of random starts over G, besides the listed SOCs (default 20).
+    #[arg(long, default_value_t = 20)]
+    pub random_starts: usize,
+    /// Coarser grids, 20 runs and 4 random starts (for tests).
+    #[arg(long)]
+    pub quick: bool,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Output folder (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The grids compared: the paper's uniform grid and the configuration's (when they differ),
+/// each with the `--quick` coarsening applied to both alike.
+pub fn grids(cfg: &suav::Config, quick: bool) -> Vec<(String, GridConfig)> {
+    let mut paper = GridConfig::paper();
+    let mut own = cfg.grid.clone();
+    if quick {
+        for g in [&mut paper, &mut own] {
+            let mut c = suav::Config {
+                grid: g.clone(),
+                ..suav::Config::paper()
+            };
+            super::reproduce::quick(&mut c);
+            *g = c.grid;
+        }
+    }
+    let mut out = vec![("paper".to_string(), paper.clone())];
+    if own != paper {
+        let name = if cfg.grid == GridConfig::default() {
+            "default"
+        } else {
+            "configured"
+        };
+        out.push((name.to_string(), own));
+    }
+    out
+}
+
+/// Solves `delta = 1` on each grid into `out/solve_<name>/` and flies the accuracy study.
+pub fn study(
+    cfg: &suav::Config,
+    setup: &Setup,
+    grids: &[(String, GridConfig)],
+    settings: &AccuracySettings,
+    out: &Path,
+    quiet: bool,
+) -> Result<AccuracyReport> {
+    let mut entries = Vec::new();
+    for (name, g) in grids {
+        let mut c = cfg.clone();
+        c.grid = g.clone();
+        c.solver.delta = 1.0;
+        c.validate()
+            .with_context(|| format!("checking the {name} grid"))?;
+        let mut s = setup.clone();
+        s.grid = g.grid(&c.params)?;
+        let dir = out.join(format!("solve_{name}"));
+        std::fs::create_dir_all(&dir)?;
+        let label = format!("solve delta=1 ({name} grid, {} nodes)", s.grid.n_nodes());
+        let report = solve_setup(&c, &s, &dir, false, &label, quiet)?;
+        write_solution_dir(&dir, &c, &s, &report)?;
+        let acc = grid_accuracy(name, &c, &s, &report, settings, &c.simulation)
+            .with_context(|| format!("flying the {name} grid's policy"))?;
+        if !quiet {
+            eprintln!(
+                "  {name} grid: {} nodes, {:.1} s; prediction inside the widened interval from {}/{} listed and {}/{} random starts",
+                acc.nodes,
+                acc.solve_seconds,
+                acc.listed_inside,
+                settings.soc0.len(),
+                acc.random_inside,
+                settings.random_starts
+            );
+        }
+        entries.push(acc);
+    }
+    Ok(AccuracyReport {
+        settings: settings.clone(),
+        simulation: cfg.simulation.clone(),
+        grids: entries,
+    })
+}
+
+/// The tables of `accuracy.md`.
+pub fn markdown(r: &AccuracyReport) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "## Accuracy of the predicted flight time (delta = 1, {} runs per start)\n",
+        r.simulation.runs
+    );
+    let _ = writeln!(
+        md,
+        "Predicted V(x0) beside the closed-loop mean and its 95% interval; **in** when the \
+         prediction is inside the interval widened by {}% on each side. Starts at M_FR,0 = {} g, \
+         P_FC,0 = {} W.\n",
+        100.0 * r.settings.widen,
+        r.simulation.m_fr0_g,
+        r.simulation.p_fc0_w
+    );
+    let mut head = "| SOC_0 |".to_string();
+    let mut rule = "|---|".to_string();
+    for g in &r.grids {
+        let _ = write!(
+            head,
+            " {0}: predicted [s] | {0}: closed loop [s] | {0}: error |",
+            g.name
+        );
+        rule.push_str("---|---|---|");
+    }
+    let _ = writeln!(md, "{head}\n{rule}");
+    let n_listed = r.settings.soc0.len();
+    for k in 0..n_listed {
+        let soc0 = r.grids.first().map_or(f64::NAN, |g| g.starts[k].x0[0]);
+        let _ = write!(md, "| {soc0} |");
+        for g in &r.grids {
+            let s = &g.starts[k];
+            let _ = write!(
+                md,
+                " {:.0} | {:.0} [{:.0}, {:.0}] | {:+.1}%{} |",
+                s.predicted_s,
+                s.mean_s,
+                s.ci95_s[0],
+                s.ci95_s[1],
+                100.0 * (s.predicted_s - s.mean_s) / s.mean_s,
+                if s.inside { " in" } else { " **out**" }
+            );
+        }
+        md.push('\n');
+    }
+    let _ = writeln!(
+        md,
+        "\n| grid | axes | nodes | solve [s] | certified gap | listed starts in | random starts in | largest error, random starts | mean SOC at exit from 0.8 |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    for g in &r.grids {
+        let soc_exit = g
+            .starts
+            .iter()
+            .find(|s| !s.random && s.x0[0] == 0.8)
+            .map_or("—".to_string(), |s| format!("{:.3}", s.mean_soc_at_exit));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.2} | {} | {}/{} | {}/{} | {:.1}% | {soc_exit} |",
+            g.name,
+            g.description,
+            g.nodes,
+            g.solve_seconds,
+            g.certified_rel_gap
+                .map_or("—".to_string(), |x| format!("{x:.1e}")),
+            g.listed_inside,
+            n_listed,
+            g.random_inside,
+            r.settings.random_starts,
+            100.0 * g.random_max_rel_error,
+        );
+    }
+    md
+}
+
+/// Writes `accuracy.json` and `accuracy.md` into `dir`; returns the markdown.
+pub fn write_report(dir: &Path, r: &AccuracyReport) -> Result<String> {
+    write_atomic(
+        &dir.join("accuracy.json"),
+        &serde_json::to_vec_pretty(r).context("serialising accuracy.json")?,
+    )?;
+    let md = markdown(r);
+    write_atomic(&dir.join("accuracy.md"), md.as_bytes())?;
+    Ok(md)
+}
+
+/// The study's settings for `--quick` or not, with `random` random starts.
+pub fn settings(quick: bool, random: usize) -> AccuracySettings {
+    AccuracySettings {
+        random_starts: if quick { random.min(4) } else { random },
+        ..AccuracySettings::default()
+    }
+}
+
+/// Runs `suav accuracy`.
+pub fn run(a: AccuracyArgs) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let mut cfg = load_config(a.config.as_deref())?;
+    cfg.simulation.runs = if a.quick { a.runs.min(20) } else { a.runs };
+    if let Some(s) = a.seed {
+        cfg.simulation.seed = s;
+    }
+    cfg.validate().context("checking the settings")?;
+    let settings = settings(a.quick, a.random_starts);
+    settings.check()?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("creating output folder {}", a.out.display()))?;
+    let setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    let report = study(
+        &cfg,
+        &setup,
+        &grids(&cfg, a.quick),
+        &settings,
+        &a.out,
+        a.quiet,
+    )?;
+    let md = write_report(&a.out, &report)?;
+    crate::figures::render_accuracy(&a.out).context("drawing the figure")?;
+    if !a.quiet {
+        println!("{md}");
+        eprintln!(
+            "accuracy: {:.1} s; wrote {}",
+            t0.elapsed().as_secs_f64(),
+            a.out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,192 @@
+//! Non-uniform grids on the command line: the axis forms of `[grid.*]`, a solve and simulate
+//! on a graded grid, and `suav accuracy` on a small configuration.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use serde_json::Value;
+use std::path::Path;
+
+fn suav() -> Command {
+    Command::cargo_bin("suav").unwrap()
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The small configuration of the other CLI tests, with the given grid block.
+fn config(dir: &Path, grid: &str) -> std::path::PathBuf {
+    let path = dir.join("cfg.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "[mission]\nrepetitions = 1\n[mission.chain]\npower_bins = 6\ngamma_bins = 3\n\
+             [solver]\nepsilon = 1e-8\n[simulation]\nruns = 8\nmax_steps = 20000\n{grid}"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+const GRADED: &str = "[grid.soc]\nmin = 0.2\nmax = 0.8\npoints = 5\n\
+    grade = { toward = \"min\", first_step = 0.002, growth = 2.0 }\n\
+    [grid.fuel_g]\nnodes = [2.0, 3.0, 5.0, 9.0]\n[grid.p_fc]\npoints = 9\n";
+
+#[test]
+fn graded_and_explicit_axes_solve_and_simulate() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path(), GRADED);
+    let out = dir.path().join("sol");
+    suav()
+        .args(["solve", "--quiet", "--delta", "1", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let s = json(&out.join("solve.json"));
+    // SOC: 0.2 + 0.002, 0.006, 0.014, 0.03, 0.062 inside the first cell (width 0.15), then
+    // uniform.
+    let soc: Vec<f64> = s["grid"]["soc_nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(soc.len(), 5 + 5, "{soc:?}");
+    assert!((soc[1] - 0.202).abs() < 1e-12 && (soc[4] - 0.23).abs() < 1e-12);
+    assert_eq!(s["grid"]["fuel_points"].as_u64(), Some(4));
+    assert_eq!(s["converged"], true);
+    // The effective configuration written beside the solution parses back to the same grid.
+    let eff = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(eff.contains("first_step"), "{eff}");
+    suav()
+        .args(["simulate", "--soc0", "0.205", "--runs", "8", "--solution"])
+        .arg(&out)
+        .arg("--out")
+        .arg(dir.path().join("sim"))
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("predicted by the solver"));
+    let sim = json(&dir.path().join("sim").join("simulation.json"));
+    assert!(sim["mean_exit_s"].as_f64().unwrap() > 100.0, "{sim}");
+}
+
+#[test]
+fn bad_axes_are_refused_with_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    for (grid, key) in [
+        (
+            "[grid.soc]\nnodes = [0.2, 0.5, 0.5, 0.8]\n",
+            "grid.soc.nodes[2]",
+        ),
+        ("[grid.soc]\nnodes = [0.3, 0.5, 0.8]\n", "grid.soc"),
+        (
+            "[grid.soc]\nmin = 0.2\nmax = 0.8\npoints = 5\ngrade = { toward = \"min\", first_step = -1.0 }\n",
+            "grid.soc.grade.first_step",
+        ),
+        (
+            "[grid.soc]\nmin = 0.2\nmax = 0.8\npoints = 5\ngrade = { toward = \"min\", first_step = 0.01, growth = 0.9 }\n",
+            "grid.soc.grade.growth",
+        ),
+        ("[grid.p_fc]\npoints = 1\n", "grid.p_fc.points"),
+        (
+            "[grid.fuel_g]\nnodes = [2.0, 9.0]\npoints = 3\n",
+            "grid.fuel_g.points",
+        ),
+    ] {
+        let cfg = config(dir.path(), grid);
+        suav()
+            .args(["solve", "--quiet", "--config"])
+            .arg(&cfg)
+            .arg("--out")
+            .arg(dir.path().join("never"))
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(key));
+    }
+}
+
+#[test]
+fn old_p_fc_keys_still_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(
+        dir.path(),
+        "[grid]\np_fc_points = 7\n[grid.soc]\npoints = 4\n[grid.fuel_g]\npoints = 3\n",
+    );
+    let out = dir.path().join("sol");
+    suav()
+        .args(["solve", "--quiet", "--delta", "0.9", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let s = json(&out.join("solve.json"));
+    assert_eq!(s["grid"]["p_fc_points"].as_u64(), Some(7));
+    // The effective configuration has the new form only.
+    let eff = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(!eff.contains("p_fc_points"), "{eff}");
+    assert!(eff.contains("[grid.p_fc]"), "{eff}");
+}
+
+#[test]
+fn accuracy_report_on_the_small_config() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path(), GRADED);
+    let out = dir.path().join("acc");
+    suav()
+        .args([
+            "accuracy",
+            "--quick",
+            "--quiet",
+            "--runs",
+            "6",
+            "--random-starts",
+            "3",
+        ])
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let r = json(&out.join("accuracy.json"));
+    let grids = r["grids"].as_array().unwrap();
+    assert_eq!(grids.len(), 2);
+    assert_eq!(grids[0]["name"], "paper");
+    assert_eq!(grids[1]["name"], "configured");
+    for g in grids {
+        let starts = g["starts"].as_array().unwrap();
+        assert_eq!(starts.len(), 9 + 3);
+        assert_eq!(starts[0]["x0"][0].as_f64(), Some(0.205));
+        assert!(g["nodes"].as_u64().unwrap() > 0 && g["solve_seconds"].as_f64().unwrap() > 0.0);
+        for s in starts {
+            let (lo, hi) = (
+                s["ci95_s"][0].as_f64().unwrap(),
+                s["ci95_s"][1].as_f64().unwrap(),
+            );
+            let m = s["mean_s"].as_f64().unwrap();
+            assert!(lo <= m && m <= hi, "{s}");
+            let p = s["predicted_s"].as_f64().unwrap();
+            let inside = p >= lo * 0.99 && p <= hi * 1.01;
+            assert_eq!(s["inside"].as_bool(), Some(inside), "{s}");
+        }
+        assert!(
+            out.join(format!("solve_{}", g["name"].as_str().unwrap()))
+                .join("solution.sdcoc")
+                .is_file()
+        );
+    }
+    let md = std::fs::read_to_string(out.join("accuracy.md")).unwrap();
+    assert!(md.contains("| 0.205 |") && md.contains("| paper |"), "{md}");
+    for ext in ["png", "svg", "csv"] {
+        assert!(
+            out.join("figures")
+                .join(format!("accuracy_exit_time.{ext}"))
+                .is_file()
+        );
+    }
+}
