@@ -39,6 +39,7 @@ pub mod markov;
 pub mod montecarlo;
 pub mod policy;
 pub mod problem;
+pub mod refine;
 pub mod solution;
 pub mod solver;
 pub mod test_problems;

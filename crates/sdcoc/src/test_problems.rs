@@ -405,3 +405,110 @@ impl Problem for Synthetic {
         })
     }
 }
+
+/// A thin boundary layer next to the lower bound of `G`, with a closed-form value: the test
+/// problem of automatic grid refinement ([`crate::refine`]).
+///
+/// `x in [0, 1]`, one control, one disturbance state; the state drains deterministically,
+/// `x' = x - v` (`0 < v < 1`), and `(x, w)` is admissible for `x >= 0`. From `x >= 0` the
+/// trajectory stays admissible for `t = 0, ..., floor(x / v)` and leaves at
+/// `n(x) = floor(x / v) + 1` (the exit time, [`BoundaryLayer::exit_time`]), so with reward 1
+/// and discount `delta`
+///
+/// `V(x) = sum_{t < n(x)} delta^t = (1 - delta^n(x)) / (1 - delta)` (`n(x)` at `delta = 1`),
+///
+/// a staircase with a step of `delta^n` at every multiple of `v`
+/// ([`BoundaryLayer::value`]). For `delta < 1` it climbs from `V(0) = 1` to the plateau
+/// `1 / (1 - delta)` over a layer of width about `v / ln(1 / delta)`: with `v = 1e-4` and
+/// `delta = 0.99`, from 1 to 100 within about `0.01` of the bound. The staircase lies between
+/// its continuous envelope `E(x) = (1 - delta^(x / v + 1)) / (1 - delta)`
+/// ([`BoundaryLayer::envelope`]) and one step above: `V(x) <= E(x) <= V(x + v)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundaryLayer {
+    v: f64,
+}
+
+impl BoundaryLayer {
+    /// The layer with drain `v` per step, `0 < v < 1`.
+    pub fn new(v: f64) -> Result<Self> {
+        if !(v > 0.0 && v < 1.0) {
+            return Err(Error::InvalidParameter {
+                name: "v".into(),
+                value: v.to_string(),
+                reason: "must be in (0, 1)".into(),
+            });
+        }
+        Ok(Self { v })
+    }
+
+    /// The drain per step.
+    pub fn drain(&self) -> f64 {
+        self.v
+    }
+
+    /// A uniform grid of `n >= 2` nodes on `[0, 1]`.
+    pub fn grid(&self, n: usize) -> Result<Grid> {
+        Grid::new(vec![Axis::uniform(0.0, 1.0, n)?])
+    }
+
+    /// The one-state chain.
+    pub fn chain(&self) -> TransitionMatrix {
+        TransitionMatrix::identity(1).unwrap_or_else(|_| unreachable!())
+    }
+
+    /// `n(x) = floor(x / v) + 1` for `x >= 0`, 0 below (up to the rounding of `x - t v` when
+    /// `x` is a multiple of `v`).
+    pub fn exit_time(&self, x: f64) -> f64 {
+        if x >= 0.0 {
+            (x / self.v).floor() + 1.0
+        } else {
+            0.0
+        }
+    }
+
+    /// The exact value `(1 - delta^n(x)) / (1 - delta)` (`n(x)` for `delta >= 1`).
+    pub fn value(&self, x: f64, delta: f64) -> f64 {
+        let n = self.exit_time(x);
+        if delta >= 1.0 {
+            n
+        } else {
+            (1.0 - delta.powf(n)) / (1.0 - delta)
+        }
+    }
+
+    /// The continuous envelope `(1 - delta^(x / v + 1)) / (1 - delta)` for `x >= 0`
+    /// (`x / v + 1` for `delta >= 1`), 0 below; `value(x) <= envelope(x) <= value(x + v)`.
+    pub fn envelope(&self, x: f64, delta: f64) -> f64 {
+        if x < 0.0 {
+            return 0.0;
+        }
+        let n = x / self.v + 1.0;
+        if delta >= 1.0 {
+            n
+        } else {
+            (1.0 - delta.powf(n)) / (1.0 - delta)
+        }
+    }
+}
+
+impl Problem for BoundaryLayer {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn n_controls(&self) -> usize {
+        1
+    }
+    fn neutral_control(&self) -> usize {
+        0
+    }
+    fn n_disturbances(&self) -> usize {
+        1
+    }
+    fn step(&self, x: &[f64], _u: usize, _w: usize, next: &mut [f64]) -> Transition {
+        next[0] = x[0] - self.v;
+        Transition::Next
+    }
+    fn admissible(&self, x: &[f64], _w: usize) -> bool {
+        x[0] >= 0.0
+    }
+}

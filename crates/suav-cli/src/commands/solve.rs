@@ -42,6 +42,28 @@ pub struct SolveArgs {
     /// Level flight (gamma = 0): motor power the only operating variable (Table 2 variant).
     #[arg(long)]
     pub gamma_zero: bool,
+    /// Refine the grid automatically (sdcoc::refine): solve, insert nodes where the error
+    /// indicator is largest, solve again from the interpolated value, until the tolerance,
+    /// the node budget or the round cap. The solution is on the final grid; the rounds are
+    /// written to refinement.json.
+    #[arg(long)]
+    pub adapt_grid: bool,
+    /// Refinement tolerance on the error indicator, in seconds of value (default 10).
+    #[arg(long, default_value_t = 10.0, requires = "adapt_grid")]
+    pub adapt_tolerance: f64,
+    /// Most nodes of the refined grid (default 40000).
+    #[arg(long, default_value_t = 40_000, requires = "adapt_grid")]
+    pub adapt_max_nodes: usize,
+    /// Most refinement rounds after the first solve (default 4).
+    #[arg(long, default_value_t = 4, requires = "adapt_grid")]
+    pub adapt_rounds: usize,
+    /// Error indicator of the refinement: surplus (the change at a cell's midpoint estimated
+    /// from the neighbouring nodes) or residual (the Bellman residual at cell midpoints).
+    #[arg(long, default_value = "surplus", value_parser = parse_indicator, requires = "adapt_grid")]
+    pub adapt_indicator: sdcoc::refine::Indicator,
+    /// The axes the refinement may refine, by name: soc, fuel, p_fc (default all).
+    #[arg(long, value_delimiter = ',', requires = "adapt_grid")]
+    pub adapt_axes: Vec<String>,
     /// Resume from the checkpoint in the output folder, if there is one.
     #[arg(long)]
     pub resume: bool,
@@ -65,6 +87,35 @@ pub fn parse_method(s: &str) -> Result<Method, String> {
              `policy_iteration`"
         )),
     }
+}
+
+/// Parses a refinement indicator.
+pub fn parse_indicator(s: &str) -> Result<sdcoc::refine::Indicator, String> {
+    match s {
+        "surplus" => Ok(sdcoc::refine::Indicator::Surplus),
+        "residual" => Ok(sdcoc::refine::Indicator::Residual),
+        _ => Err(format!(
+            "unknown indicator `{s}`: expected `surplus` or `residual`"
+        )),
+    }
+}
+
+/// The refinable axes `[SOC, M_FR, P_FC]` from their names (empty: all).
+fn refine_axes(names: &[String]) -> Result<Vec<bool>> {
+    if names.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut axes = vec![false; 3];
+    for n in names {
+        let k = match n.as_str() {
+            "soc" => 0,
+            "fuel" | "fuel_g" | "m_fr" => 1,
+            "p_fc" | "pfc" => 2,
+            _ => anyhow::bail!("--adapt-axes: unknown axis `{n}`: expected soc, fuel or p_fc"),
+        };
+        axes[k] = true;
+    }
+    Ok(axes)
 }
 
 /// Parses a storage precision.
@@ -99,11 +150,38 @@ pub fn run(a: SolveArgs) -> Result<()> {
         cfg.mission.gamma_zero = true;
     }
     cfg.validate().context("checking the settings")?;
-    let setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    let mut setup = Setup::build(&cfg).context("building the mission and its chain")?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("creating output folder {}", a.out.display()))?;
     let label = format!("solve delta={}", cfg.solver.delta);
-    let report = solve_setup(&cfg, &setup, &a.out, a.resume, &label, a.quiet)?;
+    let report = if a.adapt_grid {
+        if a.resume {
+            anyhow::bail!("--resume does not apply to --adapt-grid (each round is a new solve)");
+        }
+        let rcfg = sdcoc::refine::RefineConfig {
+            tolerance: a.adapt_tolerance,
+            max_nodes: a.adapt_max_nodes,
+            max_rounds: a.adapt_rounds,
+            indicator: a.adapt_indicator,
+            refine_axes: refine_axes(&a.adapt_axes)?,
+            ..sdcoc::refine::RefineConfig::default()
+        };
+        let (report, doc) = adapt(&cfg, &setup, &rcfg, &label, a.quiet)?;
+        let axes = report.solution.grid.axes();
+        cfg.grid = suav::grid::GridConfig::from_nodes(
+            axes[0].points().to_vec(),
+            axes[1].points().to_vec(),
+            axes[2].points().to_vec(),
+        );
+        setup.grid = report.solution.grid.clone();
+        write_atomic(
+            &a.out.join("refinement.json"),
+            &serde_json::to_vec_pretty(&doc).context("serialising refinement.json")?,
+        )?;
+        report
+    } else {
+        solve_setup(&cfg, &setup, &a.out, a.resume, &label, a.quiet)?
+    };
     write_solution_dir(&a.out, &cfg, &setup, &report)?;
     let sol = &report.solution;
     if !a.quiet {
@@ -167,6 +245,63 @@ pub fn solve_setup(
         .context("value iteration")?;
     progress.finish();
     Ok(report)
+}
+
+/// Solves `setup` on a grid refined automatically from its own ([`sdcoc::refine::refine`]);
+/// returns the last solve's report and the `refinement.json` document (the rounds, why it
+/// stopped, the settings and the total seconds).
+pub fn adapt(
+    cfg: &suav::Config,
+    setup: &Setup,
+    rcfg: &sdcoc::refine::RefineConfig,
+    label: &str,
+    quiet: bool,
+) -> Result<(sdcoc::solver::Report, serde_json::Value)> {
+    let t0 = std::time::Instant::now();
+    let vi = ValueIteration::new(
+        cfg.solver
+            .to_sdcoc()
+            .check()
+            .context("checking the solver settings")?,
+    );
+    let mut progress = SolveProgress::new(label, quiet);
+    let r = sdcoc::refine::refine(
+        &vi,
+        &setup.problem,
+        &setup.grid,
+        &setup.transitions,
+        rcfg,
+        &mut progress,
+    )
+    .context("refining the grid")?;
+    progress.finish();
+    let seconds = t0.elapsed().as_secs_f64();
+    if !quiet {
+        for (k, round) in r.rounds.iter().enumerate() {
+            eprintln!(
+                "  round {k}: grid {:?} ({} nodes), solve {:.2} s, largest indicator per axis {:?}, inserted {:?}",
+                round.shape,
+                round.n_nodes,
+                round.solve_seconds,
+                round
+                    .max_indicator
+                    .iter()
+                    .map(|x| format!("{x:.3}"))
+                    .collect::<Vec<_>>(),
+                round.inserted
+            );
+        }
+        eprintln!("  refinement stopped: {:?}, {seconds:.1} s in all", r.stop);
+    }
+    let doc = json!({
+        "settings": rcfg,
+        "rounds": r.rounds,
+        "stop": r.stop,
+        "seconds": seconds,
+        "initial_shape": setup.grid.shape(),
+        "final_shape": r.report.solution.grid.shape(),
+    });
+    Ok((r.report, doc))
 }
 
 /// Writes a solution folder (see the module docs).
