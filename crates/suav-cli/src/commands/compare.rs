@@ -20,7 +20,8 @@ use suav::strategies::Baseline;
 /// Arguments of `suav compare`.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// Configuration file (default: the paper's setup).
+    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC grid
+    /// graded toward SOC_min).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Runs (disturbance sequences) per scenario (default: the configuration's, 100).

@@ -19,7 +19,8 @@ use suav::experiment::Setup;
 /// Arguments of `suav solve`.
 #[derive(Debug, Args)]
 pub struct SolveArgs {
-    /// Configuration file (default: the paper's setup).
+    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC grid
+    /// graded toward SOC_min).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Discount factor delta in (0, 1] (default: the configuration's, 0.95).
