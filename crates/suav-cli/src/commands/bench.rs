@@ -5,7 +5,7 @@
 //! with `V` stored as `f32` at 0.95) with sweeps, seconds, residual, certified bound gap,
 //! difference to plain value iteration and peak memory; last, the policy iteration solve at
 //! `delta = 1` on the tool's default grid (the SOC axis graded toward `SOC_min`), so that its
-//! cost is measured beside the paper grid's in the same run (`"grid": "default"`).
+//! cost is measured beside the paper grid's in the same run (`"default_grid"` in the JSON).
 //!
 //! `--json` prints one object:
 //! `{"sweep": {"reference_s", "fast_s", "ratio", "separable_s", "separable_ratio",
@@ -338,9 +338,11 @@ fn bench(a: BenchArgs) -> Result<()> {
             "peak_rss_mib": peak_rss_mib(),
         }));
     }
-    if default_grid_row {
-        solves.push(default_grid_solve(&a, &say)?);
-    }
+    let default_grid = if default_grid_row {
+        Some(default_grid_solve(&a, &say)?)
+    } else {
+        None
+    };
     if a.json {
         let obj = json!({
             "sweep": {
@@ -361,6 +363,7 @@ fn bench(a: BenchArgs) -> Result<()> {
                 "gauss_seidel_plan_tables_s": gs_plan_tables_s,
             },
             "solves": solves,
+            "default_grid": default_grid,
             "grid": {
                 "shape": grid.shape(),
                 "nodes": n,
