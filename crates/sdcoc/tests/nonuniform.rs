@@ -896,14 +896,11 @@ fn files_and_restarts_keep_nonuniform_axes() {
     }
 }
 
-/// A checkpoint records the number of nodes but not the axes: resumed on a grid of the same
-/// shape with other points (what refining by moving nodes produces), it must be refused, not
-/// continued (and, if it had converged, returned as the other grid's solution without a sweep).
+/// A checkpoint resumed on a grid of the same shape with other points (what refining by
+/// moving nodes produces) must be refused, not continued (and, if it had converged, returned
+/// as the other grid's solution without a sweep). Found by this test: checkpoints recorded the
+/// number of nodes only; they now hold their axes.
 #[test]
-#[ignore = "bug: load_checkpoint (solver/mod.rs) checks n_nodes, n_disturbances, delta and \
-            interpolation but not the axes, so a converged checkpoint of the uniform grid is \
-            returned as the converged solution of a graded grid of the same shape (9 \
-            iterations, V(1/8) = 7 instead of 7.66)"]
 fn a_checkpoint_of_another_grid_of_the_same_shape_is_refused() {
     let dd = DeterministicDrift::new(8).unwrap();
     let chain = dd.chain();
@@ -927,7 +924,10 @@ fn a_checkpoint_of_another_grid_of_the_same_shape_is_refused() {
         &mut NoObserver,
     );
     match resumed {
-        Err(e) => assert!(e.to_string().contains("uniform.ckpt"), "{e}"),
+        Err(e) => assert!(
+            e.to_string().contains("uniform.ckpt") && e.to_string().contains("another grid"),
+            "{e}"
+        ),
         Ok(s) => {
             let cold = solve(&dd, &moved, &chain, cfg(Method::Fast, 1.0)).solution;
             panic!(

@@ -120,6 +120,7 @@ pub struct Report {
 /// The Jacobi iteration of plain value iteration, its history and checkpoints.
 struct Iteration<'c> {
     cfg: &'c Config,
+    grid: &'c Grid,
     n_nodes: usize,
     n_w: usize,
     residuals: &'c mut Vec<f64>,
@@ -182,7 +183,7 @@ impl Iteration<'_> {
                 save_checkpoint(
                     path,
                     cfg,
-                    self.n_nodes,
+                    self.grid,
                     self.n_w,
                     &v64,
                     self.residuals,
@@ -405,8 +406,7 @@ impl ValueIteration {
                 v0.to_vec()
             }
             Start::Checkpoint(path) => {
-                let (v0, res, secs) =
-                    load_checkpoint(path, cfg, grid.n_nodes(), problem.n_disturbances())?;
+                let (v0, res, secs) = load_checkpoint(path, cfg, grid, problem.n_disturbances())?;
                 residuals = res;
                 iteration_seconds = secs;
                 v0
@@ -447,6 +447,7 @@ impl ValueIteration {
         let n_w = problem.n_disturbances();
         let mut run = Iteration {
             cfg,
+            grid,
             n_nodes: grid.n_nodes(),
             n_w,
             residuals: &mut residuals,
@@ -636,15 +637,27 @@ fn in_pool<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Se
     }
 }
 
+/// Writes a checkpoint: the value, the residual history and the grid's axes (so that a
+/// resume on another grid of the same shape is refused).
 fn save_checkpoint(
     path: &Path,
     cfg: &Config,
-    n_nodes: usize,
+    grid: &Grid,
     n_w: usize,
     v: &[f64],
     residuals: &[f64],
     seconds: &[f64],
 ) -> Result<()> {
+    let n_nodes = grid.n_nodes();
+    let axis_names: Vec<String> = (0..grid.dim()).map(|a| format!("axis_{a}")).collect();
+    let mut arrays: Vec<(&str, &[f64])> = vec![
+        ("value", v),
+        ("residuals", residuals),
+        ("iteration_seconds", seconds),
+    ];
+    for (name, axis) in axis_names.iter().zip(grid.axes()) {
+        arrays.push((name.as_str(), axis.points()));
+    }
     let meta = serde_json::json!({
         "kind": "checkpoint",
         "crate_version": env!("CARGO_PKG_VERSION"),
@@ -653,25 +666,18 @@ fn save_checkpoint(
         "iterations": residuals.len(),
         "delta": cfg.delta,
         "interpolation": cfg.interpolation,
+        "dim": grid.dim(),
     });
-    write_container(
-        path,
-        &CHECKPOINT_MAGIC,
-        meta,
-        &[
-            ("value", v),
-            ("residuals", residuals),
-            ("iteration_seconds", seconds),
-        ],
-    )
+    write_container(path, &CHECKPOINT_MAGIC, meta, &arrays)
 }
 
 fn load_checkpoint(
     path: &Path,
     cfg: &Config,
-    n_nodes: usize,
+    grid: &Grid,
     n_w: usize,
 ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let n_nodes = grid.n_nodes();
     let mut c = read_container(path, &CHECKPOINT_MAGIC)?;
     let got = (
         c.meta.get("n_nodes").and_then(|v| v.as_u64()),
@@ -702,6 +708,40 @@ fn load_checkpoint(
                 cfg.delta, cfg.interpolation
             ),
         });
+    }
+    // The same grid, node for node (bitwise): a checkpoint of another grid of the same shape
+    // would otherwise be returned as this grid's solution.
+    for (a, axis) in grid.axes().iter().enumerate() {
+        let name = format!("axis_{a}");
+        let Ok(points) = c.take(path, &name) else {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "checkpoint holds no {name} (written by an older build, without its grid): \
+                     start afresh"
+                ),
+            });
+        };
+        let same = points.len() == axis.len()
+            && points
+                .iter()
+                .zip(axis.points())
+                .all(|(x, y)| x.to_bits() == y.to_bits());
+        if !same {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "checkpoint was written on another grid: its axis {a} has {} points from {} to \
+                     {}, this run's {} from {} to {} (or the same ends, other nodes)",
+                    points.len(),
+                    points.first().copied().unwrap_or(f64::NAN),
+                    points.last().copied().unwrap_or(f64::NAN),
+                    axis.len(),
+                    axis.min(),
+                    axis.max()
+                ),
+            });
+        }
     }
     let v = c.take(path, "value")?;
     let r = c.take(path, "residuals")?;
