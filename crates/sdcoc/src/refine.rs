@@ -379,6 +379,24 @@ pub struct RefineConfig {
     pub fraction: f64,
     /// The error indicator. Default [`Indicator::Surplus`].
     pub indicator: Indicator,
+    /// How a marked cell is split. Default [`Split::Midpoint`].
+    pub split: Split,
+}
+
+/// How [`refine`] splits a marked cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Split {
+    /// One node at the midpoint (the cell's width halves).
+    #[default]
+    Midpoint,
+    /// Two nodes, at a quarter and at half of the width from the cell's steep end (cells of
+    /// 1/4, 1/4 and 1/2 of the width): the cell next to the steep end shrinks fourfold per
+    /// round, so a thin layer at a bound of G is reached in half the rounds. The steep end is
+    /// the one whose outer neighbour cell has the steeper value (largest `|dV/dx|` over the
+    /// lines and disturbances where both its nodes are admissible); an end at the edge of the
+    /// axis counts as steepest, since a layer next to a bound of G is the case this is for.
+    Graded,
 }
 
 impl Default for RefineConfig {
@@ -391,6 +409,7 @@ impl Default for RefineConfig {
             refine_axes: Vec::new(),
             fraction: 0.5,
             indicator: Indicator::Surplus,
+            split: Split::Midpoint,
         }
     }
 }
@@ -580,8 +599,13 @@ pub fn refine<P: Problem, O: Observer>(
                 });
             }
         };
-        let new_grid = insert_midpoints(&grid, &cells)?;
-        round.inserted = cells.iter().map(Vec::len).collect();
+        let new_grid = match cfg.split {
+            Split::Midpoint => insert_midpoints(&grid, &cells)?,
+            Split::Graded => insert_graded(problem, &grid, value, &cells, &limits)?,
+        };
+        round.inserted = (0..d)
+            .map(|a| new_grid.axes()[a].len() - grid.axes()[a].len())
+            .collect();
         rounds.push(round);
         let start = with_threads(threads, || {
             transfer_value(&grid, value, &new_grid, n_w, kind)
@@ -632,13 +656,18 @@ fn plan_insertions(
     candidates.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
     let mut shape = grid.shape();
     let mut cells = vec![Vec::new(); d];
+    // Nodes a split inserts (at most, for a graded split).
+    let per = match cfg.split {
+        Split::Midpoint => 1,
+        Split::Graded => 2,
+    };
     for (_, a, c) in candidates {
-        shape[a] += 1;
+        shape[a] += per;
         let total = shape.iter().try_fold(1usize, |t, &n| t.checked_mul(n));
         if total.is_some_and(|t| t <= cfg.max_nodes) {
             cells[a].push(c);
         } else {
-            shape[a] -= 1;
+            shape[a] -= per;
         }
     }
     if cells.iter().all(Vec::is_empty) {
@@ -658,6 +687,77 @@ fn insert_midpoints(grid: &Grid, cells: &[Vec<usize>]) -> Result<Grid> {
             let mut pts = p.to_vec();
             pts.extend(cs.iter().map(|&c| p[c] + 0.5 * (p[c + 1] - p[c])));
             pts.sort_by(f64::total_cmp);
+            Axis::new(pts)
+        })
+        .collect::<Result<_>>()?;
+    Grid::new(axes)
+}
+
+/// The largest `|dV/dx_a|` over the cell `c` of axis `a` (over the lines along `a` and the
+/// disturbances where both its nodes are admissible); `+inf` outside the axis.
+fn cell_slope<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    value: &[f64],
+    a: usize,
+    c: Option<usize>,
+) -> f64 {
+    let axis = &grid.axes()[a];
+    let Some(c) = c.filter(|&c| c + 1 < axis.len()) else {
+        return f64::INFINITY;
+    };
+    let (n, n_a, stride) = (grid.n_nodes(), axis.len(), grid.strides()[a]);
+    let h = axis.points()[c + 1] - axis.points()[c];
+    let (mut x, mut y) = (vec![0.0; grid.dim()], vec![0.0; grid.dim()]);
+    let mut slope = 0.0f64;
+    for l in 0..n / n_a {
+        let k0 = (l / stride) * stride * n_a + l % stride + c * stride;
+        let k1 = k0 + stride;
+        grid.node_into(k0, &mut x);
+        grid.node_into(k1, &mut y);
+        for w in 0..problem.n_disturbances() {
+            if problem.admissible(&x, w) && problem.admissible(&y, w) {
+                slope = slope.max((value[w * n + k1] - value[w * n + k0]).abs() / h);
+            }
+        }
+    }
+    slope
+}
+
+/// `grid` with each listed cell split by [`Split::Graded`] (nodes closer than the axis'
+/// minimum width to a neighbour are left out).
+fn insert_graded<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    value: &[f64],
+    cells: &[Vec<usize>],
+    limits: &Limits,
+) -> Result<Grid> {
+    let axes = grid
+        .axes()
+        .iter()
+        .zip(cells)
+        .enumerate()
+        .map(|(a, (axis, cs))| {
+            let p = axis.points();
+            let mut pts = p.to_vec();
+            for &c in cs {
+                let (lo, hi) = (p[c], p[c + 1]);
+                let left = cell_slope(problem, grid, value, a, c.checked_sub(1));
+                let right = cell_slope(problem, grid, value, a, Some(c + 1));
+                let h = hi - lo;
+                let (q, m) = if left >= right {
+                    (lo + 0.25 * h, lo + 0.5 * h)
+                } else {
+                    (hi - 0.25 * h, lo + 0.5 * h)
+                };
+                pts.push(m);
+                if 0.25 * h >= limits.min_width[a] && lo < q && q < hi {
+                    pts.push(q);
+                }
+            }
+            pts.sort_by(f64::total_cmp);
+            pts.dedup();
             Axis::new(pts)
         })
         .collect::<Result<_>>()?;

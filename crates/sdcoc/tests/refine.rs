@@ -10,7 +10,8 @@ use proptest::prelude::*;
 use sdcoc::grid::{Axis, Grid, Interpolation};
 use sdcoc::problem::{Problem, Transition};
 use sdcoc::refine::{
-    Indicator, RefineConfig, RefineStop, Refinement, backup_at, indicators, refine, transfer_value,
+    Indicator, RefineConfig, RefineStop, Refinement, Split, backup_at, indicators, refine,
+    transfer_value,
 };
 use sdcoc::solver::{Config, NoObserver, ValueIteration, reference};
 use sdcoc::test_problems::{BoundaryLayer, RandomWalk, Synthetic};
@@ -55,6 +56,37 @@ fn layer_config() -> RefineConfig {
         tolerance: 0.1,
         max_rounds: 20,
         ..RefineConfig::default()
+    }
+}
+
+/// The graded split reaches the same accuracy as the midpoint split in fewer rounds, its
+/// nodes crowded toward the bound at 0 (the steep end of the layer's cell).
+#[test]
+fn graded_split_needs_fewer_rounds() {
+    let bl = BoundaryLayer::new(DRAIN).unwrap();
+    let mid = refine_layer(&bl, &layer_config());
+    let graded = refine_layer(
+        &bl,
+        &RefineConfig {
+            split: Split::Graded,
+            ..layer_config()
+        },
+    );
+    assert_eq!(graded.stop, RefineStop::Tolerance);
+    let err = staircase_error(&bl, &graded.report.solution, DELTA);
+    assert!(err < 1.5, "graded split error {err}");
+    assert!(
+        graded.rounds.len() < mid.rounds.len(),
+        "graded {} rounds, midpoint {}",
+        graded.rounds.len(),
+        mid.rounds.len()
+    );
+    let pts = graded.report.solution.grid.axes()[0].points();
+    assert!(pts[1] - pts[0] <= 1e-3, "first cell {}", pts[1] - pts[0]);
+    // Every initial node is kept.
+    for k in 0..=10 {
+        let x = k as f64 / 10.0;
+        assert!(pts.iter().any(|p| (p - x).abs() < 1e-12), "{x} lost");
     }
 }
 

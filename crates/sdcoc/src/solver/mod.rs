@@ -121,7 +121,6 @@ pub struct Report {
 struct Iteration<'c> {
     cfg: &'c Config,
     grid: &'c Grid,
-    n_nodes: usize,
     n_w: usize,
     residuals: &'c mut Vec<f64>,
     seconds: &'c mut Vec<f64>,
@@ -448,7 +447,6 @@ impl ValueIteration {
         let mut run = Iteration {
             cfg,
             grid,
-            n_nodes: grid.n_nodes(),
             n_w,
             residuals: &mut residuals,
             seconds: &mut iteration_seconds,

@@ -62,6 +62,14 @@ pub struct SolveArgs {
     /// from the neighbouring nodes) or residual (the Bellman residual at cell midpoints).
     #[arg(long, default_value = "surplus", value_parser = parse_indicator, requires = "adapt_grid")]
     pub adapt_indicator: sdcoc::refine::Indicator,
+    /// Marking fraction theta in (0, 1]: a cell is split when its indicator is at least theta
+    /// times the largest (default 0.5; smaller splits more cells per round).
+    #[arg(long, default_value_t = 0.5, requires = "adapt_grid")]
+    pub adapt_fraction: f64,
+    /// How a marked cell is split: midpoint (one node) or graded (two nodes, at 1/4 and 1/2
+    /// of the width from its steep end; default).
+    #[arg(long, default_value = "graded", value_parser = parse_split, requires = "adapt_grid")]
+    pub adapt_split: sdcoc::refine::Split,
     /// The axes the refinement may refine, by name: soc, fuel, p_fc (default all).
     #[arg(long, value_delimiter = ',', requires = "adapt_grid")]
     pub adapt_axes: Vec<String>,
@@ -97,6 +105,17 @@ pub fn parse_indicator(s: &str) -> Result<sdcoc::refine::Indicator, String> {
         "residual" => Ok(sdcoc::refine::Indicator::Residual),
         _ => Err(format!(
             "unknown indicator `{s}`: expected `surplus` or `residual`"
+        )),
+    }
+}
+
+/// Parses a split rule.
+pub fn parse_split(s: &str) -> Result<sdcoc::refine::Split, String> {
+    match s {
+        "midpoint" => Ok(sdcoc::refine::Split::Midpoint),
+        "graded" => Ok(sdcoc::refine::Split::Graded),
+        _ => Err(format!(
+            "unknown split `{s}`: expected `midpoint` or `graded`"
         )),
     }
 }
@@ -164,6 +183,8 @@ pub fn run(a: SolveArgs) -> Result<()> {
             max_nodes: a.adapt_max_nodes,
             max_rounds: a.adapt_rounds,
             indicator: a.adapt_indicator,
+            fraction: a.adapt_fraction,
+            split: a.adapt_split,
             refine_axes: refine_axes(&a.adapt_axes)?,
             ..sdcoc::refine::RefineConfig::default()
         };
