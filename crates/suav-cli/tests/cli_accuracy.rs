@@ -190,3 +190,47 @@ fn accuracy_report_on_the_small_config() {
         );
     }
 }
+
+/// Everything that reads a solution works on a graded grid: `reproduce --quick` with the
+/// graded small configuration draws the policy cross-sections, the scenario figures and the
+/// accuracy figure, and `report --from` redraws them.
+#[test]
+fn reproduce_and_report_on_a_graded_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path(), GRADED);
+    let out = dir.path().join("run");
+    suav()
+        .args(["reproduce", "--quick", "--quiet", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let figs = out.join("figures");
+    let has = |prefix: &str| {
+        std::fs::read_dir(&figs).unwrap().any(|e| {
+            let n = e.unwrap().file_name().to_string_lossy().to_string();
+            n.starts_with(prefix) && n.ends_with(".png")
+        })
+    };
+    for prefix in [
+        "fig06_policy",
+        "accuracy_exit_time",
+        "compare_exit_times",
+        "fig07",
+    ] {
+        assert!(has(prefix), "no {prefix}*.png in {}", figs.display());
+    }
+    let s = json(&out.join("summary.json"));
+    assert!(s["default_grid"].is_object());
+    let solve = json(&out.join("solve_delta_1").join("solve.json"));
+    // --quick keeps the grading: more than its 7 uniform SOC points.
+    assert!(solve["grid"]["soc_points"].as_u64().unwrap() > 7, "{solve}");
+    std::fs::remove_dir_all(&figs).unwrap();
+    suav()
+        .args(["report", "--from"])
+        .arg(&out)
+        .assert()
+        .success();
+    assert!(has("fig06_policy") && has("accuracy_exit_time"));
+}
