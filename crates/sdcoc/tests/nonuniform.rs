@@ -1042,7 +1042,8 @@ fn stall_grid(case: &StallCase, uniform: bool) -> Grid {
 
 /// Gauss-Seidel and policy iteration, with the default cap of 100 000 passes, against plain
 /// value iteration (certified bounds): `(method, termination, passes, max |V - V_vi|, max V,
-/// last changes)` for each method that fails to converge or to agree within 1e-7.
+/// bounds verified, last changes)` for each method that fails to converge, to agree within
+/// 1e-7 or to certify its bounds.
 fn layered_failures(case: &StallCase, g: &Grid) -> Vec<String> {
     let (p, c) = (&case.problem, case.problem.chain().unwrap());
     assert!(
@@ -1073,10 +1074,11 @@ fn layered_failures(case: &StallCase, g: &Grid) -> Vec<String> {
             .zip(&vi.solution.value)
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
-        if s.termination != Termination::Converged || d > 1e-7 * scale {
+        let verified = r.bounds.as_ref().is_some_and(|b| b.verified);
+        if s.termination != Termination::Converged || d > 1e-7 * scale || !verified {
             out.push(format!(
                 "case {} {method:?}: {:?} after {} passes, max |V - V_vi| = {d:.3e} (max V_vi \
-                 {scale:.2}), last changes {:?}",
+                 {scale:.2}), bounds verified {verified}, last changes {:?}",
                 case.name,
                 s.termination,
                 s.iterations,
@@ -1087,30 +1089,20 @@ fn layered_failures(case: &StallCase, g: &Grid) -> Vec<String> {
     out
 }
 
-/// Bug reproducer. At `delta = 1` on graded grids, the layered methods can stall: in an
-/// early layer the change of a pass settles into a cycle above `epsilon` (Gauss-Seidel: the
-/// same 1.6189e-10 on every pass from about pass 107 on, case A; policy iteration: a cycle
-/// of 4 passes, 2.67e-10 / 1.55e-10 / 3.6e-12 / 2.67e-10 in A, 1.22e-9 / 1.22e-9 / 1.18e-9 /
-/// 9.1e-13 in B), so they never stop and end at the cap, `MaxIterations`, with the later
-/// layers never solved: in A both return a value off by the whole value (max |V - V_vi| =
-/// 7885 = max V_vi; 112 of 600 values non-zero), in B policy iteration is off by 3128 (14 of
-/// 180 non-zero against 28), in C and D policy iteration has the right value but never stops
-/// (D with `epsilon = 1e-12`). Plain value iteration converges on all of them with certified
-/// bounds (gap 2e-12), and the layered methods converge on the uniform grids of the same
-/// shapes (`layered_methods_converge_on_the_uniform_twins`). The solver is honest about it
-/// (termination `MaxIterations`, bounds not verified in A and B), but a non-uniform grid
-/// makes the layered methods fail where value iteration succeeds; in case A Gauss-Seidel does
-/// converge with `set_layer_split(false)` or `set_extrapolation(false)`, policy iteration with
-/// none of the plan's switches. The amplitudes (about 100 to 1000 ulp of `V`) fit rounding
-/// amplified by the self-loop removal `1 / (1 - delta s)` on cells much larger than a step.
-/// Found by a 300-case random search (GS failed on 6, PI on 9 graded grids; 0 stalls on their
-/// uniform twins).
+/// Regression test. At `delta = 1` on graded grids the layered methods used to stall: in an
+/// early layer the change of a pass settled into a cycle above `epsilon` (Gauss-Seidel: the
+/// same 1.6189e-10 on every pass from about pass 107, case A; policy iteration: a cycle of 4
+/// passes), so they ran to the cap, `MaxIterations`, with the later layers never solved (in A
+/// a value off by the whole value, 7885; in B policy iteration off by 3128). The cause: the
+/// backup with the self-loop removed, `(r + delta (sum - s V)) / (1 - delta s)`, is right to
+/// about one ulp of `V` amplified by `1 / (1 - delta s)`, and a state whose step moves it by a
+/// small part of a large cell (`s` near 1) flips between two roundings (forward passes re-sum
+/// the expectations, backward passes update them), by more than a small `epsilon`. The fix
+/// (`GaussSeidelPlan::rounding_floor`): a layer that makes no new smallest change for 256
+/// passes stops at `max(epsilon, its rounding floor)`. Each case must converge, agree with
+/// value iteration and have verified bounds. Found by a 300-case random search (GS failed on
+/// 6, PI on 9 graded grids; 0 stalls on their uniform twins).
 #[test]
-#[ignore = "bug: at delta = 1 Method::GaussSeidel and Method::PolicyIteration stall (the change \
-            of a pass cycles above epsilon, e.g. 1.6189e-10 forever) and end at max_iterations \
-            with values off by up to the whole value on graded Synthetic grids (cases A-D \
-            here) where value iteration converges; the uniform grids of the same shapes \
-            converge (A-C)"]
 fn layered_methods_converge_at_delta_one_on_graded_grids() {
     let failures: Vec<String> = stall_cases()
         .iter()

@@ -284,27 +284,8 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     // delta = 1 first, as in `suav compare`.
     let sols: Vec<(f64, &sdcoc::Solution)> = policies.iter().rev().map(|(d, s)| (*d, s)).collect();
     let written = super::compare::write_comparison(&out.join("compare"), &cfg, &setup, &sols, 0)?;
-    for sc in &written.scenarios {
-        let best = sc
-            .strategies
-            .iter()
-            .max_by(|a, b| a.mean_exit_s.total_cmp(&b.mean_exit_s));
-        say(&format!(
-            "  compare {:>3}: longest mean {} ({:.0} s), clairvoyant bound {:.0} s",
-            sc.name,
-            best.map_or("?", |b| b.name.as_str()),
-            best.map_or(f64::NAN, |b| b.mean_exit_s),
-            sc.mean_clairvoyant_s
-        ));
-    }
-    let compare_summary = json!({
-        "settings": written.settings,
-        "scenarios": written.scenarios.iter().map(|sc| json!({
-            "name": sc.name, "soc0": sc.soc0, "mean_clairvoyant_s": sc.mean_clairvoyant_s,
-            "strategies": sc.strategies,
-        })).collect::<Vec<_>>(),
-        "dir": "compare",
-    });
+    say(&compare_lines(&written, "compare"));
+    let compare_summary = compare_summary(&written, "compare");
 
     // Table 2: level flight, several discount factors.
     let mut c0 = cfg.clone();
@@ -427,6 +408,41 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     Ok(())
 }
 
+/// One progress line per scenario of a comparison: the longest mean and the bound.
+fn compare_lines(written: &super::compare::Written, label: &str) -> String {
+    let lines: Vec<String> = written
+        .scenarios
+        .iter()
+        .map(|sc| {
+            let best = sc
+                .strategies
+                .iter()
+                .max_by(|a, b| a.mean_exit_s.total_cmp(&b.mean_exit_s));
+            format!(
+                "  {label} {:>3}: longest mean {} ({:.0} s), clairvoyant bound {:.0} s",
+                sc.name,
+                best.map_or("?", |b| b.name.as_str()),
+                best.map_or(f64::NAN, |b| b.mean_exit_s),
+                sc.mean_clairvoyant_s
+            )
+        })
+        .collect();
+    lines.join("\n")
+}
+
+/// The comparison's entry of `summary.json` (settings, per scenario the bound and the
+/// strategies' summaries, the folder).
+fn compare_summary(written: &super::compare::Written, dir: &str) -> Value {
+    json!({
+        "settings": written.settings,
+        "scenarios": written.scenarios.iter().map(|sc| json!({
+            "name": sc.name, "soc0": sc.soc0, "mean_clairvoyant_s": sc.mean_clairvoyant_s,
+            "strategies": sc.strategies,
+        })).collect::<Vec<_>>(),
+        "dir": dir,
+    })
+}
+
 /// Runs per scenario and per start of the default-grid part (the accuracy criteria are
 /// stated for 200 runs).
 pub const DEFAULT_GRID_RUNS: usize = 200;
@@ -480,19 +496,7 @@ fn default_grid_part(
     }
     let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
     let written = super::compare::write_comparison(&ddir.join("compare"), dcfg, &dsetup, &sols, 0)?;
-    for sc in &written.scenarios {
-        let best = sc
-            .strategies
-            .iter()
-            .max_by(|a, b| a.mean_exit_s.total_cmp(&b.mean_exit_s));
-        say(&format!(
-            "  default grid, compare {:>3}: longest mean {} ({:.0} s), clairvoyant bound {:.0} s",
-            sc.name,
-            best.map_or("?", |b| b.name.as_str()),
-            best.map_or(f64::NAN, |b| b.mean_exit_s),
-            sc.mean_clairvoyant_s
-        ));
-    }
+    say(&compare_lines(&written, "default grid, compare"));
     // The accuracy of both grids, as `suav accuracy` computes it.
     let adir = out.join("accuracy");
     std::fs::create_dir_all(&adir)?;
@@ -509,14 +513,7 @@ fn default_grid_part(
             "grid": dcfg.grid,
             "description": dcfg.grid.describe(&dcfg.params)?,
             "solves": solves,
-            "compare": {
-                "settings": written.settings,
-                "scenarios": written.scenarios.iter().map(|sc| json!({
-                    "name": sc.name, "soc0": sc.soc0, "mean_clairvoyant_s": sc.mean_clairvoyant_s,
-                    "strategies": sc.strategies,
-                })).collect::<Vec<_>>(),
-                "dir": "default_grid/compare",
-            },
+            "compare": compare_summary(&written, "default_grid/compare"),
             "accuracy": report,
             "accuracy_dir": "accuracy",
         }),
