@@ -381,6 +381,48 @@ pub struct RefineConfig {
     pub indicator: Indicator,
     /// How a marked cell is split. Default [`Split::Midpoint`].
     pub split: Split,
+    /// Goal-oriented weighting (default `None`: none): closed-loop runs from these starts,
+    /// with the current solution's policy, count the time spent in each cell of each axis,
+    /// and every indicator is multiplied by its cell's share of that time, plus the share of
+    /// the starts that lie in it (the value is read there by interpolation), plus
+    /// `Goal::floor`; the refinement then goes where the flights from the starts of interest
+    /// go and where they start, not to every steep place of the value.
+    pub goal: Option<Goal>,
+}
+
+/// The starts of a goal-oriented refinement (see [`RefineConfig::goal`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Goal {
+    /// Start states (each of the problem's dimension).
+    pub starts: Vec<Vec<f64>>,
+    /// The distribution `w_0` is drawn from (one weight per disturbance, summing to 1).
+    pub initial: Vec<f64>,
+    /// Runs per start (default 20).
+    #[serde(default = "default_goal_runs")]
+    pub runs: usize,
+    /// Steps per run at most (default 100 000).
+    #[serde(default = "default_goal_steps")]
+    pub max_steps: usize,
+    /// Seed of the runs (one ChaCha stream per run, as in [`crate::montecarlo`]).
+    #[serde(default)]
+    pub seed: u64,
+    /// Weight added to every cell's time share, so that a cell no run visits can still be
+    /// refined when its indicator is large (default 0.01).
+    #[serde(default = "default_goal_floor")]
+    pub floor: f64,
+}
+
+fn default_goal_runs() -> usize {
+    20
+}
+
+fn default_goal_steps() -> usize {
+    100_000
+}
+
+fn default_goal_floor() -> f64 {
+    0.01
 }
 
 /// How [`refine`] splits a marked cell.
@@ -410,6 +452,7 @@ impl Default for RefineConfig {
             fraction: 0.5,
             indicator: Indicator::Surplus,
             split: Split::Midpoint,
+            goal: None,
         }
     }
 }
@@ -459,6 +502,23 @@ impl RefineConfig {
         }
         if !(self.fraction > 0.0 && self.fraction <= 1.0) {
             return Err(invalid("fraction", self.fraction, "must be in (0, 1]"));
+        }
+        if let Some(g) = &self.goal {
+            if g.starts.is_empty() || g.runs == 0 || g.max_steps == 0 {
+                return Err(invalid(
+                    "goal",
+                    format!(
+                        "{} starts, {} runs, {} steps",
+                        g.starts.len(),
+                        g.runs,
+                        g.max_steps
+                    ),
+                    "needs at least one start, one run and one step",
+                ));
+            }
+            if !(g.floor >= 0.0 && g.floor.is_finite()) {
+                return Err(invalid("goal.floor", g.floor, "must be finite and >= 0"));
+            }
         }
         if !self.refine_axes.is_empty() && !self.refine_axes.contains(&true) {
             return Err(invalid(
@@ -570,9 +630,19 @@ pub fn refine<P: Problem, O: Observer>(
     let mut rounds = Vec::new();
     loop {
         let value = &report.solution.value;
-        let ind = with_threads(threads, || {
+        let mut ind = with_threads(threads, || {
             indicators(problem, &grid, chain, value, kind, delta, cfg.indicator)
         })??;
+        if let Some(goal) = &cfg.goal {
+            let w = with_threads(threads, || {
+                goal_weights(problem, &report.solution, chain, goal)
+            })??;
+            for (ia, wa) in ind.iter_mut().zip(&w) {
+                for (x, g) in ia.iter_mut().zip(wa) {
+                    *x *= g + goal.floor;
+                }
+            }
+        }
         let mut round = RefineRound {
             shape: grid.shape(),
             n_nodes: grid.n_nodes(),
@@ -691,6 +761,62 @@ fn insert_midpoints(grid: &Grid, cells: &[Vec<usize>]) -> Result<Grid> {
         })
         .collect::<Result<_>>()?;
     Grid::new(axes)
+}
+
+/// Per axis and cell, the share of the closed-loop time spent in that cell by runs from the
+/// goal's starts under the policy of `solution` (see [`RefineConfig::goal`]).
+fn goal_weights<P: Problem>(
+    problem: &P,
+    solution: &crate::Solution,
+    chain: &TransitionMatrix,
+    goal: &Goal,
+) -> Result<Vec<Vec<f64>>> {
+    use crate::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
+    let grid = &solution.grid;
+    let d = grid.dim();
+    let policy = crate::policy::Policy::from_solution(problem, solution)?;
+    let init = InitialDisturbance::Distribution(goal.initial.clone());
+    let mut counts: Vec<Vec<f64>> = grid.axes().iter().map(|a| vec![0.0; a.len() - 1]).collect();
+    let mut total = 0.0;
+    for x0 in &goal.starts {
+        let mc = simulate(
+            problem,
+            &policy,
+            Disturbance::Chain {
+                chain,
+                initial: &init,
+            },
+            x0,
+            &MonteCarloConfig {
+                runs: goal.runs,
+                seed: goal.seed,
+                max_steps: goal.max_steps,
+                record_trajectories: true,
+            },
+        )?;
+        for t in mc.trajectories.iter().flatten() {
+            for x in t.x.chunks_exact(d) {
+                for (a, axis) in grid.axes().iter().enumerate() {
+                    counts[a][axis.locate(x[a]).0] += 1.0;
+                }
+                total += 1.0;
+            }
+        }
+    }
+    if total > 0.0 {
+        for c in counts.iter_mut().flatten() {
+            *c /= total;
+        }
+    }
+    // The value is read by interpolation at the starts themselves: each start's cell gets
+    // the start's share on top of the time share.
+    let share = 1.0 / goal.starts.len() as f64;
+    for x0 in &goal.starts {
+        for (a, axis) in grid.axes().iter().enumerate() {
+            counts[a][axis.locate(x0[a]).0] += share;
+        }
+    }
+    Ok(counts)
 }
 
 /// The largest `|dV/dx_a|` over the cell `c` of axis `a` (over the lines along `a` and the

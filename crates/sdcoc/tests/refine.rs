@@ -10,7 +10,7 @@ use proptest::prelude::*;
 use sdcoc::grid::{Axis, Grid, Interpolation};
 use sdcoc::problem::{Problem, Transition};
 use sdcoc::refine::{
-    Indicator, RefineConfig, RefineStop, Refinement, Split, backup_at, indicators, refine,
+    Goal, Indicator, RefineConfig, RefineStop, Refinement, Split, backup_at, indicators, refine,
     transfer_value,
 };
 use sdcoc::solver::{Config, NoObserver, ValueIteration, reference};
@@ -88,6 +88,54 @@ fn graded_split_needs_fewer_rounds() {
         let x = k as f64 / 10.0;
         assert!(pts.iter().any(|p| (p - x).abs() < 1e-12), "{x} lost");
     }
+}
+
+/// Goal-oriented weighting: runs from x0 = 0.005 (inside the layer) drain through the first
+/// cells only, so the refinement stays there: it reaches the layer's accuracy at the start
+/// while the plateau above 0.1 keeps its initial nodes, and bad goals are refused.
+#[test]
+fn goal_weighting_refines_where_the_runs_go() {
+    let bl = BoundaryLayer::new(DRAIN).unwrap();
+    let goal = Goal {
+        starts: vec![vec![0.005]],
+        initial: vec![1.0],
+        runs: 4,
+        max_steps: 100_000,
+        seed: 1,
+        floor: 0.0,
+    };
+    let cfg = RefineConfig {
+        goal: Some(goal.clone()),
+        split: Split::Graded,
+        ..layer_config()
+    };
+    let r = refine_layer(&bl, &cfg);
+    let sol = &r.report.solution;
+    let pts = sol.grid.axes()[0].points();
+    assert!(
+        pts.iter().filter(|&&p| p > 0.1 + 1e-12).count() == 9,
+        "{pts:?}"
+    );
+    let x0 = 0.005;
+    let exact = bl.value(x0, DELTA);
+    let f = sol.interpolate(&[x0], 0);
+    assert!((f - exact).abs() < 2.0, "V({x0}) = {f}, exact {exact}");
+    let bad = RefineConfig {
+        goal: Some(Goal {
+            starts: Vec::new(),
+            ..goal.clone()
+        }),
+        ..layer_config()
+    };
+    assert!(bad.check().unwrap_err().to_string().contains("goal"));
+    let bad = RefineConfig {
+        goal: Some(Goal {
+            floor: -1.0,
+            ..goal
+        }),
+        ..layer_config()
+    };
+    assert!(bad.check().unwrap_err().to_string().contains("goal.floor"));
 }
 
 /// `V(x) = (1 - 0.99^(floor(x / 1e-4) + 1)) / 0.01` climbs from 1 at `x = 0` to 100 within

@@ -70,6 +70,11 @@ pub struct SolveArgs {
     /// of the width from its steep end; default).
     #[arg(long, default_value = "graded", value_parser = parse_split, requires = "adapt_grid")]
     pub adapt_split: sdcoc::refine::Split,
+    /// Goal-oriented refinement: weight the indicators by where the closed loop goes from the
+    /// accuracy report's starts (SOC_0 0.205 ... 0.8 at the configuration's M_FR,0 and
+    /// P_FC,0; 20 runs each).
+    #[arg(long, requires = "adapt_grid")]
+    pub adapt_goal: bool,
     /// The axes the refinement may refine, by name: soc, fuel, p_fc (default all).
     #[arg(long, value_delimiter = ',', requires = "adapt_grid")]
     pub adapt_axes: Vec<String>,
@@ -106,6 +111,24 @@ pub fn parse_indicator(s: &str) -> Result<sdcoc::refine::Indicator, String> {
         _ => Err(format!(
             "unknown indicator `{s}`: expected `surplus` or `residual`"
         )),
+    }
+}
+
+/// The goal of `--adapt-goal`: the starts of `suav accuracy`'s listed SOCs, `w_0` from the
+/// mission's occupancy, the configuration's seed.
+fn goal(cfg: &suav::Config, setup: &Setup) -> sdcoc::refine::Goal {
+    let sim = &cfg.simulation;
+    sdcoc::refine::Goal {
+        starts: suav::accuracy::AccuracySettings::default()
+            .soc0
+            .iter()
+            .map(|&s| vec![s, sim.m_fr0_g, sim.p_fc0_w])
+            .collect(),
+        initial: setup.initial_distribution(),
+        runs: 20,
+        max_steps: sim.max_steps,
+        seed: sim.seed,
+        floor: 0.01,
     }
 }
 
@@ -185,6 +208,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
             indicator: a.adapt_indicator,
             fraction: a.adapt_fraction,
             split: a.adapt_split,
+            goal: a.adapt_goal.then(|| goal(&cfg, &setup)),
             refine_axes: refine_axes(&a.adapt_axes)?,
             ..sdcoc::refine::RefineConfig::default()
         };
