@@ -32,6 +32,14 @@
 //! Indicators are computed per axis on the lines of nodes along it (the other coordinates at
 //! nodes), in parallel over lines; a cell's indicator is the largest over its lines and all
 //! disturbances.
+//!
+//! Two options change where nodes go: [`Split::Graded`] puts two nodes toward a marked cell's
+//! steep end instead of one at its midpoint (a layer at a bound of `G` is reached in half the
+//! rounds), and [`RefineConfig::goal`] weights every indicator by the share of closed-loop time
+//! (and of the starts) in its cell, for runs from given starts under the current policy, so
+//! that the nodes go where the answer asked for is decided rather than to every steep or
+//! discontinuous place of the value (a value that jumps across a boundary of `G` keeps a large
+//! indicator however often its cell is split).
 
 use crate::grid::{Axis, Grid, Interpolation, Stencil};
 use crate::problem::{Problem, Transition};
