@@ -70,11 +70,14 @@ pub fn grids(cfg: &suav::Config, quick: bool) -> Vec<(String, GridConfig)> {
     out
 }
 
-/// Solves `delta = 1` on each grid into `out/solve_<name>/` and flies the accuracy study.
+/// Flies the accuracy study on each grid. A grid whose `delta = 1` solve is given in `solved`
+/// (by name; `suav reproduce` has solved them already) uses it; the others are solved into
+/// `out/solve_<name>/`.
 pub fn study(
     cfg: &suav::Config,
     setup: &Setup,
     grids: &[(String, GridConfig)],
+    solved: &[(&str, &sdcoc::solver::Report)],
     settings: &AccuracySettings,
     out: &Path,
     quiet: bool,
@@ -88,12 +91,19 @@ pub fn study(
             .with_context(|| format!("checking the {name} grid"))?;
         let mut s = setup.clone();
         s.grid = g.grid(&c.params)?;
-        let dir = out.join(format!("solve_{name}"));
-        std::fs::create_dir_all(&dir)?;
-        let label = format!("solve delta=1 ({name} grid, {} nodes)", s.grid.n_nodes());
-        let report = solve_setup(&c, &s, &dir, false, &label, quiet)?;
-        write_solution_dir(&dir, &c, &s, &report)?;
-        let acc = grid_accuracy(name, &c, &s, &report, settings, &c.simulation)
+        let own;
+        let report = match solved.iter().find(|(n, _)| n == name) {
+            Some((_, r)) => *r,
+            None => {
+                let dir = out.join(format!("solve_{name}"));
+                std::fs::create_dir_all(&dir)?;
+                let label = format!("solve delta=1 ({name} grid, {} nodes)", s.grid.n_nodes());
+                own = solve_setup(&c, &s, &dir, false, &label, quiet)?;
+                write_solution_dir(&dir, &c, &s, &own)?;
+                &own
+            }
+        };
+        let acc = grid_accuracy(name, &c, &s, report, settings, &c.simulation)
             .with_context(|| format!("flying the {name} grid's policy"))?;
         if !quiet {
             eprintln!(
@@ -229,6 +239,7 @@ pub fn run(a: AccuracyArgs) -> Result<()> {
         &cfg,
         &setup,
         &grids(&cfg, a.quick),
+        &[],
         &settings,
         &a.out,
         a.quiet,

@@ -13,7 +13,8 @@
 //! * `summary.json` and `summary.md`, with the paper's numbers beside this run's;
 //! * then the tool's own answer: the same scenarios and comparison on the default grid (the
 //!   SOC axis graded toward `SOC_min`, `default_grid/`, 200 runs per scenario), and the
-//!   accuracy of the predicted flight time on both grids (`accuracy/`, as `suav accuracy`).
+//!   accuracy of the predicted flight time on both grids (`accuracy/`, as `suav accuracy`
+//!   computes it, from the delta = 1 solves above).
 //!
 //! Without `--config` the paper part runs the paper's exact setup (`configs/paper.toml`);
 //! with it, the given configuration, and the default-grid part that configuration with the
@@ -224,6 +225,8 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     let mut scenarios = Vec::new();
     let mut solves = Vec::new();
     let mut policies: Vec<(f64, sdcoc::Solution)> = Vec::new();
+    // The delta = 1 solve, reused by the accuracy study.
+    let mut paper_delta1: Option<sdcoc::solver::Report> = None;
     for delta in [0.95, 1.0] {
         let mut c = cfg.clone();
         c.solver.delta = delta;
@@ -232,6 +235,9 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         let label = format!("solve delta={delta}");
         let report = solve_setup(&c, &setup, &dir, false, &label, a.quiet)?;
         write_solution_dir(&dir, &c, &setup, &report)?;
+        if delta == 1.0 {
+            paper_delta1 = Some(report.clone());
+        }
         let bounds = report.bounds;
         let sol = report.solution;
         say(&format!(
@@ -340,7 +346,14 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
 
     // The tool's own answer: the default grid, and the accuracy of both grids.
     let default_part = if default_cfg.grid != cfg.grid {
-        Some(default_grid_part(out, &cfg, &default_cfg, &setup, a.quiet)?)
+        Some(default_grid_part(
+            out,
+            &cfg,
+            &default_cfg,
+            &setup,
+            paper_delta1.as_ref(),
+            a.quiet,
+        )?)
     } else {
         None
     };
@@ -460,6 +473,7 @@ fn default_grid_part(
     cfg: &suav::Config,
     dcfg: &suav::Config,
     setup: &Setup,
+    paper_delta1: Option<&sdcoc::solver::Report>,
     quiet: bool,
 ) -> Result<DefaultPart> {
     let say = |s: &str| {
@@ -476,6 +490,7 @@ fn default_grid_part(
     ));
     let mut solved = Vec::new();
     let mut solves = Vec::new();
+    let mut default_delta1 = None;
     for delta in [1.0, 0.95] {
         let mut c = dcfg.clone();
         c.solver.delta = delta;
@@ -484,6 +499,9 @@ fn default_grid_part(
         let label = format!("solve delta={delta} (default grid)");
         let report = solve_setup(&c, &dsetup, &dir, false, &label, quiet)?;
         write_solution_dir(&dir, &c, &dsetup, &report)?;
+        if delta == 1.0 {
+            default_delta1 = Some(report.clone());
+        }
         let sol = report.solution;
         solves.push(json!({
             "delta": delta, "iterations": sol.iterations, "seconds": sol.seconds,
@@ -506,7 +524,15 @@ fn default_grid_part(
     ];
     let quick = dcfg.simulation.runs < DEFAULT_GRID_RUNS;
     let settings = super::accuracy::settings(quick, 20);
-    let report = super::accuracy::study(dcfg, setup, &grids, &settings, &adir, quiet)?;
+    // The delta = 1 solves of both grids are the ones above (same settings), not solved again.
+    let mut solved: Vec<(&str, &sdcoc::solver::Report)> = Vec::new();
+    if let Some(r) = paper_delta1 {
+        solved.push(("paper", r));
+    }
+    if let Some(r) = default_delta1.as_ref() {
+        solved.push(("default", r));
+    }
+    let report = super::accuracy::study(dcfg, setup, &grids, &solved, &settings, &adir, quiet)?;
     super::accuracy::write_report(&adir, &report)?;
     Ok(DefaultPart {
         summary: json!({
