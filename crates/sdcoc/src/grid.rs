@@ -321,6 +321,53 @@ impl Grid {
     pub fn interpolate(&self, values: &[f64], x: &[f64], kind: Interpolation) -> f64 {
         self.stencil(x, kind).apply(values)
     }
+
+    /// Interpolates at `x` over the nodes `valid` accepts only: the stencil's weights on the
+    /// other nodes are dropped and the rest rescaled to sum to 1. `None` when no node of the
+    /// stencil is valid. With every node valid this is [`Grid::interpolate`].
+    ///
+    /// This is the value at an admissible point of a *cut cell*, one whose corners are not
+    /// all admissible: the value stored at an inadmissible node is 0 (the exit's value), and
+    /// mixing it in pulls the estimate toward 0 in proportion to the distance to that node,
+    /// however close the point is to an admissible one. A cubic stencil with a rejected node
+    /// falls back to the linear one (cubic weights can be negative, so rescaling them is not
+    /// an interpolation).
+    ///
+    /// ```
+    /// use sdcoc::grid::{Grid, Interpolation};
+    /// let g = Grid::from_points(vec![vec![0.0, 1.0, 2.0]]).unwrap();
+    /// let v = [3.0, 5.0, 0.0]; // node 2 inadmissible, stored as 0
+    /// let ok = |k: usize| k != 2;
+    /// assert_eq!(g.interpolate(&v, &[1.5], Interpolation::Linear), 2.5);
+    /// assert_eq!(g.interpolate_valid(&v, &[1.5], Interpolation::Linear, ok), Some(5.0));
+    /// assert_eq!(g.interpolate_valid(&v, &[0.5], Interpolation::Linear, ok), Some(4.0));
+    /// ```
+    pub fn interpolate_valid(
+        &self,
+        values: &[f64],
+        x: &[f64],
+        kind: Interpolation,
+        valid: impl Fn(usize) -> bool,
+    ) -> Option<f64> {
+        let mut st = self.stencil(x, kind);
+        if kind == Interpolation::Cubic && st.corners.iter().any(|&(k, _)| !valid(k)) {
+            self.stencil_into(x, Interpolation::Linear, &mut st);
+        }
+        let (mut num, mut den, mut all) = (0.0, 0.0, true);
+        for &(k, w) in &st.corners {
+            if valid(k) {
+                num += w * values[k];
+                den += w;
+            } else {
+                all = false;
+            }
+        }
+        if all {
+            // the weights sum to 1 up to rounding: no rescaling, the plain interpolation's bits
+            return Some(num);
+        }
+        (den > 0.0).then(|| num / den)
+    }
 }
 
 fn push_corners(

@@ -68,6 +68,21 @@ impl Solution {
             .interpolate(self.value_of(w), x, self.config.interpolation)
     }
 
+    /// The interpolated value `V(x, w)` over the admissible corners of `x`'s cell only (those
+    /// whose policy entry is not [`NO_CONTROL`]); see [`Grid::interpolate_valid`]. This is the
+    /// estimate to report at an admissible `x` next to the boundary of `G` whose cell has
+    /// inadmissible corners (which store 0); 0 when no corner is admissible. The caller
+    /// checks that `(x, w)` itself is admissible.
+    pub fn interpolate_admissible(&self, x: &[f64], w: usize) -> f64 {
+        let n = self.grid.n_nodes();
+        let pol = &self.policy[w * n..(w + 1) * n];
+        self.grid
+            .interpolate_valid(self.value_of(w), x, self.config.interpolation, |k| {
+                pol[k] != NO_CONTROL
+            })
+            .unwrap_or(0.0)
+    }
+
     /// The last residual (`NaN` if no iteration was done).
     pub fn final_residual(&self) -> f64 {
         self.residuals.last().copied().unwrap_or(f64::NAN)

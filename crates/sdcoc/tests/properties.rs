@@ -156,6 +156,47 @@ proptest! {
             prop_assert!((grid.interpolate(&v, &x, kind) - f(&xc)).abs() < 1e-9);
         }
     }
+
+    /// Interpolation over the valid nodes: every node valid is plain interpolation; with
+    /// some rejected, a convex combination of the valid corners' values (linear), so
+    /// bounded by their min and max, and `None` only when no
+    /// corner is valid.
+    #[test]
+    fn interpolation_over_valid_nodes(
+        ax in prop::collection::vec(sorted_axis(), 1..4),
+        frac in prop::collection::vec(0.0f64..1.0, 3),
+        seed in any::<u64>(),
+        cut in 0.0f64..1.0,
+    ) {
+        let grid = Grid::new(ax.into_iter().map(|p| Axis::new(p).unwrap()).collect()).unwrap();
+        let d = grid.dim();
+        let v = random_values(grid.n_nodes(), seed, 10.0);
+        let x: Vec<f64> = (0..d).map(|a| {
+            let axis = &grid.axes()[a];
+            axis.min() + frac[a] * (axis.max() - axis.min())
+        }).collect();
+        for kind in [Interpolation::Linear, Interpolation::Cubic] {
+            let all = grid.interpolate_valid(&v, &x, kind, |_| true).unwrap();
+            prop_assert_eq!(all.to_bits(), grid.interpolate(&v, &x, kind).to_bits());
+        }
+        // reject the nodes whose first coordinate is above a cut
+        let cut_at = grid.axes()[0].min() + cut * (grid.axes()[0].max() - grid.axes()[0].min());
+        let valid = |k: usize| grid.node(k)[0] <= cut_at;
+        let st = grid.stencil(&x, Interpolation::Linear);
+        let kept: Vec<f64> = st.corners.iter().filter(|&&(k, w)| w > 0.0 && valid(k)).map(|&(k, _)| v[k]).collect();
+        let any_valid = st.corners.iter().any(|&(k, _)| valid(k));
+        match grid.interpolate_valid(&v, &x, Interpolation::Linear, valid) {
+            None => prop_assert!(!any_valid || st.corners.iter().all(|&(k, w)| !valid(k) || w == 0.0)),
+            Some(f) => {
+                prop_assert!(any_valid);
+                if !kept.is_empty() {
+                    let lo = kept.iter().copied().fold(f64::INFINITY, f64::min);
+                    let hi = kept.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    prop_assert!(f >= lo - 1e-9 && f <= hi + 1e-9, "{f} outside [{lo}, {hi}]");
+                }
+            }
+        }
+    }
 }
 
 #[test]
@@ -168,4 +209,53 @@ fn paper_sized_plan_builds() {
     let bytes = fast.plan_bytes();
     assert!(bytes >= 9945 * 4 * 3 * 4 + 9945 * 4, "{bytes}");
     assert!(bytes <= 9945 * 4 * 3 * (12 * 3 + 4) + 9945 * 4, "{bytes}");
+}
+
+/// `Solution::interpolate_admissible` in a cut cell: a point admissible for `w` whose upper
+/// `p` corners are not (the synthetic problem's bound `p <= 437.25` for `w = 0` falls inside
+/// the cell `[397.5, 477]`) is interpolated over the lower corners alone, which the plain
+/// interpolation mixes with the 0 stored above the bound; where every corner is admissible
+/// the two agree to the bit.
+#[test]
+fn admissible_interpolation_in_a_cut_cell() {
+    use sdcoc::policy::NO_CONTROL;
+    use sdcoc::solver::{Config, NoObserver, ValueIteration};
+    let p = Synthetic::new([5, 4, 11], 2, 2, 3, 1).unwrap();
+    let grid = p.grid().unwrap();
+    let chain = p.chain().unwrap();
+    let cfg = Config {
+        delta: 0.9,
+        epsilon: 1e-9,
+        ..Config::default()
+    };
+    let sol = ValueIteration::new(cfg.check().unwrap())
+        .run(&p, &grid, &chain, &mut NoObserver)
+        .unwrap();
+    let n = grid.n_nodes();
+    let x = [0.5, 5.0, 420.0];
+    assert!(p.admissible(&x, 0) && !p.admissible(&[0.5, 5.0, 477.0], 0));
+    let st = grid.stencil(&x, Interpolation::Linear);
+    let (mut num, mut den, mut cut) = (0.0, 0.0, false);
+    for &(k, w) in &st.corners {
+        if sol.policy[k] == NO_CONTROL {
+            assert_eq!(sol.value[k], 0.0);
+            cut = true;
+        } else {
+            num += w * sol.value[k];
+            den += w;
+        }
+    }
+    assert!(cut && den > 0.0 && den < 1.0);
+    let masked = sol.interpolate_admissible(&x, 0);
+    assert!((masked - num / den).abs() < 1e-12);
+    assert!(masked > sol.interpolate(&x, 0) + 1e-6);
+    // every corner admissible: the same number as plain interpolation
+    let y = [0.5, 5.0, 300.0];
+    let st = grid.stencil(&y, Interpolation::Linear);
+    assert!(st.corners.iter().all(|&(k, _)| sol.policy[k] != NO_CONTROL));
+    assert_eq!(
+        sol.interpolate_admissible(&y, 0).to_bits(),
+        sol.interpolate(&y, 0).to_bits()
+    );
+    assert_eq!(sol.value.len(), n * p.n_disturbances());
 }

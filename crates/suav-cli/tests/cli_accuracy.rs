@@ -173,6 +173,12 @@ fn accuracy_report_on_the_small_config() {
             let p = s["predicted_s"].as_f64().unwrap();
             let inside = p >= lo * 0.99 && p <= hi * 1.01;
             assert_eq!(s["inside"].as_bool(), Some(inside), "{s}");
+            // the share of admissible w_0: 1 from the listed starts (P_FC,0 = 0)
+            let q = s["admissible_share"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&q), "{s}");
+            if s["random"] == false {
+                assert_eq!(q, 1.0, "{s}");
+            }
         }
         assert!(
             out.join(format!("solve_{}", g["name"].as_str().unwrap()))
@@ -182,6 +188,14 @@ fn accuracy_report_on_the_small_config() {
     }
     let md = std::fs::read_to_string(out.join("accuracy.md")).unwrap();
     assert!(md.contains("| 0.205 |") && md.contains("| paper |"), "{md}");
+    assert!(md.contains("Random starts over G (seed 13)"), "{md}");
+    assert_eq!(
+        md.lines()
+            .filter(|l| l.starts_with("| 0.") && l.matches('|').count() == 11)
+            .count(),
+        3,
+        "one row per random start, 4 + 3 x 2 columns: {md}"
+    );
     for ext in ["png", "svg", "csv"] {
         assert!(
             out.join("figures")

@@ -9,6 +9,15 @@
 //! continuous state against the grid's nodes; the relative error `|V - mean| / mean` is
 //! reported beside it.
 //!
+//! **Runs that cannot start.** A start is inadmissible for some `w_0` (`P_FC,0` above
+//! `P_FC,max(gamma)` of a climb): a run drawing such a `w_0` ends at `t = 0` with certainty.
+//! Their share `1 - q` is known exactly from the initial distribution, so the study flies the
+//! runs from the admissible `w_0` only (drawn from the initial distribution conditioned on
+//! admissibility) and reports `q` times their mean and interval: the same expectation
+//! `E[T] = q E[T | admissible w_0]`, without the binomial noise of drawing the `t = 0` exits
+//! (from `(0.226, 2.39 g, 707 W)`, `q = 0.35`, that noise alone was +-19% of the mean with
+//! 200 runs). Starts with every `w_0` admissible (all the listed ones) are flown as before.
+//!
 //! Why: on the paper's uniform SOC grid the prediction from SOC 0.21 is 468 s against a
 //! closed loop of 2238 s (docs/discrepancies.md, section 3): the value is steep over a few
 //! thousandths of SOC next to `SOC_min`, and interpolation smears it. docs/accuracy.md has the
@@ -92,8 +101,16 @@ pub struct StartAccuracy {
     pub rel_error: f64,
     /// Whether the prediction is inside the interval widened by [`AccuracySettings::widen`].
     pub inside: bool,
-    /// The mean SOC when the runs end.
+    /// The mean SOC when the runs end (of the runs flown: those from an admissible `w_0`).
     pub mean_soc_at_exit: f64,
+    /// `q`, the initial distribution's share of the `w_0` for which the start is admissible
+    /// (the runs are flown from those; `mean_s` and `ci95_s` are `q` times theirs).
+    #[serde(default = "one")]
+    pub admissible_share: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// The accuracy of one solved grid.
@@ -191,11 +208,20 @@ pub fn grid_accuracy(
     .map(|x| (x, true));
     let mut starts = Vec::new();
     for (x0, is_random) in listed.chain(random) {
-        let r = closed_loop(&setup.problem, sol, x0, &init, sim, true)?;
         let predicted = predicted_value_s(&setup.problem, sol, x0, &init);
-        let (lo, hi) = r.ci95_s;
-        let rel_error = if r.mean_exit_s > 0.0 {
-            (predicted - r.mean_exit_s).abs() / r.mean_exit_s
+        let (q, conditioned) = conditioned_initial(&setup.problem, x0, &init);
+        let (mean, (lo, hi), soc_at_exit) = if q > 0.0 {
+            let r = closed_loop(&setup.problem, sol, x0, &conditioned, sim, true)?;
+            (
+                q * r.mean_exit_s,
+                (q * r.ci95_s.0, q * r.ci95_s.1),
+                mean_soc_at_exit(&r),
+            )
+        } else {
+            (0.0, (0.0, 0.0), x0[0])
+        };
+        let rel_error = if mean > 0.0 {
+            (predicted - mean).abs() / mean
         } else if predicted == 0.0 {
             0.0
         } else {
@@ -205,12 +231,13 @@ pub fn grid_accuracy(
             x0,
             random: is_random,
             predicted_s: predicted,
-            mean_s: r.mean_exit_s,
+            mean_s: mean,
             ci95_s: [lo, hi],
             rel_error,
             inside: predicted >= lo * (1.0 - settings.widen)
                 && predicted <= hi * (1.0 + settings.widen),
-            mean_soc_at_exit: mean_soc_at_exit(&r),
+            mean_soc_at_exit: soc_at_exit,
+            admissible_share: q,
         });
     }
     let count = |random: bool| {
@@ -238,6 +265,29 @@ pub fn grid_accuracy(
         random_max_rel_error,
         starts,
     })
+}
+
+/// `q`, the share of `initial` on the `w_0` for which `x0` is admissible, and `initial`
+/// conditioned on them (renormalised; all zero when `q = 0`).
+pub fn conditioned_initial(
+    problem: &crate::problem::SuavProblem,
+    x0: [f64; 3],
+    initial: &[f64],
+) -> (f64, Vec<f64>) {
+    use sdcoc::Problem;
+    let kept: Vec<f64> = initial
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| if problem.admissible(&x0, i) { p } else { 0.0 })
+        .collect();
+    let q: f64 = kept.iter().sum();
+    if q <= 0.0 {
+        return (0.0, vec![0.0; initial.len()]);
+    }
+    if kept == initial {
+        return (1.0, kept);
+    }
+    (q, kept.iter().map(|p| p / q).collect())
 }
 
 /// The mean over the runs of the SOC at the last recorded state (needs trajectories; NaN
@@ -271,6 +321,30 @@ mod tests {
             assert!((2.0..=9.0).contains(&x[1]));
             assert!((0.0..=796.0).contains(&x[2]));
         }
+    }
+
+    /// The conditioned initial distribution: the share of the admissible `w_0` and the
+    /// renormalised rest; unchanged when every `w_0` is admissible, empty when none is.
+    #[test]
+    fn initial_distribution_conditioned_on_admissibility() {
+        use crate::hybrid::{HybridModel, Operating};
+        use crate::params::SuavParams;
+        use crate::problem::SuavProblem;
+        let model = HybridModel::new(SuavParams::default()).unwrap();
+        let op = |g| Operating {
+            p_m_w: 90.0,
+            gamma_deg: g,
+        };
+        // P_FC,max: 795 W level, 588 W at 5 degrees, less at 10
+        let p = SuavProblem::new(model, vec![op(0.0), op(5.0), op(10.0)]);
+        let init = [0.5, 0.3, 0.2];
+        let (q, c) = conditioned_initial(&p, [0.5, 5.0, 100.0], &init);
+        assert_eq!((q, c.as_slice()), (1.0, &init[..]));
+        let (q, c) = conditioned_initial(&p, [0.5, 5.0, 700.0], &init);
+        assert!((q - 0.5).abs() < 1e-15);
+        assert_eq!(c, vec![1.0, 0.0, 0.0]);
+        let (q, c) = conditioned_initial(&p, [0.1, 5.0, 100.0], &init);
+        assert_eq!((q, c), (0.0, vec![0.0; 3]));
     }
 
     #[test]

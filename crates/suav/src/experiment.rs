@@ -505,8 +505,15 @@ pub fn trajectory_rows(
 }
 
 /// The value the solver predicts for runs from `x0` whose `w_0` is drawn from `initial`:
-/// `sum_i initial_i F(x0, w_i)` \[s\], with `F` the interpolated value where `(x0, w_i)` is
+/// `sum_i initial_i F(x0, w_i)` \[s\], with `F` the value interpolated over the admissible
+/// corners of `x0`'s cell ([`sdcoc::Solution::interpolate_admissible`]) where `(x0, w_i)` is
 /// admissible and 0 elsewhere. For `delta = 1` it is the expected exit time.
+///
+/// Over the admissible corners only: a start just below `P_FC,max(gamma_i)` lies in a cell
+/// whose upper `P_FC` corner is inadmissible for `w_i` and stores 0; plain interpolation
+/// mixes that 0 in and predicted 194 s where the closed loop flies 277 s (from
+/// `(0.468, 3.885 g, 784 W)` on the default grid, `docs/accuracy.md`); over the admissible
+/// corners it predicts 282 s.
 pub fn predicted_value_s(
     problem: &SuavProblem,
     solution: &sdcoc::Solution,
@@ -519,7 +526,7 @@ pub fn predicted_value_s(
         .iter()
         .enumerate()
         .filter(|&(i, &p)| p > 0.0 && problem.admissible(&x0, i))
-        .map(|(i, &p)| p * solution.interpolate(&x0, i))
+        .map(|(i, &p)| p * solution.interpolate_admissible(&x0, i))
         .sum::<f64>()
         * dt
 }

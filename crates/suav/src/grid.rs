@@ -268,7 +268,8 @@ pub fn split_cells(nodes: &[f64], levels: u32) -> Vec<f64> {
 ///
 /// The default ([`GridConfig::default`]) is the tool's own grid: the paper's steps, with the
 /// SOC axis graded toward `SOC_min` (first step 0.0005, growth 1.5: 21 SOC nodes instead of
-/// 13; docs/accuracy.md). [`GridConfig::paper`] is the paper's uniform grid (`configs/paper.toml`).
+/// 13) and the fuel axis toward `M_FR,min` (first step 0.005 g, growth 1.5: 23 nodes instead
+/// of 15), 21 x 23 x 51 = 24 633 nodes; chosen by the axis study of docs/accuracy.md. [`GridConfig::paper`] is the paper's uniform grid (`configs/paper.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GridConfig {
@@ -296,6 +297,14 @@ impl Default for GridConfig {
                     growth: 1.5,
                 }),
                 ..AxisSpec::uniform(0.2, 0.8, 13)
+            },
+            fuel_g: AxisSpec {
+                grade: Some(Grade {
+                    toward: GradeEnd::Min,
+                    first_step: 0.005,
+                    growth: 1.5,
+                }),
+                ..AxisSpec::uniform(2.0, 9.0, 15)
             },
             ..Self::paper()
         }

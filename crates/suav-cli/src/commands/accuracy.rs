@@ -142,35 +142,37 @@ pub fn markdown(r: &AccuracyReport) -> String {
         r.simulation.m_fr0_g,
         r.simulation.p_fc0_w
     );
-    let mut head = "| SOC_0 |".to_string();
-    let mut rule = "|---|".to_string();
-    for g in &r.grids {
-        let _ = write!(
-            head,
-            " {0}: predicted [s] | {0}: closed loop [s] | {0}: error |",
-            g.name
-        );
-        rule.push_str("---|---|---|");
-    }
-    let _ = writeln!(md, "{head}\n{rule}");
+    table_head(&mut md, r, "| SOC_0 |", "|---|");
     let n_listed = r.settings.soc0.len();
     for k in 0..n_listed {
         let soc0 = r.grids.first().map_or(f64::NAN, |g| g.starts[k].x0[0]);
         let _ = write!(md, "| {soc0} |");
-        for g in &r.grids {
-            let s = &g.starts[k];
+        start_cells(&mut md, r, k);
+    }
+    let n_random = r.grids.first().map_or(0, |g| g.starts.len() - n_listed);
+    if n_random > 0 {
+        let _ = writeln!(
+            md,
+            "\nRandom starts over G (seed {}): q is the share of the initial w_0 for which the \
+             start is admissible; the runs are flown from those and the mean and interval are q \
+             times theirs (the others end at t = 0).\n",
+            r.settings.random_seed
+        );
+        table_head(
+            &mut md,
+            r,
+            "| SOC_0 | M_FR,0 [g] | P_FC,0 [W] | q |",
+            "|---|---|---|---|",
+        );
+        for k in n_listed..n_listed + n_random {
+            let first = &r.grids[0].starts[k];
             let _ = write!(
                 md,
-                " {:.0} | {:.0} [{:.0}, {:.0}] | {:+.1}%{} |",
-                s.predicted_s,
-                s.mean_s,
-                s.ci95_s[0],
-                s.ci95_s[1],
-                100.0 * (s.predicted_s - s.mean_s) / s.mean_s,
-                if s.inside { " in" } else { " **out**" }
+                "| {:.3} | {:.2} | {:.0} | {:.2} |",
+                first.x0[0], first.x0[1], first.x0[2], first.admissible_share
             );
+            start_cells(&mut md, r, k);
         }
-        md.push('\n');
     }
     let _ = writeln!(
         md,
@@ -200,6 +202,42 @@ pub fn markdown(r: &AccuracyReport) -> String {
         );
     }
     md
+}
+
+/// A table's header: the given first columns, then predicted, closed loop and error per grid.
+fn table_head(md: &mut String, r: &AccuracyReport, head: &str, rule: &str) {
+    let (mut head, mut rule) = (head.to_string(), rule.to_string());
+    for g in &r.grids {
+        let _ = write!(
+            head,
+            " {0}: predicted [s] | {0}: closed loop [s] | {0}: error |",
+            g.name
+        );
+        rule.push_str("---|---|---|");
+    }
+    let _ = writeln!(md, "{head}\n{rule}");
+}
+
+/// Start `k`'s cells for every grid, and the end of the row.
+fn start_cells(md: &mut String, r: &AccuracyReport, k: usize) {
+    for g in &r.grids {
+        let s = &g.starts[k];
+        let err = if s.mean_s > 0.0 {
+            format!("{:+.1}%", 100.0 * (s.predicted_s - s.mean_s) / s.mean_s)
+        } else {
+            "—".to_string()
+        };
+        let _ = write!(
+            md,
+            " {:.0} | {:.0} [{:.0}, {:.0}] | {err}{} |",
+            s.predicted_s,
+            s.mean_s,
+            s.ci95_s[0],
+            s.ci95_s[1],
+            if s.inside { " in" } else { " **out**" }
+        );
+    }
+    md.push('\n');
 }
 
 /// Writes `accuracy.json` and `accuracy.md` into `dir`; returns the markdown.

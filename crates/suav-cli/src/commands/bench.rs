@@ -4,7 +4,7 @@
 //! tables, then a full solve per method at `delta` 0.95, 0.99 and 1 (and plain value iteration
 //! with `V` stored as `f32` at 0.95) with sweeps, seconds, residual, certified bound gap,
 //! difference to plain value iteration and peak memory; last, the policy iteration solve at
-//! `delta = 1` on the tool's default grid (the SOC axis graded toward `SOC_min`), so that its
+//! `delta = 1` on the tool's default grid (the SOC and fuel axes graded toward `SOC_min` and `M_FR,min`), so that its
 //! cost is measured beside the paper grid's in the same run (`"default_grid"` in the JSON).
 //!
 //! `--json` prints one object:

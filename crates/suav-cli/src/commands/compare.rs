@@ -20,8 +20,8 @@ use suav::strategies::Baseline;
 /// Arguments of `suav compare`.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC grid
-    /// graded toward SOC_min).
+    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC and
+    /// fuel grids graded toward SOC_min and M_FR,min).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Runs (disturbance sequences) per scenario (default: the configuration's, 100).

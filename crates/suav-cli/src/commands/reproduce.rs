@@ -12,7 +12,7 @@
 //!   own disturbance sequences, with the clairvoyant bound), in `compare/`;
 //! * `summary.json` and `summary.md`, with the paper's numbers beside this run's;
 //! * then the tool's own answer: the same scenarios and comparison on the default grid (the
-//!   SOC axis graded toward `SOC_min`, `default_grid/`, 200 runs per scenario), and the
+//!   SOC and fuel axes graded toward `SOC_min` and `M_FR,min`, `default_grid/`, 200 runs per scenario), and the
 //!   accuracy of the predicted flight time on both grids (`accuracy/`, as `suav accuracy`
 //!   computes it, from the delta = 1 solves above).
 //!
@@ -553,7 +553,7 @@ fn default_grid_figures(out: &Path) -> Result<Vec<crate::figures::FigureInfo>> {
     for f in &mut infos {
         f.name = format!("default_grid_{}", f.name);
         f.caption = format!(
-            "On the tool's default grid (SOC graded toward SOC_min): {}",
+            "On the tool's default grid (SOC and fuel graded toward their minima): {}",
             f.caption
         );
         for p in &mut f.files {
@@ -714,8 +714,8 @@ pub fn summary_markdown(s: &Value) -> String {
     if d.is_object() {
         let _ = writeln!(
             md,
-            "\n# The tool's default grid: {}\n\nThe paper's setup with the SOC axis graded toward \
-             SOC_min (docs/accuracy.md); {} runs per scenario.\n",
+            "\n# The tool's default grid: {}\n\nThe paper's setup with the SOC and fuel axes graded \
+             toward SOC_min and M_FR,min (docs/accuracy.md); {} runs per scenario.\n",
             d["description"].as_str().unwrap_or(""),
             d["compare"]["settings"]["runs"]
         );

@@ -19,8 +19,8 @@ use suav::experiment::Setup;
 /// Arguments of `suav solve`.
 #[derive(Debug, Args)]
 pub struct SolveArgs {
-    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC grid
-    /// graded toward SOC_min).
+    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC and
+    /// fuel grids graded toward SOC_min and M_FR,min).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Discount factor delta in (0, 1] (default: the configuration's, 0.95).
