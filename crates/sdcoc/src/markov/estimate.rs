@@ -8,13 +8,33 @@
 //! - a cell's representative value is the mean of the samples that fell in it (the centre of
 //!   the cell when it holds none);
 //! - samples outside explicit edges are clamped into the nearest end cell and counted in a
-//!   warning (with edges taken from the data's range no sample is outside).
+//!   warning (with edges taken from the data's range no sample is outside);
+//! - **the end of a sequence** ([`SequenceEnd`]): a mission flown in a loop (a patrol circuit,
+//!   a drive cycle flown again) counts the transition from its last sample back to its first
+//!   ([`SequenceEnd::Loop`]); otherwise ([`SequenceEnd::Stop`], the default) the last sample
+//!   has no successor and contributes no transition. Under `Stop`, a cell whose only samples
+//!   end sequences has no outgoing transition and gets the self-loop above: the conditions at
+//!   the end of the data persist (an absorbing disturbance state, which the solvers handle;
+//!   `crates/sdcoc/tests/absorbing.rs`);
+//! - several sequences (missions) are pooled into one chain by counting each one's
+//!   transitions within it only: no transition from the end of one to the start of the next.
 
 use super::axis::{Axis, Binning, CellGrid};
 use super::transition::TransitionMatrix;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+
+/// What follows the last sample of a sequence (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SequenceEnd {
+    /// Nothing: the last sample contributes no transition (a one-way mission; default).
+    #[default]
+    Stop,
+    /// The sequence is flown in a loop: the last sample is followed by the first.
+    Loop,
+}
 
 /// One cell of an estimated chain.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -36,6 +56,9 @@ pub struct EstimatedChain {
     transitions: TransitionMatrix,
     self_loop_rows: Vec<usize>,
     warnings: Vec<String>,
+    /// `M_i`, the transitions counted out of each cell (empty for a chain read from a file
+    /// that does not record them).
+    row_transitions: Vec<u64>,
 }
 
 /// Accumulates transition counts `M_ij` from one or more sample sequences over a fixed grid.
@@ -58,6 +81,8 @@ pub struct ChainEstimator {
     occupancy: Vec<usize>,
     clamped: usize,
     n_samples: usize,
+    /// The cells of the last sequence added (for its end).
+    cells_of_last: Vec<usize>,
 }
 
 impl ChainEstimator {
@@ -72,6 +97,7 @@ impl ChainEstimator {
             occupancy: vec![0; n],
             clamped: 0,
             n_samples: 0,
+            cells_of_last: Vec::new(),
         }
     }
 
@@ -117,6 +143,33 @@ impl ChainEstimator {
         }
         self.clamped += clamped;
         self.n_samples += samples.len();
+        self.cells_of_last = cells;
+        Ok(())
+    }
+
+    /// [`ChainEstimator::add_sequence`], then what follows its last sample: with
+    /// [`SequenceEnd::Loop`] the transition from the last sample back to the first is counted
+    /// (a one-sample loop counts a self-transition).
+    ///
+    /// ```
+    /// use sdcoc::markov::{Axis, CellGrid, ChainEstimator, SequenceEnd};
+    /// let grid = CellGrid::new(vec![Axis::uniform("x", 0.0, 2.0, 2).unwrap()]).unwrap();
+    /// let mut est = ChainEstimator::new(grid.clone());
+    /// est.add_sequence_with_end(&[vec![0.5], vec![1.5]], SequenceEnd::Loop).unwrap();
+    /// let chain = est.finish().unwrap();
+    /// assert_eq!(chain.transitions().row(1), &[(0, 1.0)]); // back to the start
+    /// let mut est = ChainEstimator::new(grid);
+    /// est.add_sequence_with_end(&[vec![0.5], vec![1.5]], SequenceEnd::Stop).unwrap();
+    /// assert_eq!(est.finish().unwrap().self_loop_rows(), &[1]); // nothing follows
+    /// ```
+    pub fn add_sequence_with_end(&mut self, samples: &[Vec<f64>], end: SequenceEnd) -> Result<()> {
+        self.add_sequence(samples)?;
+        if end == SequenceEnd::Loop
+            && let (Some(&first), Some(&last)) =
+                (self.cells_of_last.first(), self.cells_of_last.last())
+        {
+            *self.counts[last].entry(first).or_insert(0) += 1;
+        }
         Ok(())
     }
 
@@ -131,8 +184,10 @@ impl ChainEstimator {
         let mut rows = Vec::with_capacity(n);
         let mut self_loop_rows = Vec::new();
         let mut cells = Vec::with_capacity(n);
+        let mut row_transitions = Vec::with_capacity(n);
         for i in 0..n {
             let m_i: u64 = self.counts[i].values().sum();
+            row_transitions.push(m_i);
             if m_i == 0 {
                 self_loop_rows.push(i);
                 rows.push(vec![(i, 1.0)]);
@@ -188,6 +243,7 @@ impl ChainEstimator {
             transitions,
             self_loop_rows,
             warnings,
+            row_transitions,
         })
     }
 }
@@ -219,6 +275,90 @@ impl EstimatedChain {
         let mut est = ChainEstimator::new(CellGrid::new(built)?);
         est.add_sequence(samples)?;
         est.finish()
+    }
+
+    /// Estimates one chain from several sequences pooled (a fleet's missions): each axis cut
+    /// by its [`Binning`] over the range of all the samples, each sequence's transitions
+    /// counted within it only, followed by what its [`SequenceEnd`] says.
+    ///
+    /// ```
+    /// use sdcoc::markov::{Binning, EstimatedChain, SequenceEnd};
+    /// let a = vec![vec![0.0], vec![1.0]];
+    /// let b = vec![vec![1.0], vec![1.0], vec![0.0]];
+    /// let chain = EstimatedChain::from_sequences(
+    ///     &[("x", Binning::Count(2))],
+    ///     &[(&a[..], SequenceEnd::Stop), (&b[..], SequenceEnd::Stop)],
+    /// )
+    /// .unwrap();
+    /// // 0 -> 1 (in a), 1 -> 1 and 1 -> 0 (in b); nothing from a's end to b's start
+    /// assert_eq!(chain.transitions().row(0), &[(1, 1.0)]);
+    /// assert_eq!(chain.transitions().row(1), &[(0, 0.5), (1, 0.5)]);
+    /// ```
+    pub fn from_sequences(
+        axes: &[(&str, Binning)],
+        sequences: &[(&[Vec<f64>], SequenceEnd)],
+    ) -> Result<Self> {
+        let mut built = Vec::with_capacity(axes.len());
+        for (k, (name, binning)) in axes.iter().enumerate() {
+            let column: Vec<f64> = sequences
+                .iter()
+                .flat_map(|(seq, _)| seq.iter())
+                .map(|s| s.get(k).copied().unwrap_or(f64::NAN))
+                .collect();
+            built.push(Axis::from_data(*name, binning, &column)?);
+        }
+        let mut est = ChainEstimator::new(CellGrid::new(built)?);
+        for (seq, end) in sequences {
+            est.add_sequence_with_end(seq, *end)?;
+        }
+        est.finish()
+    }
+
+    /// `M_i`, the number of transitions counted out of each cell (the evidence behind row
+    /// `i`); `None` for a chain read from a file that does not record them.
+    pub fn row_transitions(&self) -> Option<&[u64]> {
+        (self.row_transitions.len() == self.cells.len()).then_some(&self.row_transitions[..])
+    }
+
+    /// Notes on a thin chain: cells holding samples but fewer than `min_samples` of them, and
+    /// rows of occupied cells estimated from fewer than `min_transitions` transitions, each
+    /// with the counts. The policy's quality rests on the chain; a row estimated from three
+    /// transitions is a guess.
+    pub fn thin_warnings(&self, min_samples: usize, min_transitions: u64) -> Vec<String> {
+        let mut out = Vec::new();
+        let few: Vec<(usize, usize)> = self
+            .cells
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.count > 0 && c.count < min_samples)
+            .map(|(i, c)| (i, c.count))
+            .collect();
+        let occupied = self.occupied_cells();
+        if !few.is_empty() {
+            out.push(format!(
+                "{} of {occupied} occupied cells hold fewer than {min_samples} samples \
+                 (cell: samples) {}",
+                few.len(),
+                list_pairs(&few)
+            ));
+        }
+        if let Some(rows) = self.row_transitions() {
+            let thin: Vec<(usize, u64)> = rows
+                .iter()
+                .enumerate()
+                .filter(|&(i, &m)| self.cells[i].count > 0 && m < min_transitions)
+                .map(|(i, &m)| (i, m))
+                .collect();
+            if !thin.is_empty() {
+                out.push(format!(
+                    "{} of {occupied} rows are estimated from fewer than {min_transitions} \
+                     transitions (cell: transitions) {}",
+                    thin.len(),
+                    list_pairs(&thin)
+                ));
+            }
+        }
+        out
     }
 
     /// The cell grid.
@@ -284,6 +424,7 @@ impl EstimatedChain {
             transitions: self.transitions.rows().to_vec(),
             self_loop_rows: self.self_loop_rows.clone(),
             warnings: self.warnings.clone(),
+            row_transitions: self.row_transitions.clone(),
         }
     }
 
@@ -315,8 +456,22 @@ impl EstimatedChain {
             transitions: TransitionMatrix::from_rows(file.transitions)?,
             self_loop_rows: file.self_loop_rows,
             warnings: file.warnings,
+            row_transitions: file.row_transitions,
         })
     }
+}
+
+/// `a: x, b: y, ...`, the first 12 and a count of the rest.
+fn list_pairs<T: std::fmt::Display>(pairs: &[(usize, T)]) -> String {
+    let mut s: Vec<String> = pairs
+        .iter()
+        .take(12)
+        .map(|(i, m)| format!("{i}: {m}"))
+        .collect();
+    if pairs.len() > 12 {
+        s.push(format!("and {} more", pairs.len() - 12));
+    }
+    s.join(", ")
 }
 
 /// One axis as written to a chain file.
@@ -346,6 +501,9 @@ pub struct ChainFile {
     /// Notes on the estimation.
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// `M_i`, the transitions counted out of each cell (absent in older files).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub row_transitions: Vec<u64>,
 }
 
 #[cfg(test)]
@@ -387,6 +545,41 @@ mod tests {
         assert_eq!(c.transitions().row(0), &[(0, 1.0)]);
         assert_eq!(c.transitions().row(1), &[(1, 1.0)]);
         assert_eq!(c.self_loop_rows(), &[0]);
+    }
+
+    /// A constructed pair of missions whose pooled chain is known: each one's transitions
+    /// counted within it, none across the joint; a loop adds the wrap-around; the row counts
+    /// and the thin-chain notes follow.
+    #[test]
+    fn pooled_missions_and_sequence_ends() {
+        let a: Vec<Vec<f64>> = vec![vec![0.2, 0.5], vec![0.4, 0.5], vec![1.6, 0.5]];
+        let b: Vec<Vec<f64>> = vec![vec![1.2, 0.5], vec![1.4, 0.5], vec![0.6, 0.5]];
+        let mut est = ChainEstimator::new(grid2());
+        est.add_sequence_with_end(&a, SequenceEnd::Stop).unwrap();
+        est.add_sequence_with_end(&b, SequenceEnd::Stop).unwrap();
+        let c = est.finish().unwrap();
+        // a: 0->0, 0->1; b: 1->1, 1->0; not a's end (1) -> b's start (1)
+        assert_eq!(c.transitions().row(0), &[(0, 0.5), (1, 0.5)]);
+        assert_eq!(c.transitions().row(1), &[(0, 0.5), (1, 0.5)]);
+        assert_eq!(c.row_transitions(), Some(&[2u64, 2][..]));
+        let mut est = ChainEstimator::new(grid2());
+        est.add_sequence_with_end(&a, SequenceEnd::Loop).unwrap();
+        est.add_sequence_with_end(&b, SequenceEnd::Stop).unwrap();
+        let c = est.finish().unwrap();
+        // a loops: its end (cell 1) -> its start (cell 0)
+        assert_eq!(c.row_transitions(), Some(&[2u64, 3][..]));
+        assert_eq!(c.transitions().row(1), &[(0, 2.0 / 3.0), (1, 1.0 / 3.0)]);
+        let thin = c.thin_warnings(4, 3);
+        assert_eq!(thin.len(), 2, "{thin:?}");
+        assert!(thin[0].contains("0: 3, 1: 3"), "{thin:?}");
+        assert!(
+            thin[1].contains("0: 2") && !thin[1].contains("1: 3"),
+            "{thin:?}"
+        );
+        assert!(c.thin_warnings(1, 1).is_empty());
+        // the counts survive the file form
+        let back = EstimatedChain::from_file(c.to_file()).unwrap();
+        assert_eq!(back.row_transitions(), c.row_transitions());
     }
 
     #[test]
