@@ -8,15 +8,15 @@
 //! backup `(r + delta R) / (1 - delta s)` amplifies rounding by `1 / (1 - s) = 1000` at values
 //! up to 12 000, above `epsilon = 1e-10`: the case that made the layered methods run to their
 //! iteration cap at `delta = 1` on a chain estimated from one HWFET cycle, issue 14); leaving
-//! `[0, N]` is an exit. `w_0` and `w_1` are absorbing; `w_2`
-//! stays with probability 1/2 and moves to `w_0` or `w_1` with 1/4 each. Reward 1 per step.
+//! `[0, N]` is an exit. `w_0` and `w_1` are absorbing; `w_2` stays with probability 1/2 and
+//! moves to `w_0` or `w_1` with 1/4 each. Reward 1 per step.
 //! With linear interpolation the successor of node `k` lies between nodes `k - 1` and `k`, so
 //! the grid problem's value solves, node by node from `k = 0` up,
 //! `V_i(k) = 1 + delta sum_j p_ij ((1 - h_i) V_j(k) + h_i V_j(k - 1))` for `k >= 1`, and
 //! `V_i(0) = 1` (the successor leaves `[0, N]`): a 3 x 3 linear system per node. At `delta = 1`,
 //! `V_0(k) = 1 + 1000 k`, `V_1(k) = 1 + 500 k`.
 
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::needless_range_loop)]
 
 use sdcoc::TransitionMatrix;
 use sdcoc::grid::{Axis, Grid};
