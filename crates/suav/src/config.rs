@@ -91,13 +91,17 @@ impl Config {
         }
     }
 
-    /// Reads and parses a TOML file.
+    /// Reads and parses a TOML file; the mission sources' relative paths are taken relative
+    /// to the file's folder ([`MissionConfig::resolve_paths`]).
     pub fn from_file(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_toml_str(&text, &path.display().to_string())
+        let mut cfg = Self::from_toml_str(&text, &path.display().to_string())?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        cfg.mission.resolve_paths(base);
+        Ok(cfg)
     }
 
     /// Checks every value (see [`SuavParams::validate`] and [`MissionConfig::check`]).

@@ -181,9 +181,10 @@ pub fn operating_points(chain: &EstimatedChain) -> Vec<Operating> {
 }
 
 impl Setup {
-    /// Builds the default mission of `cfg` and everything from it.
+    /// Builds the mission of `cfg` (its sources, or the built-in one; [`Mission::from_config`])
+    /// and everything from it.
     pub fn build(cfg: &Config) -> Result<Self> {
-        let mission = Mission::build_default(&cfg.params, &cfg.mission)?;
+        let mission = Mission::from_config(&cfg.params, &cfg.mission)?;
         Self::from_mission(cfg, mission)
     }
 

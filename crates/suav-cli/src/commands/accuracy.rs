@@ -35,6 +35,9 @@ pub struct AccuracyArgs {
     /// Coarser grids, 20 runs and 4 random starts (for tests).
     #[arg(long)]
     pub quick: bool,
+    /// Where the mission comes from (default: the configuration's sources).
+    #[command(flatten)]
+    pub source: super::source::SourceArgs,
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,
@@ -263,6 +266,7 @@ pub fn settings(quick: bool, random: usize) -> AccuracySettings {
 pub fn run(a: AccuracyArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
     let mut cfg = load_config(a.config.as_deref())?;
+    a.source.apply(&mut cfg);
     cfg.simulation.runs = if a.quick { a.runs.min(20) } else { a.runs };
     if let Some(s) = a.seed {
         cfg.simulation.seed = s;

@@ -35,6 +35,9 @@ pub struct CompareArgs {
     /// docs/compare.md).
     #[arg(long, default_value_t = 0)]
     pub grid_dp: usize,
+    /// Where the mission comes from (default: the configuration's sources).
+    #[command(flatten)]
+    pub source: super::source::SourceArgs,
     /// The coarse grid and 20 runs of `suav reproduce --quick`.
     #[arg(long)]
     pub quick: bool,
@@ -269,6 +272,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
     if let Some(s) = a.seed {
         cfg.simulation.seed = s;
     }
+    a.source.apply(&mut cfg);
     cfg.validate().context("checking the settings")?;
     let out = &a.out;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;

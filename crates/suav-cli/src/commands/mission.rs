@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
-use suav::mission::{ElevationProfile, Mission, MissionSummary, SpeedTrace};
+use suav::mission::{Mission, MissionSummary};
 
 /// Arguments of `suav mission`.
 #[derive(Debug, Args)]
@@ -15,13 +15,9 @@ pub struct MissionArgs {
     /// Configuration file (default: the paper's parameters and the default mission).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Speed trace CSV (`time_s` with `speed_mps` or `speed_mph`; default: the EPA HWFET).
-    #[arg(long)]
-    speed: Option<PathBuf>,
-    /// Elevation profile, CSV (`distance_m`, `elevation_m`) or GPX with elevations (default:
-    /// the Appalachian terrain profile).
-    #[arg(long)]
-    elevation: Option<PathBuf>,
+    /// Where the mission comes from (default: the configuration's sources).
+    #[command(flatten)]
+    source: super::source::SourceArgs,
     /// Level flight (gamma = 0): motor power the only operating variable (Table 2 variant).
     #[arg(long)]
     gamma_zero: bool,
@@ -43,6 +39,9 @@ struct Generator<'a> {
     tool: String,
     speed_source: String,
     elevation_source: String,
+    sources: Vec<String>,
+    segments: &'a [suav::mission::Segment],
+    fingerprint: String,
     summary: &'a MissionSummary,
     config: &'a suav::Config,
 }
@@ -50,17 +49,7 @@ struct Generator<'a> {
 /// The bytes of `mission.csv`.
 pub fn mission_csv(m: &Mission) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record([
-        "t_s",
-        "speed_mps",
-        "accel_mps2",
-        "gamma_deg",
-        "gamma_rate_degps",
-        "altitude_m",
-        "rho_kgpm3",
-        "thrust_n",
-        "motor_power_w",
-    ])?;
+    w.write_record(suav::mission::MISSION_CSV_COLUMNS)?;
     for k in 0..m.len() {
         w.write_record(&[
             format!("{}", m.t_s[k]),
@@ -98,6 +87,8 @@ pub fn mission_files(
             ),
         );
     }
+    file.warnings
+        .extend(suav::mission::thin_chain_warnings(mission, chain, None));
     let warnings = file.warnings.clone();
     let doc = ChainDocument {
         chain: file,
@@ -105,6 +96,9 @@ pub fn mission_files(
             tool: format!("suav {}", env!("CARGO_PKG_VERSION")),
             speed_source: mission.speed_source.display().to_string(),
             elevation_source: mission.elevation_source.display().to_string(),
+            sources: mission.sources(),
+            segments: &mission.segments,
+            fingerprint: mission.fingerprint(),
             summary: &summary,
             config: cfg,
         },
@@ -131,6 +125,42 @@ pub fn read_chain_json(path: &std::path::Path) -> Result<sdcoc::markov::Estimate
         .with_context(|| format!("{}: invalid chain", path.display()))
 }
 
+/// Reads a folder written by `suav mission` (or `suav solve`): the `[mission]` settings it was
+/// built with (from `chain.json`'s generator), its mission (`mission.csv`) and its chain as
+/// built (`chain.json`, used as it is: not recounted from the printed samples).
+pub fn read_mission_dir(
+    dir: &std::path::Path,
+) -> Result<(
+    suav::mission::MissionConfig,
+    Mission,
+    sdcoc::markov::EstimatedChain,
+)> {
+    let chain_path = dir.join("chain.json");
+    let text = std::fs::read_to_string(&chain_path)
+        .with_context(|| format!("reading {}", chain_path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", chain_path.display()))?;
+    let mission_cfg: suav::mission::MissionConfig = serde_json::from_value(
+        v["generator"]["config"]["mission"].clone(),
+    )
+    .with_context(|| {
+        format!(
+            "{}: no `generator.config.mission` block (expected a folder written by `suav mission`)",
+            chain_path.display()
+        )
+    })?;
+    let chain = read_chain_json(&chain_path)?;
+    let mut mission = Mission::from_mission_csv(&dir.join("mission.csv"))
+        .context("reading the mission's samples")?;
+    if let Ok(segs) =
+        serde_json::from_value::<Vec<suav::mission::Segment>>(v["generator"]["segments"].clone())
+        && segs.iter().map(|s| s.len).sum::<usize>() == mission.len()
+    {
+        mission.segments = segs;
+    }
+    Ok((mission_cfg, mission, chain))
+}
+
 /// Runs `suav mission`. Everything is read and computed before the output folder is touched,
 /// so bad input leaves it as it was.
 pub fn run(a: MissionArgs) -> Result<()> {
@@ -138,21 +168,12 @@ pub fn run(a: MissionArgs) -> Result<()> {
     if a.gamma_zero {
         cfg.mission.gamma_zero = true;
     }
+    a.source.apply(&mut cfg);
     cfg.mission
         .check()
         .context("checking the [mission] configuration")?;
-    let trace = match &a.speed {
-        Some(p) => SpeedTrace::from_csv_path(p),
-        None => SpeedTrace::hwfet(),
-    }
-    .context("reading the speed trace")?;
-    let profile = match &a.elevation {
-        Some(p) => ElevationProfile::from_path(p),
-        None => ElevationProfile::appalachian(),
-    }
-    .context("reading the elevation profile")?;
-    let mission = Mission::build(&cfg.params, &cfg.mission, &trace, &profile)
-        .context("building the mission")?;
+    let mission =
+        Mission::from_config(&cfg.params, &cfg.mission).context("building the mission")?;
     let chain = mission
         .chain(&cfg.mission.chain)
         .context("estimating the Markov chain")?;
@@ -166,14 +187,13 @@ pub fn run(a: MissionArgs) -> Result<()> {
 
     let s = &summary;
     let mut o = std::io::stdout().lock();
-    writeln!(
-        o,
-        "mission: {} (speed) x {}, {} (elevation){}",
-        mission.speed_source.display(),
-        cfg.mission.repetitions,
-        mission.elevation_source.display(),
-        if s.gamma_zero { ", gamma = 0" } else { "" }
-    )?;
+    for src in mission.sources() {
+        writeln!(
+            o,
+            "mission: {src}{}",
+            if s.gamma_zero { ", gamma = 0" } else { "" }
+        )?;
+    }
     writeln!(
         o,
         "  duration            {:.0} s ({} samples)",

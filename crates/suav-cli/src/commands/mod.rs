@@ -12,3 +12,4 @@ pub mod report;
 pub mod reproduce;
 pub mod simulate;
 pub mod solve;
+pub mod source;

@@ -47,6 +47,10 @@ pub struct ReproduceArgs {
     /// Coarser grids and fewer runs (about a minute; for tests and CI).
     #[arg(long)]
     pub quick: bool,
+    /// Where the mission comes from (default: the configuration's sources, the paper's
+    /// mission).
+    #[command(flatten)]
+    pub source: super::source::SourceArgs,
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,
@@ -176,6 +180,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         Some(p) => load_config(Some(p))?,
         None => suav::Config::paper(),
     };
+    a.source.apply(&mut cfg);
     let mut default_cfg = suav::Config {
         grid: suav::grid::GridConfig::default(),
         ..cfg.clone()
@@ -275,7 +280,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             std::fs::create_dir_all(&sdir)?;
             let predicted =
                 experiment::predicted_value_s(&loaded.problem, &loaded.solution, x0, &init);
-            super::simulate::write_simulation(&sdir, &loaded, &r, x0, Some(predicted), false)?;
+            super::simulate::write_simulation(&sdir, &loaded, &r, x0, Some(predicted), false, &[])?;
             let entry = scenario_entry(&c, name, soc0, delta, note, &r, predicted, rel);
             write_bands(&sdir, &c, &r)?;
             say(&format!(
@@ -370,6 +375,8 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             "occupied_cells": setup.chain.occupied_cells(),
             "level_flight_mean_motor_power_w": setup0.mission.summary().mean_motor_power_w,
             "warnings": warnings,
+            "sources": setup.mission.sources(),
+            "fingerprint_sha256": setup.mission.fingerprint(),
         },
         "solves": solves,
         "scenarios": scenarios,
@@ -635,6 +642,23 @@ pub fn summary_markdown(s: &Value) -> String {
         m["chain_cells"],
         m["occupied_cells"]
     );
+    if let Some(src) = m["sources"].as_array() {
+        let list: Vec<&str> = src.iter().filter_map(Value::as_str).collect();
+        let _ = writeln!(
+            md,
+            "Mission source{}: {} (samples' SHA-256 {}).\n",
+            if list.len() > 1 { "s, pooled" } else { "" },
+            list.join("; "),
+            m["fingerprint_sha256"].as_str().unwrap_or("—")
+        );
+    }
+    if let Some(w) = m["warnings"].as_array().filter(|w| !w.is_empty()) {
+        let _ = writeln!(md, "Notes on the chain:\n");
+        for x in w.iter().filter_map(Value::as_str) {
+            let _ = writeln!(md, "- {x}");
+        }
+        md.push('\n');
+    }
     let _ = writeln!(md, "## Scenarios (Section 5.3)\n");
     let _ = writeln!(
         md,

@@ -157,8 +157,20 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     // solver's prediction for that start is not computed.
     let predicted =
         (!a.replay).then(|| experiment::predicted_value_s(&l.problem, &l.solution, x0, &init));
-    write_simulation(&a.out, &l, &result, x0, predicted, a.replay)?;
     let dt = l.cfg.params.limits.time_step_s;
+    // The flight against the data it was planned from: a mission shorter than the flight means
+    // the chain is used beyond what it has seen.
+    let n_samples = read_mission_samples(&a.solution.join("mission.csv"))?.len();
+    let data_s = n_samples.saturating_sub(1) as f64 * dt;
+    let mut warnings = Vec::new();
+    if result.mean_exit_s > data_s {
+        warnings.push(format!(
+            "the mission ({data_s:.0} s of data) is shorter than the flights it plans (mean \
+             {:.0} s): the chain is used beyond the conditions it has seen",
+            result.mean_exit_s
+        ));
+    }
+    write_simulation(&a.out, &l, &result, x0, predicted, a.replay, &warnings)?;
     println!(
         "{} run(s) from SOC {}, M_FR {} g, P_FC {} W{}: mean exit {:.1} s, 95% CI [{:.1}, {:.1}] s{}",
         result.exit_s.len(),
@@ -183,6 +195,9 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             "  note: every run left the admissible set in its first step; this start cannot be flown"
         );
     }
+    for w in &warnings {
+        println!("  warning: {w}");
+    }
     println!("wrote {}", a.out.display());
     Ok(())
 }
@@ -195,6 +210,7 @@ pub fn write_simulation(
     x0: [f64; 3],
     predicted: Option<f64>,
     replay: bool,
+    warnings: &[String],
 ) -> Result<()> {
     let mut runs = csv::Writer::from_writer(Vec::new());
     runs.write_record(["run", "exit_s", "cause"])?;
@@ -225,6 +241,7 @@ pub fn write_simulation(
         "exit_causes": causes,
         "predicted_value_s": predicted,
         "predicted_is_exit_time": l.solution.config.delta == 1.0,
+        "warnings": warnings,
     });
     write_atomic(
         &out.join("simulation.json"),

@@ -43,6 +43,13 @@ pub struct SolveArgs {
     /// Level flight (gamma = 0): motor power the only operating variable (Table 2 variant).
     #[arg(long)]
     pub gamma_zero: bool,
+    /// Where the mission comes from (default: the configuration's sources).
+    #[command(flatten)]
+    pub source: super::source::SourceArgs,
+    /// A folder written by `suav mission`: solve its chain as built (`chain.json`) for its
+    /// mission (`mission.csv`), with the `[mission]` settings it was built with.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["speed", "elevation", "gpx_track", "power_trace", "gamma_zero"])]
+    pub mission: Option<PathBuf>,
     /// Refine the grid automatically (sdcoc::refine): solve, insert nodes where the error
     /// indicator is largest, solve again from the interpolated value, until the tolerance,
     /// the node budget or the round cap. The solution is on the final grid; the rounds are
@@ -87,6 +94,24 @@ pub struct SolveArgs {
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// What every output records about its mission: the summary, the sources, the segments,
+/// the fingerprint of the samples ([`suav::mission::Mission::fingerprint`]) and the notes on
+/// a thin chain.
+pub fn mission_record(setup: &Setup) -> serde_json::Value {
+    let m = &setup.mission;
+    let mut v = serde_json::to_value(m.summary()).unwrap_or_default();
+    if let Some(o) = v.as_object_mut() {
+        o.insert("sources".into(), json!(m.sources()));
+        o.insert("segments".into(), json!(m.segments));
+        o.insert("fingerprint_sha256".into(), json!(m.fingerprint()));
+        o.insert(
+            "thin_chain_warnings".into(),
+            json!(suav::mission::thin_chain_warnings(m, &setup.chain, None)),
+        );
+    }
+    v
 }
 
 /// Parses a method name.
@@ -192,8 +217,25 @@ pub fn run(a: SolveArgs) -> Result<()> {
     if a.gamma_zero {
         cfg.mission.gamma_zero = true;
     }
-    cfg.validate().context("checking the settings")?;
-    let mut setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    a.source.apply(&mut cfg);
+    let mut setup = match &a.mission {
+        Some(dir) => {
+            let (mission_cfg, mission, chain) = super::mission::read_mission_dir(dir)?;
+            cfg.mission = mission_cfg;
+            cfg.validate().context("checking the settings")?;
+            Setup::from_chain(&cfg, mission, chain)
+                .with_context(|| format!("setting up the problem of {}", dir.display()))?
+        }
+        None => {
+            cfg.validate().context("checking the settings")?;
+            Setup::build(&cfg).context("building the mission and its chain")?
+        }
+    };
+    for w in suav::mission::thin_chain_warnings(&setup.mission, &setup.chain, None) {
+        if !a.quiet {
+            eprintln!("warning: {w}");
+        }
+    }
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("creating output folder {}", a.out.display()))?;
     let label = format!("solve delta={}", cfg.solver.delta);
@@ -417,7 +459,7 @@ pub fn write_solution_dir(
         "converged": sol.termination == sdcoc::Termination::Converged,
         "sweeps": report.sweeps,
         "bounds": report.bounds,
-        "mission": setup.mission.summary(),
+        "mission": mission_record(setup),
     });
     write_atomic(
         &dir.join("solve.json"),

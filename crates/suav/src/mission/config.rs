@@ -49,6 +49,11 @@ pub struct MissionConfig {
     pub gamma_zero: bool,
     /// How the chain's cells are cut.
     pub chain: ChainConfig,
+    /// Where the samples come from (`[[mission.sources]]`, see [`super::SourceSpec`]):
+    /// several are pooled into one chain. Default none: the built-in HWFET over the
+    /// Appalachian profile (paper Section 5.1).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sources: Vec<super::SourceSpec>,
 }
 
 impl Default for MissionConfig {
@@ -65,6 +70,7 @@ impl Default for MissionConfig {
             terrain_smoothing_window_m: 1000.0,
             gamma_zero: false,
             chain: ChainConfig::default(),
+            sources: Vec::new(),
         }
     }
 }
@@ -209,7 +215,23 @@ impl MissionConfig {
         }
         check_edges("chain.power_edges_w", &c.power_edges_w)?;
         check_edges("chain.gamma_edges_deg", &c.gamma_edges_deg)?;
+        for (k, src) in self.sources.iter().enumerate() {
+            if let Some(p) = src.paths().iter().find(|p| p.as_os_str().is_empty()) {
+                return Err(bad(
+                    &format!("sources[{k}]"),
+                    p.display(),
+                    "a file path (relative to the configuration file)",
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// Makes the sources' relative paths relative to `base`, the configuration file's folder.
+    pub fn resolve_paths(&mut self, base: &std::path::Path) {
+        for s in &mut self.sources {
+            s.resolve_paths(base);
+        }
     }
 }
 

@@ -31,6 +31,8 @@
 
 mod config;
 mod profile;
+mod record;
+mod source;
 mod table;
 mod trace;
 
@@ -38,6 +40,11 @@ pub use config::{ChainConfig, MissionConfig};
 pub use profile::{
     APPALACHIAN_CSV, EARTH_RADIUS_M, ElevationProfile, SmoothedProfile, haversine_m,
 };
+pub use record::{
+    MISSION_CSV_COLUMNS, THIN_CELL_SAMPLES, THIN_ROW_TRANSITIONS, thin_chain_warnings,
+};
+pub use sdcoc::markov::SequenceEnd;
+pub use source::{OperatingTrace, SourceSpec, read_gpx_track, read_gpx_track_from};
 pub use trace::{HWFET_CSV, MPS_PER_MPH, SpeedTrace};
 
 use crate::components::atmosphere::air_density_kgpm3;
@@ -88,6 +95,22 @@ pub struct Mission {
     pub speed_source: PathBuf,
     /// The elevation profile's source.
     pub elevation_source: PathBuf,
+    /// The missions pooled in this one, in order (one for a single source): each one's
+    /// samples, source and [`SequenceEnd`]; the chain counts transitions within each only.
+    pub segments: Vec<Segment>,
+}
+
+/// One mission of a pooled [`Mission`]: samples `start..start + len`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Segment {
+    /// First sample.
+    pub start: usize,
+    /// Number of samples.
+    pub len: usize,
+    /// What it was built from ([`SourceSpec::describe`]).
+    pub source: String,
+    /// What follows its last sample.
+    pub end: SequenceEnd,
 }
 
 /// Figures of a built mission (what `suav mission` prints).
@@ -150,6 +173,20 @@ fn derivative(y: &[f64], dt: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Distance flown \[m\] at each sample: the trapezoidal integral of `speed` at step `dt` (NaN
+/// from the first unknown speed on).
+pub(crate) fn distance_flown(speed: &[f64], dt: f64) -> Vec<f64> {
+    let mut s = 0.0;
+    (0..speed.len())
+        .map(|k| {
+            if k > 0 {
+                s += 0.5 * (speed[k - 1] + speed[k]) * dt;
+            }
+            s
+        })
+        .collect()
+}
+
 /// The airspeed from the vehicle speed (step 2 of the module docs).
 fn airspeed(cfg: &MissionConfig, vehicle: &[f64]) -> Vec<f64> {
     let dt = cfg.time_step_s;
@@ -196,14 +233,7 @@ impl Mission {
         let vehicle_speed_mps: Vec<f64> = t_s.iter().map(|&t| rep.speed_at(t_start + t)).collect();
         let speed_mps = airspeed(cfg, &vehicle_speed_mps);
         let accel_mps2 = derivative(&speed_mps, dt);
-        let mut distance_m = Vec::with_capacity(n);
-        let mut s = 0.0;
-        for k in 0..n {
-            if k > 0 {
-                s += 0.5 * (speed_mps[k - 1] + speed_mps[k]) * dt;
-            }
-            distance_m.push(s);
-        }
+        let distance_m = distance_flown(&speed_mps, dt);
         let terrain = profile.smoothed(cfg.terrain_resample_step_m, cfg.terrain_smoothing_window_m);
         let (gamma_deg, altitude_m) = if cfg.gamma_zero {
             let h0 = terrain.elevation_at(0.0) + cfg.height_above_ground_m;
@@ -258,7 +288,175 @@ impl Mission {
             profile_length_m: terrain.length_m(),
             speed_source: trace.source().to_path_buf(),
             elevation_source: profile.source().to_path_buf(),
+            segments: vec![Segment {
+                start: 0,
+                len: n,
+                source: format!(
+                    "speed {}, elevation {}",
+                    trace.source().display(),
+                    profile.source().display()
+                ),
+                end: SequenceEnd::Stop,
+            }],
         })
+    }
+
+    /// The mission of `cfg`'s sources ([`MissionConfig::sources`]; none: the built-in one),
+    /// pooled in order when there are several.
+    pub fn from_config(params: &SuavParams, cfg: &MissionConfig) -> Result<Self> {
+        cfg.check()?;
+        if cfg.sources.is_empty() {
+            return Self::from_source(params, cfg, &SourceSpec::default());
+        }
+        let parts = cfg
+            .sources
+            .iter()
+            .map(|s| Self::from_source(params, cfg, s))
+            .collect::<Result<Vec<_>>>()?;
+        Self::pooled(parts)
+    }
+
+    /// The mission of one source (see [`SourceSpec`]).
+    pub fn from_source(
+        params: &SuavParams,
+        cfg: &MissionConfig,
+        spec: &SourceSpec,
+    ) -> Result<Self> {
+        let mut m = match spec {
+            SourceSpec::Builtin { .. } => Self::build_default(params, cfg)?,
+            SourceSpec::SpeedElevation {
+                speed, elevation, ..
+            } => {
+                let trace = match speed {
+                    Some(p) => SpeedTrace::from_csv_path(p)?,
+                    None => SpeedTrace::hwfet()?,
+                };
+                let profile = match elevation {
+                    Some(p) => ElevationProfile::from_path(p)?,
+                    None => ElevationProfile::appalachian()?,
+                };
+                Self::build(params, cfg, &trace, &profile)?
+            }
+            SourceSpec::GpxTrack { path, .. } => {
+                let (trace, profile) = read_gpx_track(path)?;
+                let once = MissionConfig {
+                    repetitions: 1,
+                    ..cfg.clone()
+                };
+                Self::build(params, &once, &trace, &profile)?
+            }
+            SourceSpec::PowerTrace { path, .. } => {
+                Self::from_operating_trace(cfg, &OperatingTrace::from_csv_path(path)?)?
+            }
+        };
+        for seg in &mut m.segments {
+            seg.source = spec.describe();
+            seg.end = spec.end();
+        }
+        Ok(m)
+    }
+
+    /// A mission from measured operating variables, resampled linearly every
+    /// [`MissionConfig::time_step_s`] over the trace's duration. The quantities a trace does
+    /// not give (thrust, acceleration, density; speed and altitude unless given) are `NaN`.
+    pub fn from_operating_trace(cfg: &MissionConfig, trace: &OperatingTrace) -> Result<Self> {
+        cfg.check()?;
+        let dt = cfg.time_step_s;
+        let n = (trace.duration_s() / dt + 1e-9).floor() as usize + 1;
+        let t_s: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+        let t0 = trace.time_s[0];
+        let at = |y: &[f64]| -> Vec<f64> { t_s.iter().map(|&t| trace.at(y, t0 + t)).collect() };
+        let nan = vec![f64::NAN; n];
+        let speed_mps = trace.speed_mps.as_deref().map_or(nan.clone(), at);
+        let altitude_m = trace.altitude_m.as_deref().map_or(nan.clone(), at);
+        let gamma_deg = at(&trace.gamma_deg);
+        let distance_m = distance_flown(&speed_mps, dt);
+        Ok(Self {
+            gamma_rate_degps: derivative(&gamma_deg, dt),
+            accel_mps2: if trace.speed_mps.is_some() {
+                derivative(&speed_mps, dt)
+            } else {
+                nan.clone()
+            },
+            vehicle_speed_mps: nan.clone(),
+            rho_kgpm3: altitude_m.iter().map(|&h| air_density_kgpm3(h)).collect(),
+            thrust_n: nan,
+            motor_power_w: at(&trace.motor_power_w),
+            t_s,
+            speed_mps,
+            distance_m,
+            gamma_deg,
+            altitude_m,
+            gamma_zero: false,
+            time_step_s: dt,
+            profile_length_m: 0.0,
+            speed_source: trace.source.clone(),
+            elevation_source: trace.source.clone(),
+            segments: vec![Segment {
+                start: 0,
+                len: n,
+                source: format!("power_trace: {}", trace.source.display()),
+                end: SequenceEnd::Stop,
+            }],
+        })
+    }
+
+    /// Several missions pooled into one, in order: samples concatenated (times continued one
+    /// step after the previous mission's last), segments kept. The missions must share the
+    /// time step and the level-flight flag.
+    pub fn pooled(parts: Vec<Mission>) -> Result<Self> {
+        let mut it = parts.into_iter();
+        let Some(mut out) = it.next() else {
+            return Err(Error::InvalidParameter {
+                name: "mission.sources".into(),
+                value: "[]".into(),
+                expected: "at least one source".into(),
+            });
+        };
+        for m in it {
+            if m.time_step_s != out.time_step_s || m.gamma_zero != out.gamma_zero {
+                return Err(Error::InvalidParameter {
+                    name: "mission.sources".into(),
+                    value: m.speed_source.display().to_string(),
+                    expected: "missions with the same time step and level-flight setting".into(),
+                });
+            }
+            let offset = out.len();
+            let t_next = out.t_s.last().copied().unwrap_or(0.0) + out.time_step_s;
+            let d_next = out.distance_m.last().copied().unwrap_or(0.0);
+            out.t_s.extend(m.t_s.iter().map(|t| t + t_next));
+            out.distance_m
+                .extend(m.distance_m.iter().map(|d| d + d_next));
+            for (a, b) in [
+                (&mut out.vehicle_speed_mps, &m.vehicle_speed_mps),
+                (&mut out.speed_mps, &m.speed_mps),
+                (&mut out.accel_mps2, &m.accel_mps2),
+                (&mut out.gamma_deg, &m.gamma_deg),
+                (&mut out.gamma_rate_degps, &m.gamma_rate_degps),
+                (&mut out.altitude_m, &m.altitude_m),
+                (&mut out.rho_kgpm3, &m.rho_kgpm3),
+                (&mut out.thrust_n, &m.thrust_n),
+                (&mut out.motor_power_w, &m.motor_power_w),
+            ] {
+                a.extend_from_slice(b);
+            }
+            out.profile_length_m = out.profile_length_m.max(m.profile_length_m);
+            out.segments.extend(m.segments.into_iter().map(|s| Segment {
+                start: s.start + offset,
+                ..s
+            }));
+        }
+        if out.segments.len() > 1 {
+            let several = PathBuf::from(format!("{} missions pooled", out.segments.len()));
+            out.speed_source = several.clone();
+            out.elevation_source = several;
+        }
+        Ok(out)
+    }
+
+    /// What the missions were built from, one line each ([`Segment::source`]).
+    pub fn sources(&self) -> Vec<String> {
+        self.segments.iter().map(|s| s.source.clone()).collect()
     }
 
     /// The default mission: the embedded HWFET trace and terrain profile.
@@ -290,7 +488,9 @@ impl Mission {
         let passes = if self.gamma_zero || self.profile_length_m <= 0.0 {
             1
         } else {
-            (distance_m / self.profile_length_m).ceil().max(1.0) as usize
+            (distance_m / self.profile_length_m - profile::FOLD_TOLERANCE)
+                .ceil()
+                .max(1.0) as usize
         };
         MissionSummary {
             n_samples: n,
@@ -316,26 +516,54 @@ impl Mission {
 
     /// The chain of the operating variables counted from consecutive samples (eq. 35): axes
     /// [`POWER_AXIS`] and [`GAMMA_AXIS`], or only [`POWER_AXIS`] in the level-flight variant.
+    ///
+    /// Each of the [`Mission::segments`] is counted on its own, followed by what its
+    /// [`SequenceEnd`] says: no transition across the joint of two pooled missions.
     pub fn chain(&self, cfg: &ChainConfig) -> Result<EstimatedChain> {
         let power = match &cfg.power_edges_w {
             Some(e) => Binning::Edges(e.clone()),
             None => Binning::Count(cfg.power_bins),
         };
+        let samples: Vec<Vec<f64>> = if self.gamma_zero {
+            self.motor_power_w.iter().map(|&p| vec![p]).collect()
+        } else {
+            self.motor_power_w
+                .iter()
+                .zip(&self.gamma_deg)
+                .map(|(&p, &g)| vec![p, g])
+                .collect()
+        };
+        let whole = [Segment {
+            start: 0,
+            len: samples.len(),
+            source: String::new(),
+            end: SequenceEnd::Stop,
+        }];
+        let segments = if self.segments.is_empty() {
+            &whole[..]
+        } else {
+            &self.segments[..]
+        };
+        let mut sequences = Vec::with_capacity(segments.len());
+        for s in segments {
+            let slice =
+                samples
+                    .get(s.start..s.start + s.len)
+                    .ok_or_else(|| Error::InvalidParameter {
+                        name: "mission.segments".into(),
+                        value: format!("{}..{}", s.start, s.start + s.len),
+                        expected: format!("within the {} samples", samples.len()),
+                    })?;
+            sequences.push((slice, s.end));
+        }
         let chain = if self.gamma_zero {
-            let samples: Vec<Vec<f64>> = self.motor_power_w.iter().map(|&p| vec![p]).collect();
-            EstimatedChain::from_sequence(&[(POWER_AXIS, power)], &samples)?
+            EstimatedChain::from_sequences(&[(POWER_AXIS, power)], &sequences)?
         } else {
             let gamma = match &cfg.gamma_edges_deg {
                 Some(e) => Binning::Edges(e.clone()),
                 None => Binning::Count(cfg.gamma_bins),
             };
-            let samples: Vec<Vec<f64>> = self
-                .motor_power_w
-                .iter()
-                .zip(&self.gamma_deg)
-                .map(|(&p, &g)| vec![p, g])
-                .collect();
-            EstimatedChain::from_sequence(&[(POWER_AXIS, power), (GAMMA_AXIS, gamma)], &samples)?
+            EstimatedChain::from_sequences(&[(POWER_AXIS, power), (GAMMA_AXIS, gamma)], &sequences)?
         };
         Ok(chain)
     }

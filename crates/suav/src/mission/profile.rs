@@ -228,6 +228,10 @@ impl ElevationProfile {
     }
 }
 
+/// The relative overshoot of a profile's end that [`SmoothedProfile::fold`] takes for the end
+/// (and [`super::Mission::summary`] for one pass).
+pub const FOLD_TOLERANCE: f64 = 1e-9;
+
 /// A profile on a uniform distance grid from 0, smoothed: elevation and climb angle at any
 /// distance flown, flown back and forth when the distance exceeds its length.
 #[derive(Debug, Clone, PartialEq)]
@@ -245,8 +249,15 @@ impl SmoothedProfile {
     /// The position on the profile and the direction of flight (+1 outward, -1 back) at
     /// distance flown `s`: the profile is flown back and forth (project's choice, for missions
     /// longer than the profile).
+    ///
+    /// A distance beyond the end by no more than [`FOLD_TOLERANCE`] of the length (rounding:
+    /// a profile read from GPX is the same route as its CSV to 1e-12, not to the bit) is the
+    /// end itself, flown outward.
     pub fn fold(&self, s: f64) -> (f64, f64) {
         let l = self.length_m();
+        if s >= l && s <= l * (1.0 + FOLD_TOLERANCE) {
+            return (l, 1.0);
+        }
         let u = s.rem_euclid(2.0 * l);
         if u <= l {
             (u, 1.0)

@@ -109,6 +109,25 @@ impl Table {
             .collect()
     }
 
+    /// The numbers of column `col` where `NaN` is allowed (a quantity a source does not give);
+    /// infinities and text are refused like in [`Table::column`].
+    pub(crate) fn column_or_nan(&self, col: usize, name: &str) -> Result<Vec<f64>> {
+        self.records
+            .iter()
+            .map(|(line, rec)| {
+                let field = rec.get(col).unwrap_or("");
+                match field.parse::<f64>() {
+                    Ok(v) if v.is_finite() || v.is_nan() => Ok(v),
+                    _ => Err(input_error(
+                        &self.file,
+                        Some(*line),
+                        format!("field `{name}` = {field:?} is not a number or NaN"),
+                    )),
+                }
+            })
+            .collect()
+    }
+
     /// The file name.
     pub(crate) fn file(&self) -> &Path {
         &self.file

@@ -1,0 +1,135 @@
+//! A built mission as a record: read back from the `mission.csv` that `suav mission` and
+//! `suav solve` write (so a solve can take the folder `suav mission` wrote, its chain as
+//! built), its fingerprint (recorded in every output), and the notes on a thin chain.
+
+use super::table::{Table, input_error, read_text};
+use super::{Mission, Segment, SequenceEnd};
+use crate::Result;
+use sdcoc::markov::EstimatedChain;
+use sha2::{Digest, Sha256};
+use std::path::Path;
+
+/// A cell holding fewer samples than this is reported as thin ([`thin_chain_warnings`]).
+pub const THIN_CELL_SAMPLES: usize = 5;
+/// A row estimated from fewer transitions than this is reported as thin.
+pub const THIN_ROW_TRANSITIONS: u64 = 10;
+
+/// The columns of `mission.csv`, in order.
+pub const MISSION_CSV_COLUMNS: [&str; 9] = [
+    "t_s",
+    "speed_mps",
+    "accel_mps2",
+    "gamma_deg",
+    "gamma_rate_degps",
+    "altitude_m",
+    "rho_kgpm3",
+    "thrust_n",
+    "motor_power_w",
+];
+
+impl Mission {
+    /// Reads a `mission.csv` (the columns [`MISSION_CSV_COLUMNS`]; `NaN` allowed where a
+    /// source gives no value, `motor_power_w` and `gamma_deg` must be finite). One segment;
+    /// the time step is the first interval.
+    pub fn from_mission_csv(path: &Path) -> Result<Self> {
+        let text = read_text(path)?;
+        let t = Table::parse(&text, path)?;
+        let mut cols = Vec::with_capacity(MISSION_CSV_COLUMNS.len());
+        for name in MISSION_CSV_COLUMNS {
+            let (c, n) = t.find(&[name]).ok_or_else(|| {
+                input_error(
+                    path,
+                    Some(1),
+                    format!("no `{name}` column among the headers `{}`", t.headers()),
+                )
+            })?;
+            let values: Vec<f64> = if matches!(name, "t_s" | "motor_power_w" | "gamma_deg") {
+                t.column(c, &n)?.into_iter().map(|(_, v)| v).collect()
+            } else {
+                t.column_or_nan(c, &n)?
+            };
+            cols.push(values);
+        }
+        let n = cols[0].len();
+        if n < 2 {
+            return Err(input_error(
+                path,
+                None,
+                "a mission needs at least two samples",
+            ));
+        }
+        let dt = cols[0][1] - cols[0][0];
+        if dt.is_nan() || dt <= 0.0 {
+            return Err(input_error(path, Some(3), "`t_s` must increase"));
+        }
+        let mut it = cols.into_iter();
+        let mut next = || it.next().unwrap_or_default();
+        let (t_s, speed_mps, accel_mps2, gamma_deg, gamma_rate_degps) =
+            (next(), next(), next(), next(), next());
+        let (altitude_m, rho_kgpm3, thrust_n, motor_power_w) = (next(), next(), next(), next());
+        let distance_m = super::distance_flown(&speed_mps, dt);
+        Ok(Self {
+            vehicle_speed_mps: vec![f64::NAN; n],
+            distance_m,
+            gamma_zero: gamma_deg.iter().all(|&g| g == 0.0),
+            t_s,
+            speed_mps,
+            accel_mps2,
+            gamma_deg,
+            gamma_rate_degps,
+            altitude_m,
+            rho_kgpm3,
+            thrust_n,
+            motor_power_w,
+            time_step_s: dt,
+            profile_length_m: 0.0,
+            speed_source: path.to_path_buf(),
+            elevation_source: path.to_path_buf(),
+            segments: vec![Segment {
+                start: 0,
+                len: n,
+                source: format!("mission.csv: {}", path.display()),
+                end: SequenceEnd::Stop,
+            }],
+        })
+    }
+
+    /// SHA-256 (hex) of what the chain is counted from: the `(P_M, gamma)` samples (`f64`
+    /// little-endian) and each segment's bounds and end. Equal fingerprints, equal chains
+    /// for equal chain settings.
+    pub fn fingerprint(&self) -> String {
+        let mut h = Sha256::new();
+        for (p, g) in self.motor_power_w.iter().zip(&self.gamma_deg) {
+            h.update(p.to_le_bytes());
+            h.update(g.to_le_bytes());
+        }
+        for s in &self.segments {
+            h.update((s.start as u64).to_le_bytes());
+            h.update((s.len as u64).to_le_bytes());
+            h.update([u8::from(s.end == SequenceEnd::Loop)]);
+        }
+        h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    }
+}
+
+/// Notes on a thin chain (the policy's quality rests on it): cells with fewer than
+/// [`THIN_CELL_SAMPLES`] samples and rows estimated from fewer than [`THIN_ROW_TRANSITIONS`]
+/// transitions, with the counts ([`EstimatedChain::thin_warnings`]); and, when
+/// `flight_s` is given, a mission shorter than the flight it plans.
+pub fn thin_chain_warnings(
+    mission: &Mission,
+    chain: &EstimatedChain,
+    flight_s: Option<f64>,
+) -> Vec<String> {
+    let mut out = chain.thin_warnings(THIN_CELL_SAMPLES, THIN_ROW_TRANSITIONS);
+    let duration = mission.summary().duration_s;
+    if let Some(f) = flight_s
+        && f > duration
+    {
+        out.push(format!(
+            "the mission ({duration:.0} s of data) is shorter than the flight it plans \
+             ({f:.0} s): the chain is used beyond the conditions it has seen"
+        ));
+    }
+    out
+}
