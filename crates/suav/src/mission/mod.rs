@@ -33,6 +33,7 @@ mod config;
 mod profile;
 mod table;
 mod trace;
+pub mod ulog;
 
 pub use config::{ChainConfig, MissionConfig};
 pub use profile::{
