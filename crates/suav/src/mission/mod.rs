@@ -35,6 +35,7 @@ mod record;
 mod source;
 mod table;
 mod trace;
+pub mod ulog;
 
 pub use config::{ChainConfig, MissionConfig};
 pub use profile::{
