@@ -179,11 +179,42 @@ pub fn run(a: MissionArgs) -> Result<()> {
         .context("estimating the Markov chain")?;
     let summary = mission.summary();
     let (csv_bytes, json, warnings) = mission_files(&cfg, &mission, &chain)?;
+    // The model against each flight log that carries the battery's voltage and current.
+    let mut checks = Vec::new();
+    for src in &cfg.mission.sources {
+        if let suav::mission::SourceSpec::Px4Ulog { path, segments, .. } = src {
+            checks.extend(
+                suav::mission::flight::log_power_checks(&cfg.params, &cfg.mission, path, *segments)
+                    .with_context(|| format!("checking the model against {}", path.display()))?,
+            );
+        }
+    }
 
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("creating output folder {}", a.out.display()))?;
     write_atomic(&a.out.join("mission.csv"), &csv_bytes)?;
     write_atomic(&a.out.join("chain.json"), &json)?;
+    if !checks.is_empty() {
+        let stats: Vec<serde_json::Value> = checks
+            .iter()
+            .map(|c| {
+                serde_json::json!({
+                    "source": c.source,
+                    "samples": c.t_s.len(),
+                    "mean_modelled_w": c.mean_modelled_w,
+                    "mean_measured_w": c.mean_measured_w,
+                    "bias_w": c.bias_w,
+                    "rmse_w": c.rmse_w,
+                    "correlation": c.correlation,
+                })
+            })
+            .collect();
+        write_atomic(
+            &a.out.join("model_vs_log.json"),
+            &serde_json::to_vec_pretty(&stats).context("serialising model_vs_log.json")?,
+        )?;
+        crate::figures::render_power_check(&a.out, &checks).context("drawing model_vs_log")?;
+    }
 
     let s = &summary;
     let mut o = std::io::stdout().lock();
@@ -233,6 +264,18 @@ pub fn run(a: MissionArgs) -> Result<()> {
         chain.self_loop_rows().len(),
         chain.occupied_self_loop_rows().len()
     )?;
+    for c in &checks {
+        writeln!(
+            o,
+            "  model vs log        modelled P_M mean {:.1} W, measured V I mean {:.1} W: bias {:+.1} W, RMSE {:.1} W, r = {:.2} ({} s)",
+            c.mean_modelled_w,
+            c.mean_measured_w,
+            c.bias_w,
+            c.rmse_w,
+            c.correlation,
+            c.t_s.len()
+        )?;
+    }
     for w in &warnings {
         writeln!(o, "  warning: {w}")?;
     }

@@ -48,7 +48,7 @@ pub struct SolveArgs {
     pub source: super::source::SourceArgs,
     /// A folder written by `suav mission`: solve its chain as built (`chain.json`) for its
     /// mission (`mission.csv`), with the `[mission]` settings it was built with.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["speed", "elevation", "gpx_track", "power_trace", "gamma_zero"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["speed", "elevation", "gpx_track", "power_trace", "ulog", "gamma_zero"])]
     pub mission: Option<PathBuf>,
     /// Refine the grid automatically (sdcoc::refine): solve, insert nodes where the error
     /// indicator is largest, solve again from the interpolated value, until the tolerance,

@@ -24,6 +24,9 @@ pub struct SourceArgs {
     /// (repeatable: pooled).
     #[arg(long, value_name = "CSV")]
     pub power_trace: Vec<PathBuf>,
+    /// A PX4 flight log (ULog): its longest forward-flight segment (repeatable: pooled).
+    #[arg(long, value_name = "ULG")]
+    pub ulog: Vec<PathBuf>,
     /// The missions are flown in a loop: each one's last sample is followed by its first
     /// (default: nothing follows it).
     #[arg(long)]
@@ -52,6 +55,11 @@ impl SourceArgs {
         }));
         out.extend(self.power_trace.iter().map(|p| SourceSpec::PowerTrace {
             path: p.clone(),
+            end,
+        }));
+        out.extend(self.ulog.iter().map(|p| SourceSpec::Px4Ulog {
+            path: p.clone(),
+            segments: suav::mission::flight::LogSegments::Longest,
             end,
         }));
         out

@@ -140,6 +140,66 @@ pub fn render_accuracy(dir: &Path) -> Result<Vec<FigureInfo>> {
     Ok(vec![write_spec(dir, &spec)?])
 }
 
+/// Draws the model against a flight log (`suav mission --ulog`): modelled motor power and
+/// measured battery power over time, one panel per forward-flight segment, into
+/// `dir/figures/model_vs_log.*`.
+pub fn render_power_check(
+    dir: &Path,
+    checks: &[suav::mission::flight::PowerCheck],
+) -> Result<Vec<FigureInfo>> {
+    use draw::{Dash, Panel, Plot, colors, lines_csv};
+    let panels: Vec<Panel> = checks
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let pts = |y: &[f64]| c.t_s.iter().copied().zip(y.iter().copied()).collect();
+            Panel::new(
+                &format!(
+                    "segment {}: bias {:+.1} W, RMSE {:.1} W, r = {:.2}",
+                    k + 1,
+                    c.bias_w,
+                    c.rmse_w,
+                    c.correlation
+                ),
+                "time in segment t [s]",
+                "power [W]",
+            )
+            .line(
+                "modelled motor power P_M",
+                pts(&c.modelled_w),
+                colors::BLUE,
+                Dash::Solid,
+            )
+            .line(
+                "measured battery power V I",
+                pts(&c.measured_w),
+                colors::RED,
+                Dash::Solid,
+            )
+        })
+        .collect();
+    if panels.is_empty() {
+        return Ok(Vec::new());
+    }
+    let csv = lines_csv(&panels)?;
+    let spec = Spec {
+        plot: Plot::new(
+            "model_vs_log",
+            "The model against the flight log",
+            panels,
+            csv,
+        ),
+        caption: "Motor power modelled from the log's speed, climb angle and altitude beside \
+                  the battery power the log measured (the latter also feeds the avionics and \
+                  the ESC losses)."
+            .into(),
+        paper_figure: None,
+    };
+    let out = figures_dir(dir);
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    Ok(vec![write_spec(dir, &spec)?])
+}
+
 /// Writes one figure's PNG, SVG and CSV.
 fn write_spec(dir: &Path, s: &Spec) -> Result<FigureInfo> {
     let rel = PathBuf::from("figures");

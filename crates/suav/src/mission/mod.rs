@@ -30,6 +30,7 @@
 //! ```
 
 mod config;
+pub mod flight;
 mod profile;
 mod record;
 mod source;
@@ -39,7 +40,7 @@ pub mod ulog;
 
 pub use config::{ChainConfig, MissionConfig};
 pub use profile::{
-    APPALACHIAN_CSV, EARTH_RADIUS_M, ElevationProfile, SmoothedProfile, haversine_m,
+    APPALACHIAN_CSV, EARTH_RADIUS_M, ElevationProfile, FOLD_TOLERANCE, SmoothedProfile, haversine_m,
 };
 pub use record::{
     MISSION_CSV_COLUMNS, THIN_CELL_SAMPLES, THIN_ROW_TRANSITIONS, thin_chain_warnings,
@@ -348,6 +349,17 @@ impl Mission {
             }
             SourceSpec::PowerTrace { path, .. } => {
                 Self::from_operating_trace(cfg, &OperatingTrace::from_csv_path(path)?)?
+            }
+            SourceSpec::Px4Ulog { path, segments, .. } => {
+                let parts = flight::log_segments(path, cfg, *segments)?
+                    .iter()
+                    .map(|log| Self::from_flight_log(params, cfg, log))
+                    .collect::<Result<Vec<_>>>()?;
+                let mut m = Self::pooled(parts)?;
+                for seg in &mut m.segments {
+                    seg.end = spec.end();
+                }
+                return Ok(m);
             }
         };
         for seg in &mut m.segments {

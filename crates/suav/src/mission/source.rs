@@ -18,10 +18,13 @@
 //!   airspeed (no wind);
 //! - **`power_trace`**: a CSV of the operating variables measured directly, `time_s` (or
 //!   `t_s`), `motor_power_w` and `gamma_deg` (optional `speed_mps`, `altitude_m`), resampled
-//!   linearly to the time step; no model between the data and the chain.
+//!   linearly to the time step; no model between the data and the chain;
+//! - **`px4_ulog`**: a PX4 flight log, its longest forward-flight segment (or every one,
+//!   `segments = "all"`), speed, climb angle and altitude through the component models to the
+//!   motor power ([`super::flight`]).
 //!
 //! `repetitions` applies to `builtin` and `speed_elevation` (the trace flown back to back);
-//! a GPX track or a power trace is flown once. Each source has an `end`
+//! a GPX track, a power trace or a log is flown once. Each source has an `end`
 //! ([`SequenceEnd`]): `stop` (default, a one-way mission) or `loop` (flown in a loop: the
 //! last sample is followed by the first). Several sources are pooled into one chain, each
 //! one's transitions counted within it only ([`super::Mission::chain`]). Paths are relative
@@ -73,6 +76,17 @@ pub enum SourceSpec {
         #[serde(default)]
         end: SequenceEnd,
     },
+    /// A PX4 flight log (ULog): its forward flight ([`super::flight`]).
+    Px4Ulog {
+        /// The `.ulg` file.
+        path: PathBuf,
+        /// The longest forward-flight segment, or every one (pooled).
+        #[serde(default)]
+        segments: super::flight::LogSegments,
+        /// What follows each segment's last sample.
+        #[serde(default)]
+        end: SequenceEnd,
+    },
 }
 
 impl Default for SourceSpec {
@@ -90,7 +104,8 @@ impl SourceSpec {
             Self::Builtin { end }
             | Self::SpeedElevation { end, .. }
             | Self::GpxTrack { end, .. }
-            | Self::PowerTrace { end, .. } => *end,
+            | Self::PowerTrace { end, .. }
+            | Self::Px4Ulog { end, .. } => *end,
         }
     }
 
@@ -100,7 +115,8 @@ impl SourceSpec {
             Self::Builtin { end }
             | Self::SpeedElevation { end, .. }
             | Self::GpxTrack { end, .. }
-            | Self::PowerTrace { end, .. } => *end = new,
+            | Self::PowerTrace { end, .. }
+            | Self::Px4Ulog { end, .. } => *end = new,
         }
         self
     }
@@ -116,7 +132,9 @@ impl SourceSpec {
                 .chain(elevation)
                 .map(PathBuf::as_path)
                 .collect(),
-            Self::GpxTrack { path, .. } | Self::PowerTrace { path, .. } => vec![path.as_path()],
+            Self::GpxTrack { path, .. }
+            | Self::PowerTrace { path, .. }
+            | Self::Px4Ulog { path, .. } => vec![path.as_path()],
         }
     }
 
@@ -135,7 +153,9 @@ impl SourceSpec {
                 speed.iter_mut().for_each(fix);
                 elevation.iter_mut().for_each(fix);
             }
-            Self::GpxTrack { path, .. } | Self::PowerTrace { path, .. } => fix(path),
+            Self::GpxTrack { path, .. }
+            | Self::PowerTrace { path, .. }
+            | Self::Px4Ulog { path, .. } => fix(path),
         }
     }
 
@@ -165,6 +185,18 @@ impl SourceSpec {
             }
             Self::GpxTrack { path, .. } => format!("gpx_track: {}", path.display()),
             Self::PowerTrace { path, .. } => format!("power_trace: {}", path.display()),
+            Self::Px4Ulog { path, segments, .. } => format!(
+                "px4_ulog: {} ({} forward-flight segment{})",
+                path.display(),
+                match segments {
+                    super::flight::LogSegments::Longest => "longest",
+                    super::flight::LogSegments::All => "every",
+                },
+                match segments {
+                    super::flight::LogSegments::Longest => "",
+                    super::flight::LogSegments::All => "s, pooled",
+                }
+            ),
         };
         format!("{body} ({end})")
     }
