@@ -410,3 +410,41 @@ fn bad_sources_are_refused_with_the_file_named() {
         assert!(!out.exists(), "a failed run wrote {}", out.display());
     }
 }
+
+/// A solve stopped by its iteration cap is flown with the prediction marked as not verified,
+/// on the terminal and in `simulation.json`.
+#[test]
+fn an_unverified_solve_says_so_when_flown() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path(), "");
+    let sol = dir.path().join("sol");
+    suav()
+        .args([
+            "solve",
+            "--quiet",
+            "--delta",
+            "1",
+            "--max-iterations",
+            "3",
+            "--config",
+        ])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&sol)
+        .assert()
+        .success();
+    let sim = dir.path().join("sim");
+    suav()
+        .args(["simulate", "--runs", "4", "--solution"])
+        .arg(&sol)
+        .arg("--out")
+        .arg(&sim)
+        .assert()
+        .success()
+        .stdout(
+            predicate::str::contains("NOT converge")
+                .and(predicate::str::contains("not a verified value")),
+        );
+    let w = json(&sim.join("simulation.json"))["warnings"].clone();
+    assert!(w.to_string().contains("NOT converge"), "{w}");
+}

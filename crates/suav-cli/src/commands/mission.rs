@@ -232,13 +232,16 @@ pub fn run(a: MissionArgs) -> Result<()> {
     )?;
     writeln!(
         o,
-        "  distance            {:.1} km (profile {:.1} km{})",
+        "  distance            {:.1} km{}",
         s.distance_m / 1e3,
-        s.profile_length_m / 1e3,
-        if s.back_and_forth {
-            format!(", flown back and forth: {} passes", s.profile_passes)
-        } else {
-            String::new()
+        match (s.profile_length_m > 0.0, s.back_and_forth) {
+            (false, _) => String::new(),
+            (true, false) => format!(" (profile {:.1} km)", s.profile_length_m / 1e3),
+            (true, true) => format!(
+                " (profile {:.1} km, flown back and forth: {} passes)",
+                s.profile_length_m / 1e3,
+                s.profile_passes
+            ),
         }
     )?;
     writeln!(

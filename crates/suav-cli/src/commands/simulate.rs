@@ -163,6 +163,12 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let n_samples = read_mission_samples(&a.solution.join("mission.csv"))?.len();
     let data_s = n_samples.saturating_sub(1) as f64 * dt;
     let mut warnings = Vec::new();
+    let verification = solve_verification(&a.solution, &l.solution);
+    if let Err(why) = &verification {
+        warnings.push(format!(
+            "the policy and its prediction come from a solve that {why}"
+        ));
+    }
     if result.mean_exit_s > data_s {
         warnings.push(format!(
             "the mission ({data_s:.0} s of data) is shorter than the flights it plans (mean \
@@ -188,7 +194,13 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         }
     );
     if let (Some(p), true) = (predicted, l.solution.config.delta == 1.0) {
-        println!("  predicted by the solver, V(x0) over the w0 distribution: {p:.1} s");
+        println!(
+            "  predicted by the solver, V(x0) over the w0 distribution: {p:.1} s{}",
+            match &verification {
+                Ok(()) => String::new(),
+                Err(why) => format!(" ({why}: not a verified value)"),
+            }
+        );
     }
     if result.exit_s.iter().all(|&t| t <= dt) {
         println!(
@@ -200,6 +212,22 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     }
     println!("wrote {}", a.out.display());
     Ok(())
+}
+
+/// Whether the folder's solve converged and its bounds were certified (from the solution and
+/// `solve.json`); `Err` says what is missing.
+fn solve_verification(dir: &Path, sol: &sdcoc::Solution) -> std::result::Result<(), String> {
+    if sol.termination != sdcoc::Termination::Converged {
+        return Err("did NOT converge (iteration cap)".into());
+    }
+    let doc = std::fs::read_to_string(dir.join("solve.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    match doc.as_ref().map(|d| &d["bounds"]["verified"]) {
+        Some(serde_json::Value::Bool(true)) => Ok(()),
+        Some(serde_json::Value::Bool(false)) => Err("has bounds that are NOT verified".into()),
+        _ => Err("has no certified bounds (solve.json gives none)".into()),
+    }
 }
 
 /// Writes `runs.csv`, `trajectory.csv` (first run) and `simulation.json`.
