@@ -448,3 +448,43 @@ fn an_unverified_solve_says_so_when_flown() {
     let w = json(&sim.join("simulation.json"))["warnings"].clone();
     assert!(w.to_string().contains("NOT converge"), "{w}");
 }
+
+/// The solution folder's layout is versioned: `solve.json` says its `folder_format`; a folder
+/// of a later format is refused with the versions named, one without the key (format 1) is
+/// read as it is.
+#[test]
+fn a_folder_of_a_newer_format_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path(), "");
+    let sol = dir.path().join("sol");
+    suav()
+        .args(["solve", "--quiet", "--delta", "0.95", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&sol)
+        .assert()
+        .success();
+    let path = sol.join("solve.json");
+    let mut doc = json(&path);
+    assert_eq!(
+        doc["folder_format"].as_u64(),
+        Some(u64::from(suav::SOLUTION_FOLDER_FORMAT))
+    );
+    let fly = |out: &str| {
+        let mut c = suav();
+        c.args(["simulate", "--runs", "2", "--solution"])
+            .arg(&sol)
+            .arg("--out")
+            .arg(dir.path().join(out));
+        c
+    };
+    doc["folder_format"] = serde_json::json!(suav::SOLUTION_FOLDER_FORMAT + 1);
+    std::fs::write(&path, doc.to_string()).unwrap();
+    fly("a").assert().failure().stderr(
+        predicate::str::contains("written by a newer suav")
+            .and(predicate::str::contains("solve.json")),
+    );
+    doc.as_object_mut().unwrap().remove("folder_format");
+    std::fs::write(&path, doc.to_string()).unwrap();
+    fly("b").assert().success();
+}

@@ -29,3 +29,13 @@ pub mod strategies;
 
 pub use config::Config;
 pub use error::{Error, Result};
+
+/// Version of the solution folder's layout (`solve.json` `folder_format`; the binary
+/// `solution.sdcoc` has its own, `sdcoc::io::FORMAT_VERSION`):
+/// - 1: folders written before the key existed (read as they are: nothing they hold changed
+///   meaning);
+/// - 2: `solve.json` `mission` records the sources, segments, the samples' SHA-256 and the
+///   thin-chain notes; `chain.json` may hold `row_transitions` and its generator the sources.
+///
+/// A folder of a later format is refused ("written by a newer suav").
+pub const SOLUTION_FOLDER_FORMAT: u32 = 2;

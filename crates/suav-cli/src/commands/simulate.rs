@@ -56,6 +56,7 @@ pub struct Loaded {
 
 /// Loads a solution folder written by `suav solve`.
 pub fn load_solution_dir(dir: &Path) -> Result<Loaded> {
+    check_folder_format(dir)?;
     let cfg_path = dir.join("config.toml");
     let cfg = suav::Config::from_file(&cfg_path)
         .with_context(|| format!("reading {}", cfg_path.display()))?;
@@ -79,6 +80,35 @@ pub fn load_solution_dir(dir: &Path) -> Result<Loaded> {
         problem,
         solution,
     })
+}
+
+/// Refuses a solution folder of a later layout than this build reads
+/// ([`suav::SOLUTION_FOLDER_FORMAT`]); a folder without the key is format 1, read as it is.
+pub fn check_folder_format(dir: &Path) -> Result<()> {
+    let path = dir.join("solve.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(());
+    };
+    let doc: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let format = match &doc["folder_format"] {
+        serde_json::Value::Null => 1,
+        v => v.as_u64().with_context(|| {
+            format!(
+                "{}: `folder_format` = {v}, expected an integer",
+                path.display()
+            )
+        })?,
+    };
+    if format > u64::from(suav::SOLUTION_FOLDER_FORMAT) {
+        bail!(
+            "{}: folder format {format}, written by a newer suav; this build reads formats up to {} \
+             (update suav, or solve again with this one)",
+            path.display(),
+            suav::SOLUTION_FOLDER_FORMAT
+        );
+    }
+    Ok(())
 }
 
 /// Reads the `(P_M, gamma)` columns of a mission.csv.

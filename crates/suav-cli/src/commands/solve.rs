@@ -434,6 +434,7 @@ pub fn write_solution_dir(
     let axes: Vec<_> = sol.grid.axes().iter().map(|a| a.len()).collect();
     let doc = json!({
         "tool": format!("suav {}", env!("CARGO_PKG_VERSION")),
+        "folder_format": suav::SOLUTION_FOLDER_FORMAT,
         "grid": {
             "soc_points": axes[0],
             "fuel_points": axes[1],
