@@ -332,6 +332,25 @@ pub fn solve_setup(
         )
         .context("value iteration")?;
     progress.finish();
+    // Every command that solves says so when the value it goes on with is not verified (even
+    // with --quiet: this is not progress).
+    let converged = report.solution.termination == sdcoc::Termination::Converged;
+    let verified = report.bounds.is_some_and(|b| b.verified);
+    if !converged || !verified {
+        eprintln!(
+            "warning: {label}: {}{}; the values and the policy that follow are not verified",
+            if converged {
+                "converged"
+            } else {
+                "NOT converged (iteration cap)"
+            },
+            if verified {
+                ""
+            } else {
+                ", bounds NOT certified"
+            }
+        );
+    }
     Ok(report)
 }
 
