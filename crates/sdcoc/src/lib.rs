@@ -51,3 +51,13 @@ pub use montecarlo::sample_next;
 pub use problem::{Dependence, ExitReason, Problem, StepDependencies, Transition};
 pub use solution::Solution;
 pub use solver::{Config, Termination, ValueIteration};
+
+/// How to build a problem of your own on this crate, end to end (`docs/build-your-own-problem.md`:
+/// a storage tank under a Markov weather; its code blocks run as this crate's doc tests).
+#[doc = include_str!("../../../docs/build-your-own-problem.md")]
+pub mod guide {}
+
+/// The crate's README, whose example runs as a doc test.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
