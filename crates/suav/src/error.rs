@@ -36,8 +36,9 @@ pub enum Error {
         /// What is wrong.
         reason: String,
     },
-    /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    /// Reading or writing a file failed (the OS error is its `source`, printed once by
+    /// whoever prints the chain).
+    #[error("{}", path.display())]
     Io {
         /// The file concerned.
         path: PathBuf,

@@ -285,7 +285,20 @@ pub struct GridConfig {
     /// Old form of `grid.p_fc.max` \[W\] (still read; folded into `[grid.p_fc]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p_fc_max_w: Option<f64>,
+    /// The most nodes a grid may have (default [`DEFAULT_MAX_NODES`]): a larger grid is
+    /// refused before anything is allocated, with its memory estimate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_nodes: Option<usize>,
 }
+
+/// The default of `grid.max_nodes`: 1 000 000 nodes, about 18 GiB of solver memory at
+/// [`BYTES_PER_NODE`] (the machine this was measured on has 24 GB).
+pub const DEFAULT_MAX_NODES: usize = 1_000_000;
+
+/// Solver memory per grid node on the default mission (69 disturbance states, 3 controls),
+/// measured: 439 MiB peak for the 24 633-node default grid, 2.9 GiB for 147 741 nodes
+/// (`suav bench`, docs/performance.md): about 18 KiB.
+pub const BYTES_PER_NODE: usize = 18 * 1024;
 
 impl Default for GridConfig {
     fn default() -> Self {
@@ -325,6 +338,7 @@ impl GridConfig {
             },
             p_fc_points: None,
             p_fc_max_w: None,
+            max_nodes: None,
         }
     }
 
@@ -375,12 +389,31 @@ impl GridConfig {
         } else {
             "grid.p_fc"
         };
-        Ok([
+        let axes = [
             self.soc.nodes("grid.soc", l.soc_min, l.soc_max)?,
             self.fuel_g
                 .nodes("grid.fuel_g", l.fuel_min_g, l.fuel_max_g)?,
             p_fc.nodes(key, 0.0, pmax)?,
-        ])
+        ];
+        let limit = self.max_nodes.unwrap_or(DEFAULT_MAX_NODES);
+        let n: usize = axes.iter().map(Vec::len).product();
+        if n > limit {
+            return Err(bad(
+                "grid.max_nodes",
+                limit,
+                format!(
+                    "at least the grid's {} x {} x {} = {n} nodes, which need about {:.1} GiB \
+                     (about {} KiB per node on the default mission); a coarser grid, or a \
+                     larger grid.max_nodes on a machine with that memory",
+                    axes[0].len(),
+                    axes[1].len(),
+                    axes[2].len(),
+                    (n as f64 * BYTES_PER_NODE as f64) / f64::from(1u32 << 30),
+                    BYTES_PER_NODE / 1024
+                ),
+            ));
+        }
+        Ok(axes)
     }
 
     /// Checks the axes (each form's rules; see [`AxisSpec::nodes`]).
@@ -415,6 +448,7 @@ impl GridConfig {
             p_fc: AxisSpec::explicit(p),
             p_fc_points: None,
             p_fc_max_w: None,
+            max_nodes: self.max_nodes,
         })
     }
 
@@ -432,6 +466,7 @@ impl GridConfig {
             p_fc: AxisSpec::explicit(p_fc),
             p_fc_points: None,
             p_fc_max_w: None,
+            max_nodes: None,
         }
     }
 

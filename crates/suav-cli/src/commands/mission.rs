@@ -89,6 +89,8 @@ pub fn mission_files(
     }
     file.warnings
         .extend(suav::mission::thin_chain_warnings(mission, chain, None));
+    file.warnings
+        .extend(suav::mission::unflyable_warning(&cfg.params, mission));
     let warnings = file.warnings.clone();
     let doc = ChainDocument {
         chain: file,

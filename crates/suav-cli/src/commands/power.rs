@@ -43,8 +43,13 @@ pub fn run(a: PowerArgs) -> Result<()> {
         gamma_rate_degps: a.climb_rate_degps,
         altitude_m: a.altitude_m,
     };
-    let pt = motor_operating_point(&cfg.params, &c)
-        .with_context(|| format!("flight condition {c:?} cannot be flown"))?;
+    let pt = motor_operating_point(&cfg.params, &c).with_context(|| {
+        format!(
+            "the flight condition (speed {} m/s, climb {} deg, acceleration {} m/s^2, climb \
+                 rate {} deg/s, altitude {} m) cannot be flown",
+            c.speed_mps, c.gamma_deg, c.accel_mps2, c.gamma_rate_degps, c.altitude_m
+        )
+    })?;
     let mut out = std::io::stdout().lock();
     if a.json {
         let mut v = serde_json::to_value(pt)?;

@@ -49,6 +49,20 @@ pub enum Limit {
         /// Which input.
         quantity: &'static str,
     },
+    /// A flight condition outside the models' envelope (see
+    /// [`crate::components::powertrain::ENVELOPE`]): the models would return a number that
+    /// means nothing.
+    #[error("{quantity} = {value} is outside the models' envelope [{min}, {max}]")]
+    OutsideEnvelope {
+        /// Which input (`altitude_m`, `gamma_deg`, `speed_mps`).
+        quantity: &'static str,
+        /// Its value.
+        value: f64,
+        /// The lowest value the models hold for.
+        min: f64,
+        /// The highest.
+        max: f64,
+    },
 }
 
 impl Limit {
@@ -61,6 +75,7 @@ impl Limit {
             Limit::BatteryPower { .. } => "battery_power",
             Limit::BatteryCurrent { .. } => "battery_current",
             Limit::NonFinite { .. } => "non_finite",
+            Limit::OutsideEnvelope { .. } => "outside_envelope",
         }
     }
 }

@@ -59,6 +59,7 @@ pub fn motor_operating_point(
     p: &SuavParams,
     c: &FlightCondition,
 ) -> Result<PowertrainPoint, Limit> {
+    check_envelope(c)?;
     let rho = atmosphere::air_density_kgpm3(c.altitude_m);
     let thrust = aerodynamics::thrust_n(
         &p.airframe,
@@ -83,6 +84,41 @@ pub fn motor_operating_point(
         motor_efficiency: m.efficiency,
         motor_power_w: m.power_w,
     })
+}
+
+/// The flight conditions the models hold for, `(quantity, min, max)`:
+/// - altitude within the ISA troposphere model, `[-500, 11000]` m
+///   ([`atmosphere::TROPOPAUSE_M`]);
+/// - climb angle within `(-90, 90)` deg (eq. 4 resolves the weight along the path);
+/// - airspeed up to 100 m/s (Mach 0.3: the drag polar and the propeller model are
+///   incompressible); a speed at or below 0 is [`Limit::NonPositiveSpeed`] further on.
+pub const ENVELOPE: [(&str, f64, f64); 3] = [
+    ("altitude_m", -500.0, atmosphere::TROPOPAUSE_M),
+    ("gamma_deg", -89.999, 89.999),
+    ("speed_mps", f64::NEG_INFINITY, 100.0),
+];
+
+/// Refuses a flight condition outside [`ENVELOPE`] (a non-finite one too) with the quantity
+/// named, instead of a clamped or meaningless number.
+pub fn check_envelope(c: &FlightCondition) -> Result<(), Limit> {
+    for ((quantity, min, max), value) in
+        ENVELOPE
+            .iter()
+            .zip([c.altitude_m, c.gamma_deg, c.speed_mps])
+    {
+        if !value.is_finite() {
+            return Err(Limit::NonFinite { quantity });
+        }
+        if value < *min || value > *max {
+            return Err(Limit::OutsideEnvelope {
+                quantity,
+                value,
+                min: *min,
+                max: *max,
+            });
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -168,7 +204,9 @@ mod tests {
                     prop_assert!(pt.rpm.is_finite() && pt.rpm > 0.0);
                 }
                 Err(l) => {
-                    let expected = matches!(l, Limit::NonPositiveSpeed { .. });
+                    let expected = matches!(l, Limit::NonPositiveSpeed { .. })
+                        || (matches!(l, Limit::OutsideEnvelope { quantity: "altitude_m", .. })
+                            && !(-500.0..=11_000.0).contains(&h));
                     prop_assert!(expected, "unexpected limit {:?}", l);
                 }
             }

@@ -49,6 +49,10 @@ pub struct MissionConfig {
     pub gamma_zero: bool,
     /// How the chain's cells are cut.
     pub chain: ChainConfig,
+    /// The most samples a mission (and points a resampled elevation profile) may have; a
+    /// longer one is refused before it is built, with its size. Default 2 000 000 (23 days at
+    /// 1 s; about 150 MiB of mission arrays).
+    pub max_samples: usize,
     /// Where the samples come from (`[[mission.sources]]`, see [`super::SourceSpec`]):
     /// several are pooled into one chain. Default none: the built-in HWFET over the
     /// Appalachian profile (paper Section 5.1).
@@ -70,6 +74,7 @@ impl Default for MissionConfig {
             terrain_smoothing_window_m: 1000.0,
             gamma_zero: false,
             chain: ChainConfig::default(),
+            max_samples: 2_000_000,
             sources: Vec::new(),
         }
     }
@@ -198,6 +203,13 @@ impl MissionConfig {
             100_000.0,
             "in [0, 100000] m",
         )?;
+        if !(2..=100_000_000).contains(&self.max_samples) {
+            return Err(bad(
+                "max_samples",
+                self.max_samples,
+                "an integer in 2..=100000000",
+            ));
+        }
         let c = &self.chain;
         if !(1..=10_000).contains(&c.power_bins) {
             return Err(bad(
@@ -225,6 +237,24 @@ impl MissionConfig {
             }
         }
         Ok(())
+    }
+
+    /// Refuses a mission or profile of `count` samples (`what` says which) beyond
+    /// [`MissionConfig::max_samples`], with its size; `count` may be a float estimate (a trace
+    /// whose last time is 1e19 s).
+    pub fn check_size(&self, what: &str, count: f64) -> Result<()> {
+        if count.is_finite() && count <= self.max_samples as f64 {
+            return Ok(());
+        }
+        Err(bad(
+            "max_samples",
+            self.max_samples,
+            &format!(
+                "at least the {count:.3e} samples of {what} (about {:.0} MiB; a shorter input, \
+                 a coarser step, or a larger mission.max_samples)",
+                count * 96.0 / f64::from(1u32 << 20)
+            ),
+        ))
     }
 
     /// Makes the sources' relative paths relative to `base`, the configuration file's folder.

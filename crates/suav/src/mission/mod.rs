@@ -44,6 +44,7 @@ pub use profile::{
 };
 pub use record::{
     MISSION_CSV_COLUMNS, THIN_CELL_SAMPLES, THIN_ROW_TRANSITIONS, thin_chain_warnings,
+    unflyable_warning,
 };
 pub use sdcoc::markov::SequenceEnd;
 pub use source::{OperatingTrace, SourceSpec, read_gpx_track, read_gpx_track_from};
@@ -228,6 +229,24 @@ impl Mission {
     ) -> Result<Self> {
         cfg.check()?;
         let dt = cfg.time_step_s;
+        cfg.check_size(
+            &format!(
+                "the speed trace of {} ({} x {:.3e} s at {dt} s)",
+                trace.source().display(),
+                cfg.repetitions,
+                trace.duration_s()
+            ),
+            trace.duration_s() * cfg.repetitions as f64 / dt,
+        )?;
+        cfg.check_size(
+            &format!(
+                "the elevation profile of {} ({:.3e} m at {} m)",
+                profile.source().display(),
+                profile.length_m(),
+                cfg.terrain_resample_step_m
+            ),
+            profile.length_m() / cfg.terrain_resample_step_m,
+        )?;
         let rep = trace.repeat(cfg.repetitions);
         let t_start = rep.time_s()[0];
         let n = (rep.duration_s() / dt + 1e-9).floor() as usize + 1;
@@ -375,6 +394,10 @@ impl Mission {
     pub fn from_operating_trace(cfg: &MissionConfig, trace: &OperatingTrace) -> Result<Self> {
         cfg.check()?;
         let dt = cfg.time_step_s;
+        cfg.check_size(
+            &format!("the power trace of {}", trace.source.display()),
+            trace.duration_s() / dt,
+        )?;
         let n = (trace.duration_s() / dt + 1e-9).floor() as usize + 1;
         let t_s: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
         let t0 = trace.time_s[0];

@@ -112,6 +112,35 @@ impl Mission {
     }
 }
 
+/// A note when some samples need more motor power than the fuel cell (at their climb angle)
+/// and the battery (at `SOC_max`, within its current limit) can supply together: no control
+/// flies them, so a policy solved for this mission leaves G there whatever it does.
+pub fn unflyable_warning(params: &crate::params::SuavParams, mission: &Mission) -> Option<String> {
+    use crate::components::{battery, fuel_cell};
+    let b = &params.battery;
+    let battery_w =
+        battery::max_power_w(b, params.limits.soc_max).min(battery::current_limited_power_w(b));
+    let over: Vec<(f64, f64, f64)> = mission
+        .motor_power_w
+        .iter()
+        .zip(&mission.gamma_deg)
+        .zip(&mission.t_s)
+        .filter_map(|((&p, &g), &t)| {
+            let supply = fuel_cell::max_load_power_w(&params.fuel_cell, g) + battery_w;
+            (p > supply).then_some((t, p, supply))
+        })
+        .collect();
+    let &(t, p, supply) = over
+        .iter()
+        .max_by(|a, b| (a.1 - a.2).total_cmp(&(b.1 - b.2)))?;
+    Some(format!(
+        "{} of {} samples need more motor power than the fuel cell and the battery can supply \
+         together (worst at t = {t:.0} s: {p:.0} W against {supply:.0} W): no control flies them",
+        over.len(),
+        mission.len()
+    ))
+}
+
 /// Notes on a thin chain (the policy's quality rests on it): cells with fewer than
 /// [`THIN_CELL_SAMPLES`] samples and rows estimated from fewer than [`THIN_ROW_TRANSITIONS`]
 /// transitions, with the counts ([`EstimatedChain::thin_warnings`]); and, when

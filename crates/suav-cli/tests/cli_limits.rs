@@ -1,0 +1,150 @@
+//! Sizes checked before anything is allocated, and physically meaningless inputs refused
+//! with the quantity named (issue 16: "sizes are not checked up front", "physically
+//! meaningless inputs pass silently"): each class with the failing example and more.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use std::path::Path;
+
+fn suav() -> Command {
+    Command::cargo_bin("suav").unwrap()
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `suav mission` with the given arguments fails, says `needle`, and writes no output folder.
+fn refused(dir: &Path, args: &[&str], needle: &str) {
+    let out = dir.join("out");
+    suav()
+        .arg("mission")
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .current_dir(dir)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains(needle));
+    assert!(
+        !out.exists(),
+        "{args:?}: a refused run created its output folder"
+    );
+}
+
+#[test]
+fn long_traces_and_profiles_are_refused_before_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    // the issue's examples: last time 1e19 s (capacity overflow) and 1e9 s (8 GB)
+    for last in ["1e19", "1e9", "3e6"] {
+        write(
+            dir.path(),
+            "s.csv",
+            &format!("time_s,speed_mps\n0,15\n{last},15\n"),
+        );
+        refused(dir.path(), &["--speed", "s.csv"], "mission.max_samples");
+    }
+    // elevation distances of 1e11 m and 1e25 m (and 1e8 m: 3.3 million points at 30 m)
+    for last in ["1e11", "1e25", "1e8"] {
+        write(
+            dir.path(),
+            "e.csv",
+            &format!("distance_m,elevation_m\n0,100\n{last},100\n"),
+        );
+        refused(dir.path(), &["--elevation", "e.csv"], "mission.max_samples");
+    }
+    // the limit is a setting: a tiny one refuses even the default mission, naming itself
+    write(dir.path(), "c.toml", "[mission]\nmax_samples = 1000\n");
+    refused(dir.path(), &["--config", "c.toml"], "`mission.max_samples`: 1000");
+}
+
+#[test]
+fn grids_too_large_are_refused_with_their_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let solve = |grid: &str, needle: &str| {
+        let cfg = write(dir.path(), "g.toml", grid);
+        let out = dir.path().join("sol");
+        suav()
+            .args(["solve", "--quiet", "--config"])
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(needle));
+        assert!(
+            !out.exists(),
+            "{grid}: a refused solve created its output folder"
+        );
+    };
+    // the issue's example: 10 million SOC points
+    solve("[grid.soc]\npoints = 10000000\n", "grid.soc.points");
+    // each axis allowed, the product not: 5000 x 15 x 51 = 3.8 million nodes
+    solve("[grid.soc]\npoints = 5000\n", "grid.max_nodes");
+    solve(
+        "[grid.soc]\npoints = 2000\n[grid.p_fc]\npoints = 2000\n",
+        "GiB",
+    );
+    // and the limit is a setting
+    solve("[grid]\nmax_nodes = 100\n", "max_nodes");
+}
+
+#[test]
+fn flight_conditions_outside_the_models_envelope_are_refused() {
+    for (args, needle) in [
+        (
+            vec!["--speed-mps", "20", "--climb-deg", "180"],
+            "gamma_deg = 180",
+        ),
+        (
+            vec!["--speed-mps", "20", "--climb-deg", "720"],
+            "gamma_deg = 720",
+        ),
+        (
+            vec!["--speed-mps", "20", "--altitude-m", "30000"],
+            "altitude_m = 30000",
+        ),
+        (vec!["--speed-mps", "1e6"], "speed_mps = 1000000"),
+        (
+            vec!["--speed-mps", "20", "--altitude-m", "NaN"],
+            "altitude_m",
+        ),
+    ] {
+        suav().arg("power").args(&args).assert().failure().stderr(
+            predicate::str::contains(needle)
+                .and(predicate::str::contains("FlightCondition {").not()),
+        );
+    }
+    // a speed trace at 1e6 m/s names the envelope instead of a motor power of 2e19 W
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "s.csv", "time_s,speed_mps\n0,1e6\n100,1e6\n");
+    refused(
+        dir.path(),
+        &["--speed", "s.csv"],
+        "outside the models' envelope",
+    );
+}
+
+#[test]
+fn samples_no_control_can_fly_are_said_so() {
+    let dir = tempfile::tempdir().unwrap();
+    // 3 kW of motor power: more than the fuel cell (795 W) and the battery together
+    let mut s = String::from("time_s,motor_power_w,gamma_deg\n");
+    for k in 0..50 {
+        let p = if k % 10 == 0 { 3000.0 } else { 100.0 };
+        s.push_str(&format!("{k},{p},0\n"));
+    }
+    write(dir.path(), "p.csv", &s);
+    suav()
+        .args(["mission", "--power-trace", "p.csv", "--out", "m"])
+        .current_dir(dir.path())
+        .assert()
+        .success()
+        .stdout(predicate::str::contains(
+            "5 of 50 samples need more motor power",
+        ));
+}
