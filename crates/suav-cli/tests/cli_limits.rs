@@ -59,7 +59,11 @@ fn long_traces_and_profiles_are_refused_before_allocating() {
     }
     // the limit is a setting: a tiny one refuses even the default mission, naming itself
     write(dir.path(), "c.toml", "[mission]\nmax_samples = 1000\n");
-    refused(dir.path(), &["--config", "c.toml"], "`mission.max_samples`: 1000");
+    refused(
+        dir.path(),
+        &["--config", "c.toml"],
+        "`mission.max_samples`: 1000",
+    );
 }
 
 #[test]
