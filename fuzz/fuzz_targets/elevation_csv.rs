@@ -1,7 +1,9 @@
 #![no_main]
 //! The elevation profile CSV, then the mission built over it with the built-in trace.
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
     let path = std::path::Path::new("fuzz.csv");
     if let Ok(profile) = suav::mission::ElevationProfile::from_csv_str(text, path)
         && let Ok(trace) = suav::mission::SpeedTrace::hwfet()

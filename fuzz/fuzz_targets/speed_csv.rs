@@ -1,7 +1,9 @@
 #![no_main]
 //! The speed trace CSV, then the mission built from it over the built-in terrain.
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
     let path = std::path::Path::new("fuzz.csv");
     if let Ok(trace) = suav::mission::SpeedTrace::from_csv_str(text, path)
         && let Ok(profile) = suav::mission::ElevationProfile::appalachian()
