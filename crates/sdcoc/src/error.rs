@@ -48,6 +48,29 @@ pub enum Error {
         /// What happened.
         reason: String,
     },
+    /// At `delta = 1` some states have infinite value: some control keeps the state
+    /// admissible forever (found before a layered solve; use `delta < 1`).
+    #[error(
+        "the value is infinite at delta = 1 on {count} grid points (e.g. w = {example_w}, \
+         x = {example_x:?}): some control keeps the state admissible forever; use delta < 1"
+    )]
+    InfiniteValue {
+        /// How many `(x_k, w_i)` grid points.
+        count: usize,
+        /// An example's disturbance index `i`.
+        example_w: usize,
+        /// The example's grid node `k`.
+        example_node: usize,
+        /// The example's coordinates.
+        example_x: Vec<f64>,
+    },
+    /// The helper thread of a layered solve's split passes stopped (it panicked) before the
+    /// given pass.
+    #[error("the helper thread of the split passes stopped at pass {pass}")]
+    WorkerStopped {
+        /// The pass (1-based) that could not be completed.
+        pass: usize,
+    },
     /// A problem, grid, chain or stored state do not fit together (sizes differ).
     #[error("mismatch: {0}")]
     Mismatch(String),

@@ -11,39 +11,14 @@
 //! control with the smallest index distance `|u - neutral|`, and among two at equal distance the
 //! smaller index.
 
+pub(crate) mod choice;
+
+pub use choice::{NO_CONTROL, choose};
+
 use crate::grid::{Grid, Interpolation, Stencil};
 use crate::problem::{Problem, Transition};
 use crate::solution::Solution;
 use crate::{Error, Result, TransitionMatrix};
-
-/// Entry of a policy table at an inadmissible grid point (no control applies there).
-pub const NO_CONTROL: u32 = u32::MAX;
-
-/// Picks a control from action values `q` by the documented tie-break: among
-/// `{u : max q - q[u] <= epsilon}`, the closest index to `neutral`, ties toward the smaller
-/// index.
-///
-/// ```
-/// use sdcoc::policy::choose;
-/// assert_eq!(choose(&[1.0, 1.0, 1.0], 1, 1e-9), 1);
-/// assert_eq!(choose(&[2.0, 1.0, 2.0], 1, 1e-9), 0);
-/// assert_eq!(choose(&[1.0, 1.0, 3.0], 0, 1e-9), 2);
-/// ```
-pub fn choose(q: &[f64], neutral: usize, epsilon: f64) -> usize {
-    let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let mut pick = usize::MAX;
-    let mut pick_dist = usize::MAX;
-    for (u, &qu) in q.iter().enumerate() {
-        if best - qu <= epsilon {
-            let dist = u.abs_diff(neutral);
-            if dist < pick_dist {
-                pick = u;
-                pick_dist = dist;
-            }
-        }
-    }
-    if pick == usize::MAX { neutral } else { pick }
-}
 
 /// A closed-loop policy: one-step lookahead on a value function.
 pub struct Policy<'a, P: Problem> {
@@ -68,7 +43,7 @@ impl<'a, P: Problem> Policy<'a, P> {
         kind: Interpolation,
         epsilon: f64,
     ) -> Result<Self> {
-        crate::solver::validate(problem, grid, chain)?;
+        crate::solver::check::validate(problem, grid, chain)?;
         if value.len() != grid.n_nodes() * chain.n_states() {
             return Err(Error::Mismatch(format!(
                 "value has {} entries, expected {}",

@@ -4,8 +4,8 @@
 
 use crate::grid::Grid;
 use crate::io::{read_container, write_atomic_with, write_container};
-use crate::policy::NO_CONTROL;
-use crate::solver::{Config, Termination};
+use crate::policy::choice::NO_CONTROL;
+use crate::solver::config::{Config, Termination};
 use crate::{Error, Result, TransitionMatrix};
 use ndarray::{ArrayD, IxDyn};
 use ndarray_npy::WriteNpyExt;

@@ -365,6 +365,10 @@ fn infinite_value_is_reported() {
             .run(&p, &grid, &chain, &mut NoObserver)
             .unwrap_err();
         assert!(err.to_string().contains("infinite"), "{method:?}: {err}");
+        assert!(
+            matches!(err, sdcoc::Error::InfiniteValue { count: 6, .. }),
+            "{method:?}: {err:?}"
+        );
     }
     // Discounted, it is finite and Gauss-Seidel solves it: V = 1 / (1 - delta) where safe.
     let gs = solve(&p, &grid, &chain, Method::GaussSeidel, 0.9, None);

@@ -3,7 +3,7 @@
 
 use crate::grid::{Grid, Interpolation, Stencil};
 use crate::problem::{Problem, Transition};
-use crate::solver::validate;
+use crate::solver::check::validate;
 use crate::{Error, Result, TransitionMatrix};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};

@@ -48,7 +48,8 @@ pub use indicators::{Indicator, backup_at, indicators};
 
 use crate::grid::{Grid, Interpolation, Stencil};
 use crate::problem::Problem;
-use crate::solver::{Observer, Report, Start, ValueIteration, validate, with_threads};
+use crate::solver::check::validate;
+use crate::solver::{Observer, Report, Start, ValueIteration, with_threads};
 use crate::{Error, Result, TransitionMatrix};
 use marking::{Limits, goal_weights, insert_graded, insert_midpoints, plan_insertions};
 use rayon::prelude::*;

@@ -34,6 +34,16 @@ pub enum Method {
     PolicyIteration,
 }
 
+/// Why value iteration stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Termination {
+    /// `max |V_n - V_{n-1}| <= epsilon`.
+    Converged,
+    /// The iteration cap was reached first: **not converged**.
+    MaxIterations,
+}
+
 /// How plain value iteration ([`Method::Fast`]) stores `V` between sweeps.
 ///
 /// With [`Precision::F32`] the two value arrays are `f32` (half the memory of `V`); every

@@ -29,10 +29,10 @@
 //! paper grid and 1.1 times at `--refine 2`, the separable plan 4.5 to 5 times smaller (see
 //! `docs/performance.md`, "1-D stencils").
 
+use super::check::validate;
 use super::separable::{RowAxis, SuccessorTable};
-use super::validate;
 use crate::grid::{Grid, Interpolation, MAX_DIM, eval_linear, eval_positions};
-use crate::policy::choose;
+use crate::policy::choice::choose;
 use crate::problem::{Problem, Transition};
 use crate::{Error, Result, TransitionMatrix};
 use rayon::prelude::*;

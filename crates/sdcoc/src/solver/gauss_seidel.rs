@@ -59,8 +59,8 @@
 mod evaluation;
 mod rounding;
 
+use super::check::validate;
 use super::fast::nan_max;
-use super::validate;
 use crate::grid::{Grid, Interpolation, MAX_DIM};
 use crate::problem::{Problem, Transition};
 use crate::{Error, Result, TransitionMatrix};
@@ -1814,7 +1814,7 @@ impl GaussSeidelPlan {
 
     /// One application of the plain Bellman operator, in parallel over nodes: `out = T v`,
     /// both node-major; with `policy`, also the greedy policy table (node-major, tie-break of
-    /// [`crate::policy::choose`] with the given tolerance; [`crate::policy::NO_CONTROL`] at
+    /// [`crate::policy::choose`] with the given tolerance; [`crate::policy::choice::NO_CONTROL`] at
     /// inadmissible states). Returns `max |out - v|` (NaN if a value is not finite).
     pub(super) fn jacobi(
         &self,
@@ -1846,7 +1846,7 @@ impl GaussSeidelPlan {
                 if !self.state_ok[s] {
                     out[i] = 0.0;
                     if let Some((p, _)) = pol.as_mut() {
-                        p[i] = crate::policy::NO_CONTROL;
+                        p[i] = crate::policy::choice::NO_CONTROL;
                     }
                     residual = nan_max(residual, v[s].abs());
                     continue;
@@ -1857,7 +1857,7 @@ impl GaussSeidelPlan {
                 }
                 let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
                 if let Some((p, eps)) = pol.as_mut() {
-                    p[i] = crate::policy::choose(q, self.neutral, *eps) as u32;
+                    p[i] = crate::policy::choice::choose(q, self.neutral, *eps) as u32;
                 }
                 out[i] = best;
                 let d = if best.is_finite() {
@@ -2147,10 +2147,7 @@ fn rows<'a>(
 
 /// The error of a solve whose helper thread stopped before `pass`.
 fn helper_stopped_at(pass: usize) -> Error {
-    Error::Numerical {
-        iteration: pass,
-        reason: "the helper thread of the split passes stopped".into(),
-    }
+    Error::WorkerStopped { pass }
 }
 
 /// What one pass does: direction (0 forward), discount, kind, and whether the parts first

@@ -21,7 +21,8 @@
 //! ```
 
 pub mod bounds;
-mod config;
+pub(crate) mod check;
+pub(crate) mod config;
 pub mod fast;
 pub mod gauss_seidel;
 pub mod policy_iteration;
@@ -29,29 +30,19 @@ pub mod reference;
 pub mod separable;
 
 pub use bounds::Bounds;
-pub use config::{CheckedConfig, Config, Method, Precision};
+use check::validate;
+pub use config::{CheckedConfig, Config, Method, Precision, Termination};
 pub use fast::{FastBellman, Stencils, Storage};
 pub use gauss_seidel::GaussSeidelPlan;
 
 use crate::grid::Grid;
 use crate::io::{read_container, write_container};
-use crate::policy::NO_CONTROL;
+use crate::policy::choice::NO_CONTROL;
 use crate::problem::Problem;
 use crate::solution::Solution;
 use crate::{Error, Result, TransitionMatrix};
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
-
-/// Why value iteration stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Termination {
-    /// `max |V_n - V_{n-1}| <= epsilon`.
-    Converged,
-    /// The iteration cap was reached first: **not converged**.
-    MaxIterations,
-}
 
 /// What an observer receives after each iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -240,11 +231,12 @@ fn infinite_from_plan(plan: &GaussSeidelPlan, grid: &Grid) -> Option<InfiniteVal
 }
 
 fn infinite_error(inf: &InfiniteValue) -> Error {
-    Error::InvalidInput(format!(
-        "the value is infinite at delta = 1 on {} grid points (e.g. w = {}, x = {:?}): \
-         some control keeps the state admissible forever; use delta < 1",
-        inf.count, inf.example.0, inf.example_x
-    ))
+    Error::InfiniteValue {
+        count: inf.count,
+        example_w: inf.example.0,
+        example_node: inf.example.1,
+        example_x: inf.example_x.clone(),
+    }
 }
 
 /// Smallest reward over admissible state-control pairs (`+inf` if none).
@@ -271,41 +263,6 @@ fn min_reward<P: Problem>(problem: &P, grid: &Grid) -> f64 {
 #[derive(Debug, Clone)]
 pub struct ValueIteration {
     cfg: CheckedConfig,
-}
-
-pub(crate) fn validate<P: Problem>(
-    problem: &P,
-    grid: &Grid,
-    chain: &TransitionMatrix,
-) -> Result<()> {
-    if problem.dim() != grid.dim() {
-        return Err(Error::Mismatch(format!(
-            "problem has dimension {}, grid has {}",
-            problem.dim(),
-            grid.dim()
-        )));
-    }
-    if problem.n_disturbances() != chain.n_states() {
-        return Err(Error::Mismatch(format!(
-            "problem has {} disturbances, chain has {} states",
-            problem.n_disturbances(),
-            chain.n_states()
-        )));
-    }
-    if problem.n_controls() == 0 || problem.n_controls() > u32::MAX as usize - 1 {
-        return Err(Error::Mismatch(format!(
-            "problem has {} controls",
-            problem.n_controls()
-        )));
-    }
-    if problem.neutral_control() >= problem.n_controls() {
-        return Err(Error::Mismatch(format!(
-            "neutral control {} is not among the {} controls",
-            problem.neutral_control(),
-            problem.n_controls()
-        )));
-    }
-    Ok(())
 }
 
 enum Op<'a, P: Problem> {

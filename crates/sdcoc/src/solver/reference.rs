@@ -3,7 +3,7 @@
 //! `p_ij > 0`: `F = interp(V_{n-1}(., w_j), x')` if `(x', w_j)` is admissible, else 0.
 //! Single-threaded and slow; kept for tests and benchmarks.
 
-use super::validate;
+use super::check::validate;
 use crate::grid::{Grid, Interpolation, Stencil};
 use crate::problem::{Problem, Transition};
 use crate::{Result, TransitionMatrix};
