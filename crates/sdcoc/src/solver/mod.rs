@@ -24,8 +24,7 @@ pub mod bounds;
 pub(crate) mod check;
 pub(crate) mod config;
 pub mod fast;
-pub mod gauss_seidel;
-pub mod policy_iteration;
+pub(crate) mod layered;
 pub mod reference;
 pub mod separable;
 
@@ -33,7 +32,7 @@ pub use bounds::Bounds;
 use check::validate;
 pub use config::{CheckedConfig, Config, Method, Precision, Termination};
 pub use fast::{FastBellman, Stencils, Storage};
-pub use gauss_seidel::GaussSeidelPlan;
+pub use layered::{GaussSeidelPlan, gauss_seidel, policy_iteration};
 
 use crate::grid::Grid;
 use crate::io::{read_container, write_container};
@@ -510,14 +509,14 @@ impl ValueIteration {
         };
         let mut v = plan.start_node_major(v0)?;
         let (delta, eps, cap) = (cfg.delta, cfg.epsilon, cfg.max_iterations);
-        let settings = gauss_seidel::LayerSettings {
+        let settings = layered::LayerSettings {
             threads: pool
                 .as_ref()
                 .map_or_else(rayon::current_num_threads, |p| p.current_num_threads()),
-            ..gauss_seidel::LayerSettings::new(delta, eps, cap, v0.is_none())
+            ..layered::LayerSettings::new(delta, eps, cap, v0.is_none())
         };
         let out = if cfg.method == Method::PolicyIteration {
-            policy_iteration::solve(&plan, settings, &mut v, on_pass)?.passes
+            layered::policy_iteration::solve(&plan, settings, &mut v, on_pass)?.passes
         } else {
             plan.solve_layers(settings, &mut v, None, on_pass)?
         };
@@ -529,7 +528,7 @@ impl ValueIteration {
             plan.jacobi(delta, &v, &mut tv, Some((&mut policy, cfg.policy_epsilon)))
         });
         let bounds = if want_bounds && cfg.interpolation == crate::grid::Interpolation::Linear {
-            let op = gauss_seidel::PlanOperator { plan: &plan, delta };
+            let op = layered::PlanOperator { plan: &plan, delta };
             let b = in_pool(pool, || bounds::certify(&op, &v, &tv, plan.r_min()))?;
             (v0.is_none() || b.lower_violation == 0.0).then_some(b)
         } else {

@@ -2,7 +2,9 @@
 //! why a layer at `delta = 1` can stall above `epsilon` on a graded grid, and the level below
 //! which a pass's change is rounding noise.
 
-use super::{Block, GaussSeidelPlan, Parts, View};
+use super::parts::Parts;
+use super::plan::{Block, GaussSeidelPlan};
+use super::view::View;
 
 impl GaussSeidelPlan {
     /// The rounding noise of the change of a pass on block `blk` at the current values: the

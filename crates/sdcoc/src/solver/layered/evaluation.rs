@@ -21,7 +21,8 @@
 //! than four stencil nodes inside the block) keep a record that says so, and are evaluated
 //! from the plan as before.
 
-use super::{FULL, GaussSeidelPlan, NONE, Part, View};
+use super::plan::{FULL, GaussSeidelPlan, NONE};
+use super::view::{Part, View};
 
 /// Marks an index into the ghost expectations (else the part's own).
 const GHOST: u32 = 1 << 31;
@@ -41,7 +42,7 @@ const FALLBACK: u32 = u32::MAX - 1;
 /// [`NEVER`] or [`FALLBACK`] where the record holds no backup. One cache line.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
-pub(in crate::solver) struct EvalRecord {
+pub(crate) struct EvalRecord {
     c: f64,
     d: f64,
     w: [f64; SLOTS],
