@@ -23,7 +23,8 @@
 //! thousandths of SOC next to `SOC_min`, and interpolation smears it. docs/accuracy.md has the
 //! study of the grids.
 
-use crate::experiment::{Setup, SimulationConfig, closed_loop, predicted_value_s};
+use crate::experiment::{Setup, closed_loop, predicted_value_s};
+use crate::settings::SimulationConfig;
 use crate::{Config, Error, Result};
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};

@@ -10,8 +10,8 @@
 //! control sequence could fly on each sequence.
 
 use crate::clairvoyant::ClairvoyantBound;
-use crate::experiment::SimulationConfig;
 use crate::problem::SuavProblem;
+use crate::settings::SimulationConfig;
 use crate::strategies::{Baseline, SocTrackingConfig, ThermostatConfig, ceiling_w};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -34,7 +34,7 @@ pub struct CompareConfig {
 impl CompareConfig {
     /// Checks the settings.
     pub fn check(&self) -> Result<()> {
-        use crate::experiment::bad;
+        use crate::settings::bad;
         let t = &self.thermostat;
         if !(t.soc_low.is_finite() && (0.0..1.0).contains(&t.soc_low)) {
             return Err(bad(

@@ -8,10 +8,10 @@
 //! rejected by the parser (it names the key and the line); impossible values by
 //! [`Config::validate`] (it names the dotted key, the value and the valid range).
 
-use crate::experiment::{SimulationConfig, SolverConfig};
 use crate::grid::GridConfig;
 use crate::mission::MissionConfig;
 use crate::params::SuavParams;
+use crate::settings::{SimulationConfig, SolverConfig};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;

@@ -25,6 +25,7 @@ pub mod hybrid;
 pub mod mission;
 pub mod params;
 pub mod problem;
+pub mod settings;
 pub mod strategies;
 
 pub use config::Config;

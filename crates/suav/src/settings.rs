@@ -1,0 +1,172 @@
+//! The settings of the solve and of the closed-loop simulation (`[solver]` and `[simulation]`
+//! of the configuration file), with their checks.
+
+use crate::{Error, Result};
+use sdcoc::Interpolation;
+use sdcoc::solver::{Method, Precision};
+use serde::{Deserialize, Serialize};
+/// Settings of the value iteration (Section 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverConfig {
+    /// Discount factor `delta` in (0, 1]. Default 0.95 (the paper's choice, Section 5.2).
+    pub delta: f64,
+    /// Stop at `max |V_n - V_{n-1}| <= epsilon`. Default 1e-10 (Section 5.2).
+    pub epsilon: f64,
+    /// Iteration cap; reaching it is reported as not converged. Default 200000.
+    pub max_iterations: usize,
+    /// Method for `delta < 1`: `fast` (default; plain value iteration with the factored
+    /// expectation, the paper's iteration), `reference` (the paper's nested loops, literally),
+    /// `gauss_seidel` or `policy_iteration` (modified policy iteration along the drift).
+    pub method: Method,
+    /// Method for `delta = 1`: `policy_iteration` (default; modified policy iteration along
+    /// the drift: the same fixed point in about half the time of Gauss-Seidel, and thousands
+    /// of times fewer sweeps than plain value iteration), `gauss_seidel` (sweeps along the
+    /// drift with the self-loop removed), `fast` or `reference`.
+    pub undiscounted_method: Method,
+    /// Tolerance of the epsilon-optimal control set of the policy (Section 4). Default 1e-9.
+    pub policy_epsilon: f64,
+    /// Write a checkpoint every this many iterations (0: never). Default 0.
+    pub checkpoint_every: usize,
+    /// Storage of `V` between sweeps of plain value iteration: `f64` (default) or `f32`
+    /// (half the memory of the value arrays; stops at `max(epsilon, 2 f32 ulp of max |V|)`,
+    /// see [`sdcoc::solver::Precision`]). `f32` needs the method `fast` for the delta solved.
+    pub precision: Precision,
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        Self {
+            delta: 0.95,
+            epsilon: 1e-10,
+            max_iterations: 200_000,
+            method: Method::Fast,
+            undiscounted_method: Method::PolicyIteration,
+            policy_epsilon: 1e-9,
+            checkpoint_every: 0,
+            precision: Precision::F64,
+        }
+    }
+}
+
+impl SolverConfig {
+    /// The generic solver's settings.
+    pub fn to_sdcoc(&self) -> sdcoc::solver::Config {
+        sdcoc::solver::Config {
+            delta: self.delta,
+            epsilon: self.epsilon,
+            max_iterations: self.max_iterations,
+            interpolation: Interpolation::Linear,
+            policy_epsilon: self.policy_epsilon,
+            method: if self.delta == 1.0 {
+                self.undiscounted_method
+            } else {
+                self.method
+            },
+            precision: self.precision,
+            ..sdcoc::solver::Config::default()
+        }
+    }
+}
+
+/// Settings of the closed-loop Monte Carlo (Section 5.3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimulationConfig {
+    /// Runs per scenario. Default 100 (Section 5.2: "100 random simulations").
+    pub runs: usize,
+    /// Seed of the random streams (one ChaCha stream per run). Default 2021.
+    pub seed: u64,
+    /// Initial hydrogen `M_FR,0` \[g\]. Default 6 (Section 5.3).
+    pub m_fr0_g: f64,
+    /// Initial fuel cell power `P_FC,0` \[W\]. Default 0 (Section 5.3).
+    pub p_fc0_w: f64,
+    /// Runs still flying after this many steps are stopped and reported as censored.
+    /// Default 100000.
+    pub max_steps: usize,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            runs: 100,
+            seed: 2021,
+            m_fr0_g: 6.0,
+            p_fc0_w: 0.0,
+            max_steps: 100_000,
+        }
+    }
+}
+
+/// An [`Error::InvalidParameter`] naming the dotted key, the value and what was expected.
+pub(crate) fn bad(name: &str, value: impl ToString, expected: &str) -> Error {
+    Error::InvalidParameter {
+        name: name.to_string(),
+        value: value.to_string(),
+        expected: expected.to_string(),
+    }
+}
+
+impl SolverConfig {
+    /// Checks the settings.
+    pub fn check(&self) -> Result<()> {
+        self.to_sdcoc().check().map_err(|e| match e {
+            sdcoc::Error::InvalidParameter {
+                name,
+                value,
+                reason,
+            } => bad(&format!("solver.{name}"), value, &reason),
+            other => Error::Solver(other),
+        })?;
+        Ok(())
+    }
+}
+
+impl SimulationConfig {
+    /// Checks the settings.
+    pub fn check(&self) -> Result<()> {
+        if self.runs == 0 {
+            return Err(bad("simulation.runs", 0, "an integer >= 1"));
+        }
+        if self.max_steps == 0 {
+            return Err(bad("simulation.max_steps", 0, "an integer >= 1"));
+        }
+        if !self.m_fr0_g.is_finite() {
+            return Err(bad("simulation.m_fr0_g", self.m_fr0_g, "a finite number"));
+        }
+        if !self.p_fc0_w.is_finite() {
+            return Err(bad("simulation.p_fc0_w", self.p_fc0_w, "a finite number"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn undiscounted_solves_use_their_own_method() {
+        let c = SolverConfig {
+            delta: 1.0,
+            ..SolverConfig::default()
+        };
+        assert_eq!(c.to_sdcoc().method, Method::PolicyIteration);
+        let c = SolverConfig::default();
+        assert_eq!(c.to_sdcoc().method, Method::Fast);
+    }
+
+    #[test]
+    fn f32_storage_is_passed_on_and_needs_plain_value_iteration() {
+        let c = SolverConfig {
+            precision: Precision::F32,
+            ..SolverConfig::default()
+        };
+        assert_eq!(c.to_sdcoc().precision, Precision::F32);
+        c.check().unwrap();
+        // At delta = 1 the default method is policy iteration, which stores V in f64 only.
+        let c = SolverConfig { delta: 1.0, ..c };
+        let e = c.check().unwrap_err().to_string();
+        assert!(e.contains("solver.precision"), "{e}");
+    }
+}
