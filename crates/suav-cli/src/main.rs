@@ -3,6 +3,7 @@
 
 mod commands;
 mod figures;
+mod folder;
 mod io;
 mod report;
 

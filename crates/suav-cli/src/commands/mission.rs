@@ -109,58 +109,6 @@ pub fn mission_files(
     Ok((csv_bytes, json, warnings))
 }
 
-/// Reads a `chain.json` written by `suav mission` or `suav solve` (its `generator` block is
-/// ignored).
-pub fn read_chain_json(path: &std::path::Path) -> Result<sdcoc::markov::EstimatedChain> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    if let Some(o) = v.as_object_mut() {
-        o.remove("generator");
-    }
-    let file: sdcoc::markov::ChainFile = serde_json::from_value(v)
-        .with_context(|| format!("{}: not a chain file", path.display()))?;
-    sdcoc::markov::EstimatedChain::from_file(file)
-        .with_context(|| format!("{}: invalid chain", path.display()))
-}
-
-/// Reads a folder written by `suav mission` (or `suav solve`): the `[mission]` settings it was
-/// built with (from `chain.json`'s generator), its mission (`mission.csv`) and its chain as
-/// built (`chain.json`, used as it is: not recounted from the printed samples).
-pub fn read_mission_dir(
-    dir: &std::path::Path,
-) -> Result<(
-    suav::mission::MissionConfig,
-    Mission,
-    sdcoc::markov::EstimatedChain,
-)> {
-    let chain_path = dir.join("chain.json");
-    let text = std::fs::read_to_string(&chain_path)
-        .with_context(|| format!("reading {}", chain_path.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("parsing {}", chain_path.display()))?;
-    let mission_cfg: suav::mission::MissionConfig = serde_json::from_value(
-        v["generator"]["config"]["mission"].clone(),
-    )
-    .with_context(|| {
-        format!(
-            "{}: no `generator.config.mission` block (expected a folder written by `suav mission`)",
-            chain_path.display()
-        )
-    })?;
-    let chain = read_chain_json(&chain_path)?;
-    let mut mission = Mission::from_mission_csv(&dir.join("mission.csv"))
-        .context("reading the mission's samples")?;
-    if let Ok(segs) =
-        serde_json::from_value::<Vec<suav::mission::Segment>>(v["generator"]["segments"].clone())
-        && segs.iter().map(|s| s.len).sum::<usize>() == mission.len()
-    {
-        mission.segments = segs;
-    }
-    Ok((mission_cfg, mission, chain))
-}
-
 /// Runs `suav mission`. Everything is read and computed before the output folder is touched,
 /// so bad input leaves it as it was.
 pub fn run(a: MissionArgs) -> Result<()> {

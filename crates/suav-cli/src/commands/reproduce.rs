@@ -27,7 +27,7 @@
 //! the level-flight chain), `summary.json`, `summary.md`, `figures/` and `report.html`
 //! (the last two as `suav report --from` draws them).
 
-use super::simulate::Loaded;
+use crate::folder::Loaded;
 use super::solve::{solve_setup, termination_text, write_solution_dir};
 use crate::io::{load_config, write_atomic};
 use anyhow::{Context, Result};

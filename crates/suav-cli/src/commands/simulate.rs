@@ -1,6 +1,7 @@
 //! `suav simulate`: the lookahead policy of a solution in closed loop on the continuous model
 //! (paper Section 5.3), `w` drawn from the chain or replayed from the mission.
 
+use crate::folder::{Loaded, load_solution_dir, read_mission_samples};
 use crate::io::write_atomic;
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -8,7 +9,6 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 use suav::experiment::{self, ClosedLoop};
 use suav::hybrid::Operating;
-use suav::problem::SuavProblem;
 
 /// Arguments of `suav simulate`.
 #[derive(Debug, Args)]
@@ -38,109 +38,6 @@ pub struct SimulateArgs {
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
-}
-
-/// A loaded solution folder.
-pub struct Loaded {
-    /// The configuration it was solved with.
-    pub cfg: suav::Config,
-    /// The chain of chain.json.
-    pub chain: sdcoc::markov::EstimatedChain,
-    /// The solver's disturbance states (chain cells).
-    pub cells: Vec<usize>,
-    /// The problem.
-    pub problem: SuavProblem,
-    /// The solution.
-    pub solution: sdcoc::Solution,
-}
-
-/// Loads a solution folder written by `suav solve`.
-pub fn load_solution_dir(dir: &Path) -> Result<Loaded> {
-    check_folder_format(dir)?;
-    let cfg_path = dir.join("config.toml");
-    let cfg = suav::Config::from_file(&cfg_path)
-        .with_context(|| format!("reading {}", cfg_path.display()))?;
-    let chain = super::mission::read_chain_json(&dir.join("chain.json"))?;
-    let (cells, transitions, problem) =
-        experiment::problem_of(&cfg, &chain).context("rebuilding the problem")?;
-    let sol_path = dir.join("solution.sdcoc");
-    let solution = sdcoc::Solution::load(&sol_path)
-        .with_context(|| format!("reading {}", sol_path.display()))?;
-    if solution.chain != transitions {
-        bail!(
-            "{} was not solved with the chain of {}",
-            sol_path.display(),
-            dir.join("chain.json").display()
-        );
-    }
-    Ok(Loaded {
-        cfg,
-        chain,
-        cells,
-        problem,
-        solution,
-    })
-}
-
-/// Refuses a solution folder of a later layout than this build reads
-/// ([`suav::SOLUTION_FOLDER_FORMAT`]); a folder without the key is format 1, read as it is.
-pub fn check_folder_format(dir: &Path) -> Result<()> {
-    let path = dir.join("solve.json");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok(());
-    };
-    let doc: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    let format = match &doc["folder_format"] {
-        serde_json::Value::Null => 1,
-        v => v.as_u64().with_context(|| {
-            format!(
-                "{}: `folder_format` = {v}, expected an integer",
-                path.display()
-            )
-        })?,
-    };
-    if format > u64::from(suav::SOLUTION_FOLDER_FORMAT) {
-        bail!(
-            "{}: folder format {format}, written by a newer suav; this build reads formats up to {} \
-             (update suav, or solve again with this one)",
-            path.display(),
-            suav::SOLUTION_FOLDER_FORMAT
-        );
-    }
-    Ok(())
-}
-
-/// Reads the `(P_M, gamma)` columns of a mission.csv.
-pub fn read_mission_samples(path: &Path) -> Result<Vec<Operating>> {
-    let mut r =
-        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
-    let headers = r.headers()?.clone();
-    let col = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h == name)
-            .with_context(|| format!("{}: no column `{name}`", path.display()))
-    };
-    let (pm, g) = (col("motor_power_w")?, col("gamma_deg")?);
-    let mut out = Vec::new();
-    for (k, rec) in r.records().enumerate() {
-        let rec = rec.with_context(|| format!("{}: line {}", path.display(), k + 2))?;
-        let num = |c: usize| -> Result<f64> {
-            rec.get(c)
-                .unwrap_or("")
-                .parse::<f64>()
-                .with_context(|| format!("{}: line {}: not a number", path.display(), k + 2))
-        };
-        out.push(Operating {
-            p_m_w: num(pm)?,
-            gamma_deg: num(g)?,
-        });
-    }
-    if out.is_empty() {
-        bail!("{}: no samples", path.display());
-    }
-    Ok(out)
 }
 
 /// Runs `suav simulate`.

@@ -220,7 +220,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
     a.source.apply(&mut cfg);
     let mut setup = match &a.mission {
         Some(dir) => {
-            let (mission_cfg, mission, chain) = super::mission::read_mission_dir(dir)?;
+            let (mission_cfg, mission, chain) = crate::folder::read_mission_dir(dir)?;
             cfg.mission = mission_cfg;
             cfg.validate().context("checking the settings")?;
             Setup::from_chain(&cfg, mission, chain)

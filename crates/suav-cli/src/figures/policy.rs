@@ -18,7 +18,7 @@ const PAPER_PFC_W: f64 = 302.1;
 /// Both cross-sections.
 pub(crate) fn cross_sections(dir: &Path) -> Result<Vec<Spec>> {
     let sol_dir = super::main_solution_dir(dir)?;
-    let l = crate::commands::simulate::load_solution_dir(&sol_dir)
+    let l = crate::folder::load_solution_dir(&sol_dir)
         .with_context(|| format!("loading the solution in {}", sol_dir.display()))?;
     let mission = super::read_columns(&sol_dir.join("mission.csv"), &["motor_power_w"])?;
     let p_m = mission[0].iter().sum::<f64>() / mission[0].len().max(1) as f64;
