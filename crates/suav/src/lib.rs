@@ -25,6 +25,7 @@ pub mod hybrid;
 pub mod mission;
 pub mod params;
 pub mod problem;
+pub mod protocol;
 pub mod settings;
 pub mod strategies;
 

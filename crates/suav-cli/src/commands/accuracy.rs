@@ -57,7 +57,7 @@ pub fn grids(cfg: &suav::Config, quick: bool) -> Vec<(String, GridConfig)> {
                 grid: g.clone(),
                 ..suav::Config::paper()
             };
-            super::reproduce::quick(&mut c);
+            suav::protocol::quick(&mut c);
             *g = c.grid;
         }
     }

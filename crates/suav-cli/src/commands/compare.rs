@@ -5,7 +5,6 @@
 //! Writes `compare.json`, `compare.md`, `solve_delta_<d>/` (the two solutions) and
 //! `figures/compare_exit_times.*` into the output folder.
 
-use super::reproduce::{SCENARIOS, quick};
 use super::solve::{solve_setup, write_solution_dir};
 use crate::io::{load_config, write_atomic};
 use anyhow::{Context, Result};
@@ -15,6 +14,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use suav::compare::{Contender, Driver, ScenarioComparison};
 use suav::experiment::Setup;
+use suav::protocol::{SCENARIOS, quick};
 use suav::strategies::Baseline;
 
 /// Arguments of `suav compare`.
@@ -54,10 +54,10 @@ pub struct CompareArgs {
 pub fn scenarios(cfg: &suav::Config) -> Vec<suav::compare::Scenario> {
     SCENARIOS
         .iter()
-        .filter(|(name, _, _)| *name != "II")
-        .map(|&(name, soc0, _)| suav::compare::Scenario {
-            name: name.to_string(),
-            x0: [soc0, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w],
+        .filter(|s| s.flyable)
+        .map(|s| suav::compare::Scenario {
+            name: s.name.to_string(),
+            x0: [s.soc0, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w],
         })
         .collect()
 }

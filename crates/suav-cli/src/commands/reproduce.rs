@@ -27,16 +27,18 @@
 //! the level-flight chain), `summary.json`, `summary.md`, `figures/` and `report.html`
 //! (the last two as `suav report --from` draws them).
 
-use crate::folder::Loaded;
 use super::solve::{solve_setup, termination_text, write_solution_dir};
+use crate::folder::Loaded;
 use crate::io::{load_config, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
-use serde::Serialize;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use suav::experiment::{self, ClosedLoop, Setup};
+use suav::protocol::{
+    self, DEFAULT_GRID_RUNS, SCENARIO_DELTAS, ScenarioEntry, Table2Row, paper_numbers, quick,
+};
 
 /// Arguments of `suav reproduce`.
 #[derive(Debug, Args)]
@@ -59,123 +61,46 @@ pub struct ReproduceArgs {
     pub out: PathBuf,
 }
 
-/// The paper's scenarios: name, SOC_0, and a note.
-pub const SCENARIOS: [(&str, f64, &str); 4] = [
-    ("I", 0.8, "SOC_0 = 0.8 (paper: 9890 s)"),
-    (
-        "II",
-        0.2,
-        "SOC_0 = 0.2 as printed (paper: 6019 s): at SOC_min with P_FC,0 = 0 the battery carries \
-         the whole motor power in the first step, so SOC falls below 0.2 at t = 1 s whatever \
-         the control",
-    ),
-    (
-        "II+",
-        0.21,
-        "SOC_0 = 0.21: the nearest start to scenario II that can be flown",
-    ),
-    ("III", 0.6, "SOC_0 = 0.6 (paper: 8478 s)"),
-];
-
-/// The discount factors of Table 2, and delta = 1.
-pub const TABLE2_DELTAS: [f64; 6] = [0.99, 0.97, 0.95, 0.93, 0.91, 1.0];
-
-/// The paper's numbers (Sections 5.2-5.3, Table 2).
-pub fn paper_numbers() -> Value {
-    json!({
-        "scenarios_exit_s": {"I": 9890.0, "II": 6019.0, "III": 8478.0},
-        "scenario_delta": 0.95,
-        "turnpike_soc": 0.5,
-        "implied_mean_motor_power_w": 55.0,
-        "implied_mean_motor_power_note": "paper-notes: 0.2 of SOC (about 22 Wh) bought about 1400 s between scenarios",
-        "table2": [
-            {"delta": 0.99, "iterations": 2258, "minutes": 830.02, "exit_soc0_0_2_s": 6358.44, "exit_soc0_0_8_s": 9742.99},
-            {"delta": 0.97, "iterations": 753, "minutes": 100.69, "exit_soc0_0_2_s": 6276.18, "exit_soc0_0_8_s": 9716.86},
-            {"delta": 0.95, "iterations": 448, "minutes": 58.27, "exit_soc0_0_2_s": 6221.37, "exit_soc0_0_8_s": 9640.24},
-            {"delta": 0.93, "iterations": 317, "minutes": 39.22, "exit_soc0_0_2_s": 6186.50, "exit_soc0_0_8_s": 9610.22},
-            {"delta": 0.91, "iterations": 244, "minutes": 30.55, "exit_soc0_0_2_s": 6159.65, "exit_soc0_0_8_s": 9602.55}
-        ],
-        "machine": "i7-4710MQ, Cython"
-    })
+fn tag(delta: f64) -> String {
+    protocol::tag(delta)
 }
 
-/// The settings `--quick` changes: a coarser state grid (7 x 8 x 21 before any grading; an
-/// axis given by its explicit nodes is kept) and 20 runs instead of 100.
-pub fn quick(cfg: &mut suav::Config) {
-    cfg.grid.normalize().ok();
-    let g = &mut cfg.grid;
-    for (axis, points) in [(&mut g.soc, 7), (&mut g.fuel_g, 8), (&mut g.p_fc, 21)] {
-        if axis.nodes.is_none() {
-            axis.points = Some(points);
+/// The progress lines of the protocol's runs (none with `--quiet`).
+struct Progress {
+    quiet: bool,
+}
+
+impl Progress {
+    fn say(&self, s: &str) {
+        if !self.quiet {
+            eprintln!("{s}");
         }
     }
-    cfg.simulation.runs = 20;
 }
 
-/// One scenario's entry of `summary.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct ScenarioEntry {
-    /// I, II, II+ or III.
-    pub name: String,
-    /// SOC_0.
-    pub soc0: f64,
-    /// The policy's discount factor.
-    pub delta: f64,
-    /// Mean exit time [s].
-    pub mean_exit_s: f64,
-    /// 95% interval of the mean [s].
-    pub ci95_s: [f64; 2],
-    /// Sample standard deviation [s].
-    pub std_exit_s: f64,
-    /// For delta = 1: V(x0, w0) averaged over the w0 distribution [s]; null otherwise.
-    pub predicted_exit_s: Option<f64>,
-    /// Every 250 s, the median SOC over the runs still flying.
-    pub soc_median_by_time: Vec<[f64; 2]>,
-    /// Runs per exit cause.
-    pub exit_causes: std::collections::BTreeMap<String, usize>,
-    /// Runs.
-    pub runs: usize,
-    /// Censored runs.
-    pub censored: usize,
-    /// A note on the scenario.
-    pub note: String,
-    /// Its folder, relative to the output folder.
-    pub dir: String,
+impl protocol::Observer for Progress {
+    fn scenario(&mut self, run: &protocol::ScenarioRun) {
+        let e = &run.entry;
+        self.say(&format!(
+            "  scenario {:>3} (SOC_0 {}): mean exit {:.0} s [{:.0}, {:.0}]",
+            e.name, e.soc0, e.mean_exit_s, e.ci95_s[0], e.ci95_s[1]
+        ));
+    }
+
+    fn table2_row(&mut self, row: &Table2Row) {
+        self.say(&format!(
+            "table 2, delta = {}: {} iterations, {:.2} s, exit {:.0} s (SOC_0 0.21) / {:.0} s (0.8)",
+            row.delta,
+            row.iterations,
+            row.seconds,
+            row.mean_exit_soc0_0_2_s,
+            row.mean_exit_soc0_0_8_s
+        ));
+    }
 }
 
-/// One row of Table 2.
-#[derive(Debug, Clone, Serialize)]
-pub struct Table2Row {
-    /// Discount factor.
-    pub delta: f64,
-    /// Iterations to `epsilon`.
-    pub iterations: usize,
-    /// Whether it converged.
-    pub converged: bool,
-    /// Solve time [s].
-    pub seconds: f64,
-    /// The solution method (iterations of Gauss-Seidel and policy iteration are passes over
-    /// one fuel layer, not comparable one to one with the paper's value iterations).
-    pub method: sdcoc::solver::Method,
-    /// Mean exit time from SOC_0 = 0.21 (the flyable stand-in for 0.2) [s].
-    pub mean_exit_soc0_0_2_s: f64,
-    /// Its 95% interval [s].
-    pub ci95_soc0_0_2_s: [f64; 2],
-    /// Mean exit time from SOC_0 = 0.2 as printed [s] (1 s: it cannot be flown).
-    pub mean_exit_soc0_0_2_as_printed_s: f64,
-    /// Mean exit time from SOC_0 = 0.8 [s].
-    pub mean_exit_soc0_0_8_s: f64,
-    /// Its 95% interval [s].
-    pub ci95_soc0_0_8_s: [f64; 2],
-}
-
-fn tag(delta: f64) -> String {
-    format!("delta_{delta}")
-}
-
-/// Runs `suav reproduce`.
-pub fn run(a: ReproduceArgs) -> Result<()> {
-    let t0 = std::time::Instant::now();
+/// The configurations of the paper part and of the default-grid part.
+fn configs(a: &ReproduceArgs) -> Result<(suav::Config, suav::Config)> {
     let mut cfg = match a.config.as_deref() {
         Some(p) => load_config(Some(p))?,
         None => suav::Config::paper(),
@@ -188,76 +113,90 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     default_cfg.simulation.runs = DEFAULT_GRID_RUNS;
     if a.quick {
         quick(&mut default_cfg);
-    }
-    if a.quick {
         quick(&mut cfg);
     }
     cfg.validate().context("checking the settings")?;
-    let out = &a.out;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let say = |s: &str| {
-        if !a.quiet {
-            eprintln!("{s}");
-        }
-    };
+    Ok((cfg, default_cfg))
+}
 
-    // Fig. 2: the polarization curve.
+/// `polarization.csv` (Fig. 2) and `mission/` (Section 5.1); returns the chain's warnings.
+fn write_mission(
+    out: &Path,
+    cfg: &suav::Config,
+    setup: &Setup,
+    progress: &Progress,
+) -> Result<Vec<String>> {
     let mut pol = csv::Writer::from_writer(Vec::new());
     for row in suav::components::fuel_cell::polarization_curve(&cfg.params.fuel_cell, 1.0, 101) {
         pol.serialize(row)?;
     }
     write_atomic(&out.join("polarization.csv"), &pol.into_inner()?)?;
-
-    // The mission and its chain (Section 5.1).
-    let setup = Setup::build(&cfg).context("building the mission and its chain")?;
     let msum = setup.mission.summary();
     let mdir = out.join("mission");
     std::fs::create_dir_all(&mdir)?;
-    let (mcsv, mjson, warnings) =
-        super::mission::mission_files(&cfg, &setup.mission, &setup.chain)?;
+    let (mcsv, mjson, warnings) = super::mission::mission_files(cfg, &setup.mission, &setup.chain)?;
     write_atomic(&mdir.join("mission.csv"), &mcsv)?;
     write_atomic(&mdir.join("chain.json"), &mjson)?;
-    say(&format!(
+    progress.say(&format!(
         "mission: {:.0} s, mean motor power {:.1} W, chain {} cells ({} occupied)",
         msum.duration_s,
         msum.mean_motor_power_w,
         setup.chain.cells().len(),
         setup.chain.occupied_cells()
     ));
+    Ok(warnings)
+}
 
-    // The policies at delta = 0.95 and 1, and the scenarios.
+/// What the scenario part gives the rest: the summary's `solves` and `scenarios`, the
+/// policies, and the delta = 1 solve (reused by the accuracy study).
+struct ScenarioPart {
+    solves: Vec<Value>,
+    scenarios: Vec<ScenarioEntry>,
+    policies: Vec<(f64, sdcoc::Solution)>,
+    delta1: Option<sdcoc::solver::Report>,
+}
+
+/// The policies at delta = 0.95 and 1 (`solve_delta_<d>/`), and the scenarios flown by each
+/// (`scenarios/delta_<d>/<name>/`).
+fn scenario_part(
+    out: &Path,
+    cfg: &suav::Config,
+    setup: &Setup,
+    progress: &mut Progress,
+) -> Result<ScenarioPart> {
     let init = setup.initial_distribution();
-    let mut scenarios = Vec::new();
-    let mut solves = Vec::new();
-    let mut policies: Vec<(f64, sdcoc::Solution)> = Vec::new();
-    // The delta = 1 solve, reused by the accuracy study.
-    let mut paper_delta1: Option<sdcoc::solver::Report> = None;
-    for delta in [0.95, 1.0] {
+    let mut part = ScenarioPart {
+        solves: Vec::new(),
+        scenarios: Vec::new(),
+        policies: Vec::new(),
+        delta1: None,
+    };
+    for delta in SCENARIO_DELTAS {
         let mut c = cfg.clone();
         c.solver.delta = delta;
         let dir = out.join(format!("solve_{}", tag(delta)));
         std::fs::create_dir_all(&dir)?;
         let label = format!("solve delta={delta}");
-        let report = solve_setup(&c, &setup, &dir, false, &label, a.quiet)?;
-        write_solution_dir(&dir, &c, &setup, &report)?;
+        let report = solve_setup(&c, setup, &dir, false, &label, progress.quiet)?;
+        write_solution_dir(&dir, &c, setup, &report)?;
         if delta == 1.0 {
-            paper_delta1 = Some(report.clone());
+            part.delta1 = Some(report.clone());
         }
         let bounds = report.bounds;
         let sol = report.solution;
-        say(&format!(
+        progress.say(&format!(
             "policy delta = {delta}: {} after {} iterations ({:.1} s)",
             termination_text(&sol),
             sol.iterations,
             sol.seconds
         ));
-        solves.push(json!({
+        part.solves.push(json!({
             "delta": delta, "iterations": sol.iterations, "seconds": sol.seconds,
             "final_residual": sol.final_residual(), "converged": sol.termination == sdcoc::Termination::Converged,
             "method": sol.config.method, "certified_rel_gap": bounds.map(|b| b.rel_gap),
             "dir": format!("solve_{}", tag(delta)),
         }));
-        policies.push((delta, sol.clone()));
+        let runs = protocol::scenarios(&c, &setup.problem, &sol, &init, delta, progress)?;
         let loaded = Loaded {
             cfg: c.clone(),
             chain: setup.chain.clone(),
@@ -265,89 +204,71 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             problem: setup.problem.clone(),
             solution: sol,
         };
-        for (name, soc0, note) in SCENARIOS {
-            let x0 = [soc0, c.simulation.m_fr0_g, c.simulation.p_fc0_w];
-            let r = experiment::closed_loop(
-                &loaded.problem,
-                &loaded.solution,
-                x0,
-                &init,
-                &c.simulation,
-                true,
-            )?;
-            let rel = format!("scenarios/{}/{name}", tag(delta));
-            let sdir = out.join(&rel);
+        for run in runs {
+            let sdir = out.join(&run.entry.dir);
             std::fs::create_dir_all(&sdir)?;
-            let predicted =
-                experiment::predicted_value_s(&loaded.problem, &loaded.solution, x0, &init);
-            super::simulate::write_simulation(&sdir, &loaded, &r, x0, Some(predicted), false, &[])?;
-            let entry = scenario_entry(&c, name, soc0, delta, note, &r, predicted, rel);
-            write_bands(&sdir, &c, &r)?;
-            say(&format!(
-                "  scenario {name:>3} (SOC_0 {soc0}): mean exit {:.0} s [{:.0}, {:.0}]",
-                entry.mean_exit_s, entry.ci95_s[0], entry.ci95_s[1]
-            ));
-            scenarios.push(entry);
+            let predicted = Some(run.predicted_s);
+            super::simulate::write_simulation(
+                &sdir,
+                &loaded,
+                &run.result,
+                run.x0,
+                predicted,
+                false,
+                &[],
+            )?;
+            write_bands(&sdir, &c, &run.result)?;
+            part.scenarios.push(run.entry);
         }
+        part.policies.push((delta, loaded.solution));
     }
+    Ok(part)
+}
+
+/// Table 2: level flight, several discount factors (`table2/delta_<d>/`). Every solve starts
+/// from V_0 = 0, as in the paper; the method is the configuration's (plain value iteration for
+/// delta < 1, modified policy iteration for delta = 1 by default).
+fn table2_part(
+    out: &Path,
+    cfg: &suav::Config,
+    progress: &mut Progress,
+) -> Result<(Setup, Vec<Table2Row>)> {
+    let c0 = protocol::table2_config(cfg);
+    let setup0 = Setup::build(&c0).context("building the level-flight mission")?;
+    let quiet = progress.quiet;
+    let solve = |c: &suav::Config| -> Result<sdcoc::Solution> {
+        let delta = c.solver.delta;
+        let dir = out.join("table2").join(tag(delta));
+        std::fs::create_dir_all(&dir)?;
+        let label = format!("solve delta={delta} (gamma = 0)");
+        let report = solve_setup(c, &setup0, &dir, false, &label, quiet)?;
+        write_solution_dir(&dir, c, &setup0, &report)?;
+        Ok(report.solution)
+    };
+    let rows = protocol::table2(&c0, &setup0, solve, progress)?;
+    Ok((setup0, rows))
+}
+
+/// Runs `suav reproduce`.
+pub fn run(a: ReproduceArgs) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let (cfg, default_cfg) = configs(&a)?;
+    let out = &a.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut progress = Progress { quiet: a.quiet };
+
+    let setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    let warnings = write_mission(out, &cfg, &setup, &progress)?;
+    let part = scenario_part(out, &cfg, &setup, &mut progress)?;
 
     // Every strategy on the same sequences as the scenarios above (`suav compare`).
     // delta = 1 first, as in `suav compare`.
-    let sols: Vec<(f64, &sdcoc::Solution)> = policies.iter().rev().map(|(d, s)| (*d, s)).collect();
+    let sols: Vec<(f64, &sdcoc::Solution)> =
+        part.policies.iter().rev().map(|(d, s)| (*d, s)).collect();
     let written = super::compare::write_comparison(&out.join("compare"), &cfg, &setup, &sols, 0)?;
-    say(&compare_lines(&written, "compare"));
-    let compare_summary = compare_summary(&written, "compare");
+    progress.say(&compare_lines(&written, "compare"));
 
-    // Table 2: level flight, several discount factors.
-    let mut c0 = cfg.clone();
-    c0.mission.gamma_zero = true;
-    let setup0 = Setup::build(&c0).context("building the level-flight mission")?;
-    let init0 = setup0.initial_distribution();
-    let mut table2 = Vec::new();
-    for delta in TABLE2_DELTAS {
-        let mut c = c0.clone();
-        c.solver.delta = delta;
-        let dir = out.join("table2").join(tag(delta));
-        std::fs::create_dir_all(&dir)?;
-        // Every solve starts from V_0 = 0, as in the paper; the method is the configuration's
-        // (plain value iteration for delta < 1, modified policy iteration for delta = 1 by
-        // default).
-        let label = format!("solve delta={delta} (gamma = 0)");
-        let report = solve_setup(&c, &setup0, &dir, false, &label, a.quiet)?;
-        write_solution_dir(&dir, &c, &setup0, &report)?;
-        let sol = report.solution;
-        let mut row = Table2Row {
-            delta,
-            iterations: sol.iterations,
-            converged: sol.termination == sdcoc::Termination::Converged,
-            seconds: sol.seconds,
-            method: sol.config.method,
-            mean_exit_soc0_0_2_s: 0.0,
-            ci95_soc0_0_2_s: [0.0; 2],
-            mean_exit_soc0_0_2_as_printed_s: 0.0,
-            mean_exit_soc0_0_8_s: 0.0,
-            ci95_soc0_0_8_s: [0.0; 2],
-        };
-        for soc0 in [0.21, 0.2, 0.8] {
-            let x0 = [soc0, c.simulation.m_fr0_g, c.simulation.p_fc0_w];
-            let r =
-                experiment::closed_loop(&setup0.problem, &sol, x0, &init0, &c.simulation, false)?;
-            if soc0 == 0.21 {
-                row.mean_exit_soc0_0_2_s = r.mean_exit_s;
-                row.ci95_soc0_0_2_s = [r.ci95_s.0, r.ci95_s.1];
-            } else if soc0 == 0.2 {
-                row.mean_exit_soc0_0_2_as_printed_s = r.mean_exit_s;
-            } else {
-                row.mean_exit_soc0_0_8_s = r.mean_exit_s;
-                row.ci95_soc0_0_8_s = [r.ci95_s.0, r.ci95_s.1];
-            }
-        }
-        say(&format!(
-            "table 2, delta = {delta}: {} iterations, {:.2} s, exit {:.0} s (SOC_0 0.21) / {:.0} s (0.8)",
-            row.iterations, row.seconds, row.mean_exit_soc0_0_2_s, row.mean_exit_soc0_0_8_s
-        ));
-        table2.push(row);
-    }
+    let (setup0, table2) = table2_part(out, &cfg, &mut progress)?;
 
     // The tool's own answer: the default grid, and the accuracy of both grids.
     let default_part = if default_cfg.grid != cfg.grid {
@@ -356,13 +277,14 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             &cfg,
             &default_cfg,
             &setup,
-            paper_delta1.as_ref(),
+            part.delta1.as_ref(),
             a.quiet,
         )?)
     } else {
         None
     };
 
+    let msum = setup.mission.summary();
     let summary = json!({
         "default_grid": default_part.as_ref().map(|d| &d.summary),
         "mission": {
@@ -378,10 +300,10 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             "sources": setup.mission.sources(),
             "fingerprint_sha256": setup.mission.fingerprint(),
         },
-        "solves": solves,
-        "scenarios": scenarios,
+        "solves": part.solves,
+        "scenarios": part.scenarios,
         "table2": table2,
-        "compare": compare_summary,
+        "compare": compare_summary(&written, "compare"),
         "paper": paper_numbers(),
         "settings": {
             "quick": a.quick,
@@ -399,25 +321,36 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             "seconds": t0.elapsed().as_secs_f64(),
         },
     });
+    finish(out, &summary, default_part.is_some(), a.quiet, t0)
+}
+
+/// Writes `summary.json` and `summary.md`, draws the figures and writes the report (as
+/// `suav report --from` does, from the files just written).
+fn finish(
+    out: &Path,
+    summary: &Value,
+    default_grid: bool,
+    quiet: bool,
+    t0: std::time::Instant,
+) -> Result<()> {
     write_atomic(
         &out.join("summary.json"),
-        &serde_json::to_vec_pretty(&summary)?,
+        &serde_json::to_vec_pretty(summary)?,
     )?;
-    let md = summary_markdown(&summary);
+    let md = summary_markdown(summary);
     write_atomic(&out.join("summary.md"), md.as_bytes())?;
-    // Figures and the report, from the files just written (as `suav report --from` does).
     let mut figures = crate::figures::render_all(out).context("drawing the figures")?;
-    if default_part.is_some() {
+    if default_grid {
         figures.extend(default_grid_figures(out)?);
     }
     crate::report::write_report(out, &figures).context("writing report.html")?;
-    say(&format!(
-        "{} figures in {}, report {}",
-        figures.iter().filter(|f| f.missing.is_none()).count(),
-        crate::figures::figures_dir(out).display(),
-        out.join("report.html").display()
-    ));
-    if !a.quiet {
+    if !quiet {
+        eprintln!(
+            "{} figures in {}, report {}",
+            figures.iter().filter(|f| f.missing.is_none()).count(),
+            crate::figures::figures_dir(out).display(),
+            out.join("report.html").display()
+        );
         println!("{md}");
         eprintln!(
             "reproduce: {:.1} s; wrote {}",
@@ -462,10 +395,6 @@ fn compare_summary(written: &super::compare::Written, dir: &str) -> Value {
         "dir": dir,
     })
 }
-
-/// Runs per scenario and per start of the default-grid part (the accuracy criteria are
-/// stated for 200 runs).
-pub const DEFAULT_GRID_RUNS: usize = 200;
 
 /// What the default-grid part of `reproduce` gives `summary.json`.
 struct DefaultPart {
@@ -568,42 +497,6 @@ fn default_grid_figures(out: &Path) -> Result<Vec<crate::figures::FigureInfo>> {
         }
     }
     Ok(infos)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn scenario_entry(
-    cfg: &suav::Config,
-    name: &str,
-    soc0: f64,
-    delta: f64,
-    note: &str,
-    r: &ClosedLoop,
-    predicted: f64,
-    dir: String,
-) -> ScenarioEntry {
-    let dt = cfg.params.limits.time_step_s;
-    let mut causes = std::collections::BTreeMap::new();
-    for c in &r.exit_cause {
-        *causes.entry(c.to_string()).or_insert(0) += 1;
-    }
-    ScenarioEntry {
-        name: name.to_string(),
-        soc0,
-        delta,
-        mean_exit_s: r.mean_exit_s,
-        ci95_s: [r.ci95_s.0, r.ci95_s.1],
-        std_exit_s: r.std_exit_s,
-        predicted_exit_s: (delta == 1.0).then_some(predicted),
-        soc_median_by_time: experiment::soc_median_by_time(r, dt, 250.0)
-            .into_iter()
-            .map(|(t, m)| [t, m])
-            .collect(),
-        exit_causes: causes,
-        runs: r.exit_s.len(),
-        censored: r.mc.n_censored,
-        note: note.to_string(),
-        dir,
-    }
 }
 
 /// `soc_bands.csv`: every 50 s, the quartiles of SOC over the runs still flying.

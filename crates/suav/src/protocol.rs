@@ -1,0 +1,415 @@
+//! The paper's Section 5 protocol: its scenarios, discount factors and published numbers, the
+//! typed results of a reproduction, and the runs that make them (the scenarios flown by a
+//! policy, the rows of Table 2).
+//!
+//! Solving is left to the caller (a closure given a configuration), so that it can write its
+//! solution folders and show progress; what the runs find is told to an [`Observer`]. Nothing
+//! here prints.
+
+use crate::experiment::{self, ClosedLoop, Setup};
+use crate::problem::SuavProblem;
+use crate::{Config, Error};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// One of the paper's scenarios (Section 5.3): a start of the closed-loop flights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scenario {
+    /// I, II, II+ or III.
+    pub name: &'static str,
+    /// SOC_0.
+    pub soc0: f64,
+    /// A note on the scenario.
+    pub note: &'static str,
+    /// Whether the start can be flown at all (II as printed leaves the admissible set in its
+    /// first second whatever the control, so every strategy "ties" at 1 s).
+    pub flyable: bool,
+}
+
+/// The paper's scenarios, and "II+" (SOC_0 = 0.21): II as printed leaves the admissible set in
+/// its first second whatever the control (paper-notes); II+ is the nearest start that can be
+/// flown. All start from `M_FR,0` and `P_FC,0` of `[simulation]`.
+pub const SCENARIOS: [Scenario; 4] = [
+    Scenario {
+        name: "I",
+        soc0: 0.8,
+        note: "SOC_0 = 0.8 (paper: 9890 s)",
+        flyable: true,
+    },
+    Scenario {
+        name: "II",
+        soc0: 0.2,
+        note: "SOC_0 = 0.2 as printed (paper: 6019 s): at SOC_min with P_FC,0 = 0 the battery \
+               carries the whole motor power in the first step, so SOC falls below 0.2 at t = 1 \
+               s whatever the control",
+        flyable: false,
+    },
+    Scenario {
+        name: "II+",
+        soc0: 0.21,
+        note: "SOC_0 = 0.21: the nearest start to scenario II that can be flown",
+        flyable: true,
+    },
+    Scenario {
+        name: "III",
+        soc0: 0.6,
+        note: "SOC_0 = 0.6 (paper: 8478 s)",
+        flyable: true,
+    },
+];
+
+/// The discount factors of the scenario policies: the paper's choice and delta = 1 (the exact
+/// expected exit time).
+pub const SCENARIO_DELTAS: [f64; 2] = [0.95, 1.0];
+
+/// The discount factors of Table 2, and delta = 1.
+pub const TABLE2_DELTAS: [f64; 6] = [0.99, 0.97, 0.95, 0.93, 0.91, 1.0];
+
+/// Which column of a [`Table2Row`] a start of Table 2 fills.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Table2Start {
+    /// SOC_0 = 0.21, the flyable stand-in for the paper's 0.2.
+    Low,
+    /// SOC_0 = 0.2 as printed (it cannot be flown: every run ends at t = 1 s).
+    LowAsPrinted,
+    /// SOC_0 = 0.8.
+    High,
+}
+
+/// The starts of Table 2, each with its SOC_0, in the order they are flown.
+pub const TABLE2_STARTS: [(Table2Start, f64); 3] = [
+    (Table2Start::Low, 0.21),
+    (Table2Start::LowAsPrinted, 0.2),
+    (Table2Start::High, 0.8),
+];
+
+/// Runs per scenario and per start of the default-grid part of a reproduction (the accuracy
+/// criteria are stated for 200 runs).
+pub const DEFAULT_GRID_RUNS: usize = 200;
+
+/// The settings a quick reproduction changes: a coarser state grid (7 x 8 x 21 before any
+/// grading; an axis given by its explicit nodes is kept) and 20 runs instead of 100.
+pub fn quick(cfg: &mut Config) {
+    cfg.grid.normalize().ok();
+    let g = &mut cfg.grid;
+    for (axis, points) in [(&mut g.soc, 7), (&mut g.fuel_g, 8), (&mut g.p_fc, 21)] {
+        if axis.nodes.is_none() {
+            axis.points = Some(points);
+        }
+    }
+    cfg.simulation.runs = 20;
+}
+
+/// One row of the paper's Table 2.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PaperTable2Row {
+    /// Discount factor.
+    pub delta: f64,
+    /// Value iterations.
+    pub iterations: u64,
+    /// Solve time [min].
+    pub minutes: f64,
+    /// Mean exit time from SOC_0 = 0.2 [s].
+    pub exit_soc0_0_2_s: f64,
+    /// Mean exit time from SOC_0 = 0.8 [s].
+    pub exit_soc0_0_8_s: f64,
+}
+
+/// The paper's numbers (Sections 5.2-5.3, Table 2).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PaperNumbers {
+    /// Mean exit time per scenario [s].
+    pub scenarios_exit_s: BTreeMap<String, f64>,
+    /// The discount factor of the scenarios' policy.
+    pub scenario_delta: f64,
+    /// The SOC the policies steer toward.
+    pub turnpike_soc: f64,
+    /// The mean motor power the exit times imply [W].
+    pub implied_mean_motor_power_w: f64,
+    /// How it is implied.
+    pub implied_mean_motor_power_note: String,
+    /// Table 2.
+    pub table2: Vec<PaperTable2Row>,
+    /// The paper's machine and implementation.
+    pub machine: String,
+}
+
+/// The paper's numbers.
+pub fn paper_numbers() -> PaperNumbers {
+    let row = |delta, iterations, minutes, low, high| PaperTable2Row {
+        delta,
+        iterations,
+        minutes,
+        exit_soc0_0_2_s: low,
+        exit_soc0_0_8_s: high,
+    };
+    PaperNumbers {
+        scenarios_exit_s: [("I", 9890.0), ("II", 6019.0), ("III", 8478.0)]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect(),
+        scenario_delta: 0.95,
+        turnpike_soc: 0.5,
+        implied_mean_motor_power_w: 55.0,
+        implied_mean_motor_power_note: "paper-notes: 0.2 of SOC (about 22 Wh) bought about \
+                                        1400 s between scenarios"
+            .to_string(),
+        table2: vec![
+            row(0.99, 2258, 830.02, 6358.44, 9742.99),
+            row(0.97, 753, 100.69, 6276.18, 9716.86),
+            row(0.95, 448, 58.27, 6221.37, 9640.24),
+            row(0.93, 317, 39.22, 6186.50, 9610.22),
+            row(0.91, 244, 30.55, 6159.65, 9602.55),
+        ],
+        machine: "i7-4710MQ, Cython".to_string(),
+    }
+}
+
+/// One scenario's entry of a reproduction's summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScenarioEntry {
+    /// I, II, II+ or III.
+    pub name: String,
+    /// SOC_0.
+    pub soc0: f64,
+    /// The policy's discount factor.
+    pub delta: f64,
+    /// Mean exit time [s].
+    pub mean_exit_s: f64,
+    /// 95% interval of the mean [s].
+    pub ci95_s: [f64; 2],
+    /// Sample standard deviation [s].
+    pub std_exit_s: f64,
+    /// For delta = 1: V(x0, w0) averaged over the w0 distribution [s]; null otherwise.
+    pub predicted_exit_s: Option<f64>,
+    /// Every 250 s, the median SOC over the runs still flying.
+    pub soc_median_by_time: Vec<[f64; 2]>,
+    /// Runs per exit cause.
+    pub exit_causes: BTreeMap<String, usize>,
+    /// Runs.
+    pub runs: usize,
+    /// Censored runs.
+    pub censored: usize,
+    /// A note on the scenario.
+    pub note: String,
+    /// Its folder, relative to the output folder.
+    pub dir: String,
+}
+
+/// One row of Table 2 as reproduced.
+#[derive(Debug, Clone, Serialize)]
+pub struct Table2Row {
+    /// Discount factor.
+    pub delta: f64,
+    /// Iterations to `epsilon`.
+    pub iterations: usize,
+    /// Whether it converged.
+    pub converged: bool,
+    /// Solve time [s].
+    pub seconds: f64,
+    /// The solution method (iterations of Gauss-Seidel and policy iteration are passes over
+    /// one fuel layer, not comparable one to one with the paper's value iterations).
+    pub method: sdcoc::solver::Method,
+    /// Mean exit time from SOC_0 = 0.21 (the flyable stand-in for 0.2) [s].
+    pub mean_exit_soc0_0_2_s: f64,
+    /// Its 95% interval [s].
+    pub ci95_soc0_0_2_s: [f64; 2],
+    /// Mean exit time from SOC_0 = 0.2 as printed [s] (1 s: it cannot be flown).
+    pub mean_exit_soc0_0_2_as_printed_s: f64,
+    /// Mean exit time from SOC_0 = 0.8 [s].
+    pub mean_exit_soc0_0_8_s: f64,
+    /// Its 95% interval [s].
+    pub ci95_soc0_0_8_s: [f64; 2],
+}
+
+/// One scenario flown by one policy: the start, the flights and the summary entry.
+#[derive(Debug, Clone)]
+pub struct ScenarioRun {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// The start `(SOC_0, M_FR,0, P_FC,0)`.
+    pub x0: [f64; 3],
+    /// The closed-loop flights (with trajectories).
+    pub result: ClosedLoop,
+    /// V(x0, w0) averaged over the w0 distribution [s].
+    pub predicted_s: f64,
+    /// The summary entry.
+    pub entry: ScenarioEntry,
+}
+
+/// What a reproduction's runs tell as they go (every method does nothing by default).
+pub trait Observer {
+    /// A scenario was flown.
+    fn scenario(&mut self, _run: &ScenarioRun) {}
+    /// A row of Table 2 is complete.
+    fn table2_row(&mut self, _row: &Table2Row) {}
+}
+
+/// An [`Observer`] that ignores everything.
+pub struct Silent;
+
+impl Observer for Silent {}
+
+/// The folder tag of a discount factor (`delta_0.95`).
+pub fn tag(delta: f64) -> String {
+    format!("delta_{delta}")
+}
+
+/// Flies every scenario of [`SCENARIOS`] with the policy `solution` (solved at `delta` with
+/// the settings `cfg`) on `problem`, `w_0` drawn from `init`. Each entry's folder is
+/// `scenarios/delta_<d>/<name>`.
+pub fn scenarios(
+    cfg: &Config,
+    problem: &SuavProblem,
+    solution: &sdcoc::Solution,
+    init: &[f64],
+    delta: f64,
+    observer: &mut dyn Observer,
+) -> crate::Result<Vec<ScenarioRun>> {
+    let mut runs = Vec::new();
+    for scenario in SCENARIOS {
+        let x0 = [
+            scenario.soc0,
+            cfg.simulation.m_fr0_g,
+            cfg.simulation.p_fc0_w,
+        ];
+        let result = experiment::closed_loop(problem, solution, x0, init, &cfg.simulation, true)?;
+        let predicted_s = experiment::predicted_value_s(problem, solution, x0, init);
+        let dir = format!("scenarios/{}/{}", tag(delta), scenario.name);
+        let entry = scenario_entry(cfg, &scenario, delta, &result, predicted_s, dir);
+        let run = ScenarioRun {
+            scenario,
+            x0,
+            result,
+            predicted_s,
+            entry,
+        };
+        observer.scenario(&run);
+        runs.push(run);
+    }
+    Ok(runs)
+}
+
+fn scenario_entry(
+    cfg: &Config,
+    scenario: &Scenario,
+    delta: f64,
+    r: &ClosedLoop,
+    predicted: f64,
+    dir: String,
+) -> ScenarioEntry {
+    let dt = cfg.params.limits.time_step_s;
+    let mut causes = BTreeMap::new();
+    for c in &r.exit_cause {
+        *causes.entry(c.to_string()).or_insert(0) += 1;
+    }
+    ScenarioEntry {
+        name: scenario.name.to_string(),
+        soc0: scenario.soc0,
+        delta,
+        mean_exit_s: r.mean_exit_s,
+        ci95_s: [r.ci95_s.0, r.ci95_s.1],
+        std_exit_s: r.std_exit_s,
+        predicted_exit_s: (delta == 1.0).then_some(predicted),
+        soc_median_by_time: experiment::soc_median_by_time(r, dt, 250.0)
+            .into_iter()
+            .map(|(t, m)| [t, m])
+            .collect(),
+        exit_causes: causes,
+        runs: r.exit_s.len(),
+        censored: r.mc.n_censored,
+        note: scenario.note.to_string(),
+        dir,
+    }
+}
+
+/// The level-flight configuration of Table 2 (`gamma = 0`): `cfg` with `mission.gamma_zero`.
+pub fn table2_config(cfg: &Config) -> Config {
+    let mut c = cfg.clone();
+    c.mission.gamma_zero = true;
+    c
+}
+
+/// Table 2: for each delta of [`TABLE2_DELTAS`], `solve` is given the configuration (`cfg0`,
+/// the level-flight one of [`table2_config`], with that delta) and returns its solution on
+/// `setup0`; the policy is then flown from the starts of [`TABLE2_STARTS`].
+pub fn table2<E: From<Error>>(
+    cfg0: &Config,
+    setup0: &Setup,
+    mut solve: impl FnMut(&Config) -> Result<sdcoc::Solution, E>,
+    observer: &mut dyn Observer,
+) -> Result<Vec<Table2Row>, E> {
+    let init0 = setup0.initial_distribution();
+    let mut rows = Vec::new();
+    for delta in TABLE2_DELTAS {
+        let mut c = cfg0.clone();
+        c.solver.delta = delta;
+        let sol = solve(&c)?;
+        let row = table2_row(&c, setup0, &sol, &init0)?;
+        observer.table2_row(&row);
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// One row of Table 2: the solve's figures and the flights of `sol` (solved with `cfg`) from
+/// the starts of [`TABLE2_STARTS`].
+pub fn table2_row(
+    cfg: &Config,
+    setup0: &Setup,
+    sol: &sdcoc::Solution,
+    init0: &[f64],
+) -> crate::Result<Table2Row> {
+    let mut row = Table2Row {
+        delta: cfg.solver.delta,
+        iterations: sol.iterations,
+        converged: sol.termination == sdcoc::Termination::Converged,
+        seconds: sol.seconds,
+        method: sol.config.method,
+        mean_exit_soc0_0_2_s: 0.0,
+        ci95_soc0_0_2_s: [0.0; 2],
+        mean_exit_soc0_0_2_as_printed_s: 0.0,
+        mean_exit_soc0_0_8_s: 0.0,
+        ci95_soc0_0_8_s: [0.0; 2],
+    };
+    for (start, soc0) in TABLE2_STARTS {
+        let x0 = [soc0, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w];
+        let r = experiment::closed_loop(&setup0.problem, sol, x0, init0, &cfg.simulation, false)?;
+        match start {
+            Table2Start::Low => {
+                row.mean_exit_soc0_0_2_s = r.mean_exit_s;
+                row.ci95_soc0_0_2_s = [r.ci95_s.0, r.ci95_s.1];
+            }
+            Table2Start::LowAsPrinted => row.mean_exit_soc0_0_2_as_printed_s = r.mean_exit_s,
+            Table2Start::High => {
+                row.mean_exit_soc0_0_8_s = r.mean_exit_s;
+                row.ci95_soc0_0_8_s = [r.ci95_s.0, r.ci95_s.1];
+            }
+        }
+    }
+    Ok(row)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quick_coarsens_the_grid_and_the_runs() {
+        let mut cfg = Config::paper();
+        quick(&mut cfg);
+        assert_eq!(cfg.simulation.runs, 20);
+        assert_eq!(cfg.grid.soc.points, Some(7));
+    }
+
+    #[test]
+    fn the_paper_numbers_have_every_scenario_but_the_flyable_stand_in() {
+        let p = paper_numbers();
+        for s in SCENARIOS {
+            assert_eq!(p.scenarios_exit_s.contains_key(s.name), s.name != "II+");
+        }
+        assert_eq!(p.table2.len(), TABLE2_DELTAS.len() - 1);
+        let v = serde_json::to_value(&p).unwrap();
+        assert_eq!(v["table2"][0]["iterations"], 2258);
+    }
+}
