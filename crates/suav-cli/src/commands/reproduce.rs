@@ -579,6 +579,33 @@ pub fn summary_markdown(s: &Value) -> String {
             );
         }
     }
+    table2_markdown(&mut md, s);
+    if s["compare"].is_object() {
+        md.push('\n');
+        md.push_str(&super::compare::markdown(&s["compare"]));
+    }
+    let d = &s["default_grid"];
+    if d.is_object() {
+        let _ = writeln!(
+            md,
+            "\n# The tool's default grid: {}\n\nThe paper's setup with the SOC and fuel axes graded \
+             toward SOC_min and M_FR,min (docs/accuracy.md); {} runs per scenario.\n",
+            d["description"].as_str().unwrap_or(""),
+            d["compare"]["settings"]["runs"]
+        );
+        md.push_str(&super::compare::markdown(&d["compare"]));
+        if let Ok(r) =
+            serde_json::from_value::<suav::accuracy::AccuracyReport>(d["accuracy"].clone())
+        {
+            md.push('\n');
+            md.push_str(&super::accuracy::markdown(&r));
+        }
+    }
+    md
+}
+
+/// The Table 2 section of `summary.md`.
+fn table2_markdown(md: &mut String, s: &Value) {
     let _ = writeln!(md, "\n## Table 2 (gamma = 0)\n");
     let _ = writeln!(
         md,
@@ -623,26 +650,4 @@ pub fn summary_markdown(s: &Value) -> String {
          (the battery alone carries the first second's motor power). Exit times are the mean over the runs of \
          `settings.simulation.runs` closed-loop flights with w drawn from the chain."
     );
-    if s["compare"].is_object() {
-        md.push('\n');
-        md.push_str(&super::compare::markdown(&s["compare"]));
-    }
-    let d = &s["default_grid"];
-    if d.is_object() {
-        let _ = writeln!(
-            md,
-            "\n# The tool's default grid: {}\n\nThe paper's setup with the SOC and fuel axes graded \
-             toward SOC_min and M_FR,min (docs/accuracy.md); {} runs per scenario.\n",
-            d["description"].as_str().unwrap_or(""),
-            d["compare"]["settings"]["runs"]
-        );
-        md.push_str(&super::compare::markdown(&d["compare"]));
-        if let Ok(r) =
-            serde_json::from_value::<suav::accuracy::AccuracyReport>(d["accuracy"].clone())
-        {
-            md.push('\n');
-            md.push_str(&super::accuracy::markdown(&r));
-        }
-    }
-    md
 }
