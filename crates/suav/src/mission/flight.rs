@@ -23,8 +23,6 @@
 
 use super::ulog::{FlightLog, read_ulog_with_step};
 use super::{Mission, MissionConfig, Segment, SequenceEnd, derivative, distance_flown};
-use crate::components::atmosphere::air_density_kgpm3;
-use crate::components::powertrain::{FlightCondition, motor_operating_point};
 use crate::params::SuavParams;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -81,26 +79,17 @@ impl Mission {
         let accel_mps2 = derivative(&speed_mps, dt);
         let gamma_rate_degps = derivative(&gamma_deg, dt);
         let n = log.len();
-        let mut rho_kgpm3 = Vec::with_capacity(n);
-        let mut thrust_n = Vec::with_capacity(n);
-        let mut motor_power_w = Vec::with_capacity(n);
-        for k in 0..n {
-            let c = FlightCondition {
-                speed_mps: speed_mps[k],
-                accel_mps2: accel_mps2[k],
-                gamma_deg: gamma_deg[k],
-                gamma_rate_degps: gamma_rate_degps[k],
-                altitude_m: log.altitude_m[k],
-            };
-            let pt = motor_operating_point(params, &c).map_err(|limit| Error::MissionLimit {
-                sample: k,
-                t_s: log.t_s[k],
-                limit,
-            })?;
-            rho_kgpm3.push(air_density_kgpm3(log.altitude_m[k]));
-            thrust_n.push(pt.thrust_n);
-            motor_power_w.push(pt.motor_power_w);
-        }
+        let [rho_kgpm3, thrust_n, motor_power_w] = super::powertrain_series(
+            params,
+            &log.t_s,
+            [
+                &speed_mps,
+                &accel_mps2,
+                &gamma_deg,
+                &gamma_rate_degps,
+                &log.altitude_m,
+            ],
+        )?;
         let t_s: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
         let ground = if log.speed_is_ground_speed {
             ", ground speed taken for airspeed"

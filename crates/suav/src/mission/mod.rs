@@ -190,6 +190,40 @@ pub(crate) fn distance_flown(speed: &[f64], dt: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Air density, thrust and motor power of each sample through the component models
+/// (Sections 2.1-2.3), from `[speed, accel, gamma, gamma_rate, altitude]`; a sample the
+/// powertrain cannot fly is [`Error::MissionLimit`], naming it and its time.
+pub(crate) fn powertrain_series(
+    params: &SuavParams,
+    t_s: &[f64],
+    [speed, accel, gamma, gamma_rate, altitude]: [&[f64]; 5],
+) -> Result<[Vec<f64>; 3]> {
+    let n = t_s.len();
+    let mut out = [
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    ];
+    for k in 0..n {
+        let c = FlightCondition {
+            speed_mps: speed[k],
+            accel_mps2: accel[k],
+            gamma_deg: gamma[k],
+            gamma_rate_degps: gamma_rate[k],
+            altitude_m: altitude[k],
+        };
+        let pt = motor_operating_point(params, &c).map_err(|limit| Error::MissionLimit {
+            sample: k,
+            t_s: t_s[k],
+            limit,
+        })?;
+        out[0].push(pt.rho_kgpm3);
+        out[1].push(pt.thrust_n);
+        out[2].push(pt.motor_power_w);
+    }
+    Ok(out)
+}
+
 /// The airspeed from the vehicle speed (step 2 of the module docs).
 fn airspeed(cfg: &MissionConfig, vehicle: &[f64]) -> Vec<f64> {
     let dt = cfg.time_step_s;
@@ -272,26 +306,17 @@ impl Mission {
             )
         };
         let gamma_rate_degps = derivative(&gamma_deg, dt);
-        let mut rho_kgpm3 = Vec::with_capacity(n);
-        let mut thrust_n = Vec::with_capacity(n);
-        let mut motor_power_w = Vec::with_capacity(n);
-        for k in 0..n {
-            let c = FlightCondition {
-                speed_mps: speed_mps[k],
-                accel_mps2: accel_mps2[k],
-                gamma_deg: gamma_deg[k],
-                gamma_rate_degps: gamma_rate_degps[k],
-                altitude_m: altitude_m[k],
-            };
-            let pt = motor_operating_point(params, &c).map_err(|limit| Error::MissionLimit {
-                sample: k,
-                t_s: t_s[k],
-                limit,
-            })?;
-            rho_kgpm3.push(air_density_kgpm3(altitude_m[k]));
-            thrust_n.push(pt.thrust_n);
-            motor_power_w.push(pt.motor_power_w);
-        }
+        let [rho_kgpm3, thrust_n, motor_power_w] = powertrain_series(
+            params,
+            &t_s,
+            [
+                &speed_mps,
+                &accel_mps2,
+                &gamma_deg,
+                &gamma_rate_degps,
+                &altitude_m,
+            ],
+        )?;
         Ok(Self {
             t_s,
             vehicle_speed_mps,
