@@ -17,6 +17,12 @@
 //! Successor positions are computed once per `(w, node, u)` ([`ClairvoyantDp::new`]), so one
 //! sequence costs `T` passes of `n_nodes * n_controls` interpolations, run in parallel over
 //! nodes (results do not depend on the number of threads).
+//!
+//! [`ClairvoyantDp::plan`] keeps every `V_t` of the recursion and [`ClairvoyantDp::control`]
+//! reads the greedy control off it, so the clairvoyant control can be flown on the
+//! continuous model: its exit time is achievable by a controller that knows the sequence,
+//! hence a lower estimate of the clairvoyant optimum (with an upper bound of the problem's
+//! own, the two bracket the value of knowing the future).
 
 use crate::grid::Grid;
 use crate::problem::{Problem, Transition};
@@ -44,6 +50,29 @@ pub struct ClairvoyantDp<'a, P: Problem> {
     node_ok: Vec<bool>,
     /// Bit number of each disturbance's admissibility key.
     key_bit: Vec<u32>,
+}
+
+/// Every `V_t` of one sequence's recursion ([`ClairvoyantDp::plan`]): what the clairvoyant
+/// control needs to be flown.
+pub struct ClairvoyantPlan {
+    /// The sequence `w_0, ..., w_{T-1}`.
+    sequence: Vec<usize>,
+    /// `V_t` for `t = 0..T`, `T * n_nodes` values, step-major.
+    values: Vec<f32>,
+    /// `V_0` in full precision.
+    v0: Vec<f64>,
+}
+
+impl ClairvoyantPlan {
+    /// `V_0` at every node, equal to [`ClairvoyantDp::values`] of the same sequence.
+    pub fn v0(&self) -> &[f64] {
+        &self.v0
+    }
+
+    /// The horizon `T`.
+    pub fn horizon(&self) -> usize {
+        self.sequence.len()
+    }
 }
 
 impl<'a, P: Problem> ClairvoyantDp<'a, P> {
@@ -141,6 +170,74 @@ impl<'a, P: Problem> ClairvoyantDp<'a, P> {
     /// `V_T = 0`), laid out as the grid's flat index. Fails on a disturbance index out of
     /// range.
     pub fn values(&self, sequence: &[usize]) -> Result<Vec<f64>> {
+        self.backward(sequence, |_, _| {})
+    }
+
+    /// The whole recursion along `sequence`: every `V_t`, `t = 0..T`, kept (as `f32`, 4 bytes
+    /// per node and step), so that [`ClairvoyantDp::control`] can fly the clairvoyant control
+    /// on the continuous model. `V_0` is kept in full precision, equal to
+    /// [`ClairvoyantDp::values`]. Fails on a disturbance index out of range.
+    pub fn plan(&self, sequence: &[usize]) -> Result<ClairvoyantPlan> {
+        let nn = self.grid.n_nodes();
+        let mut later = vec![0.0f32; sequence.len() * nn];
+        let v0 = self.backward(sequence, |t, v| {
+            for (o, &x) in later[t * nn..(t + 1) * nn].iter_mut().zip(v) {
+                *o = x as f32;
+            }
+        })?;
+        Ok(ClairvoyantPlan {
+            sequence: sequence.to_vec(),
+            values: later,
+            v0,
+        })
+    }
+
+    /// The control of the clairvoyant flight at step `t` in state `x` (`x` need not be a
+    /// node): the `u` that maximizes `r(x, u, w_t) + V_{t+1}(f(x, u, w_t))`, with `V_{t+1}`
+    /// interpolated from `plan` and counted only where the successor is admissible under
+    /// `w_{t+1}`, as in the recursion; ties go to the lowest `u`. At or past the horizon, or
+    /// outside the grid's dimension, it is the problem's neutral control.
+    pub fn control(&self, plan: &ClairvoyantPlan, t: usize, x: &[f64]) -> usize {
+        let nu = self.problem.n_controls();
+        let (Some(&w), true) = (plan.sequence.get(t), x.len() == self.grid.dim()) else {
+            return self.problem.neutral_control();
+        };
+        let nn = self.grid.n_nodes();
+        let later = plan
+            .sequence
+            .get(t + 1)
+            .map(|&v| (v, &plan.values[(t + 1) * nn..(t + 2) * nn]));
+        let mut y = vec![0.0; x.len()];
+        let mut st = crate::grid::Stencil::new();
+        let mut best = (f64::NEG_INFINITY, self.problem.neutral_control());
+        for u in 0..nu {
+            let mut q = self.problem.reward(x, u, w);
+            if let Transition::Next = self.problem.step(x, u, w, &mut y)
+                && let Some((v, values)) = later
+                && self.problem.admissible(&y, v)
+            {
+                self.grid
+                    .stencil_into(&y, crate::Interpolation::Linear, &mut st);
+                q += st
+                    .corners
+                    .iter()
+                    .map(|&(i, a)| a * f64::from(values[i]))
+                    .sum::<f64>();
+            }
+            if q > best.0 {
+                best = (q, u);
+            }
+        }
+        best.1
+    }
+
+    /// The backward recursion along `sequence`, calling `keep(t, V_t)` for every `t` from
+    /// `T - 1` down to 0; returns `V_0`.
+    fn backward(
+        &self,
+        sequence: &[usize],
+        mut keep: impl FnMut(usize, &[f64]),
+    ) -> Result<Vec<f64>> {
         let nw = self.problem.n_disturbances();
         if let Some(&w) = sequence.iter().find(|&&w| w >= nw) {
             return Err(Error::InvalidParameter {
@@ -186,6 +283,7 @@ impl<'a, P: Problem> ClairvoyantDp<'a, P> {
                 }
                 *out = best;
             });
+            keep(t, &now);
             std::mem::swap(&mut later, &mut now);
         }
         Ok(later)
@@ -281,5 +379,43 @@ mod tests {
         }
         assert!(nontrivial);
         assert!(dp.values(&[3]).is_err());
+    }
+
+    #[test]
+    fn flying_the_plan_earns_its_value_where_the_recursion_is_exact() {
+        let p = Walk { n: 8 };
+        let grid = Grid::new(vec![Axis::uniform(0.0, 8.0, 9).unwrap()]).unwrap();
+        let dp = ClairvoyantDp::new(&p, &grid).unwrap();
+        let seqs: [&[usize]; 3] = [
+            &[2, 2, 2, 0, 0, 2, 2, 2],
+            &[0, 0, 0, 0, 0, 0, 0, 0, 0],
+            &[2, 0, 2, 0, 2, 2, 2, 0, 0, 0],
+        ];
+        let mut flew_some = false;
+        for seq in seqs {
+            let plan = dp.plan(seq).unwrap();
+            let v = dp.values(seq).unwrap();
+            assert_eq!(plan.horizon(), seq.len());
+            assert!(
+                plan.v0()
+                    .iter()
+                    .zip(&v)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            );
+            for k in 1..8 {
+                let ctl = |x: &[f64], _w: usize, t: usize| dp.control(&plan, t, x);
+                let (out, _) =
+                    crate::montecarlo::run_sequence(&p, ctl, seq, &[k as f64], seq.len(), false);
+                let want = brute(&p, k as f64, seq);
+                assert_eq!(out.exit_time as f64, want, "x {k}, sequence {seq:?}");
+                flew_some |= want > 1.0;
+            }
+        }
+        assert!(flew_some);
+        // Past the horizon, and on a state of the wrong dimension: the neutral control.
+        let plan = dp.plan(&[1, 1]).unwrap();
+        assert_eq!(dp.control(&plan, 5, &[3.0]), p.neutral_control());
+        assert_eq!(dp.control(&plan, 0, &[3.0, 1.0]), p.neutral_control());
+        assert!(dp.plan(&[3]).is_err());
     }
 }

@@ -105,8 +105,9 @@ pub struct GridDp<'a> {
 type Flight = (RunOutcome, usize, f64);
 
 /// One run's results: per scenario, each contender's flight, the clairvoyant bound \[steps\]
-/// and the grid estimate \[steps\], if computed.
-type RunResult = Vec<(Vec<Flight>, usize, Option<f64>)>;
+/// and, if computed, the grid estimate and the exit time of the grid programme's clairvoyant
+/// control flown on the model \[steps\].
+type RunResult = Vec<(Vec<Flight>, usize, Option<(f64, usize)>)>;
 
 /// What a contender is.
 pub enum Driver<'a> {
@@ -174,6 +175,12 @@ pub struct RunRecord {
     /// for the runs it was asked for.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub clairvoyant_grid_dp_s: Option<f64>,
+    /// The exit time of the grid programme's clairvoyant control flown on the continuous
+    /// model ([`sdcoc::clairvoyant::ClairvoyantDp::control`]) \[s\]: achievable by a
+    /// controller that knows the sequence, so at most the clairvoyant optimum; only for the
+    /// runs the programme was asked for.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub clairvoyant_flown_s: Option<f64>,
 }
 
 /// How the grid dynamic programme compares with the strategies and the bound, over the runs
@@ -191,6 +198,22 @@ pub struct GridDpSummary {
     pub runs_above_bound: usize,
     /// Mean of `estimate - best strategy's exit time` \[s\].
     pub mean_minus_best_strategy_s: f64,
+    /// Mean exit time of the grid programme's clairvoyant control flown on the model \[s\].
+    pub flown_mean_s: f64,
+    /// Runs on which the flown clairvoyant control outlasts every causal strategy.
+    pub flown_runs_above_best_strategy: usize,
+    /// Mean over these runs of the best achievable exit time known with foresight,
+    /// `max(flown, best strategy)` \[s\]: a lower estimate of the clairvoyant optimum, which
+    /// lies between it and the bound.
+    pub clairvoyant_lower_mean_s: f64,
+    /// Mean over these runs of the clairvoyant bound \[s\] (the bound's mean over the same
+    /// runs as the other fields).
+    pub bound_mean_s: f64,
+    /// Per strategy, in the order given: its mean exit time over these runs \[s\]. With
+    /// [`GridDpSummary::clairvoyant_lower_mean_s`] and [`GridDpSummary::bound_mean_s`] it
+    /// splits the strategy's gap to the bound into at most `bound - lower` of the bound's own
+    /// slack and at least `lower - strategy` of the cost of not knowing the future.
+    pub strategy_mean_s: Vec<f64>,
 }
 
 /// A scenario's comparison.
@@ -283,9 +306,12 @@ pub fn compare(
             {
                 // Nothing flies past the bound, so V = 0 beyond it loses nothing.
                 let horizon = res.iter().map(|x| x.1).max().unwrap_or(0).min(seq.len());
-                let v0 = dp.values(&seq[..horizon])?;
+                let plan = dp.plan(&seq[..horizon])?;
                 for (x, sc) in res.iter_mut().zip(scenarios) {
-                    x.2 = Some(dp.value_at(&v0, &sc.x0, seq[0]));
+                    let estimate = dp.value_at(plan.v0(), &sc.x0, seq[0]);
+                    let ctl = |x: &[f64], _w: usize, t: usize| dp.control(&plan, t, x);
+                    let flown = run_sequence(problem, ctl, &seq, &sc.x0, sim.max_steps, false).0;
+                    x.2 = Some((estimate, flown.exit_time));
                 }
             }
             Ok(res)
@@ -335,6 +361,34 @@ fn fly(
     (outcome, changes, soc)
 }
 
+/// The grid programme's summary over the runs it was computed for (`runs` non-empty, each
+/// with both grid fields).
+fn grid_dp_summary(runs: &[&RunRecord], contenders: &[Contender<'_>]) -> GridDpSummary {
+    let m = runs.len() as f64;
+    let best = |r: &RunRecord| r.exit_s.values().copied().fold(0.0, f64::max);
+    let estimate = |r: &RunRecord| r.clairvoyant_grid_dp_s.unwrap_or(0.0);
+    let flown = |r: &RunRecord| r.clairvoyant_flown_s.unwrap_or(0.0);
+    let mean = |f: &dyn Fn(&RunRecord) -> f64| runs.iter().map(|r| f(r)).sum::<f64>() / m;
+    GridDpSummary {
+        runs: runs.len(),
+        mean_s: mean(&estimate),
+        runs_below_best_strategy: runs.iter().filter(|r| estimate(r) < best(r)).count(),
+        runs_above_bound: runs
+            .iter()
+            .filter(|r| estimate(r) > r.clairvoyant_s)
+            .count(),
+        mean_minus_best_strategy_s: mean(&|r| estimate(r) - best(r)),
+        flown_mean_s: mean(&flown),
+        flown_runs_above_best_strategy: runs.iter().filter(|r| flown(r) > best(r)).count(),
+        clairvoyant_lower_mean_s: mean(&|r| flown(r).max(best(r))),
+        bound_mean_s: mean(&|r| r.clairvoyant_s),
+        strategy_mean_s: contenders
+            .iter()
+            .map(|c| mean(&|r| r.exit_s.get(&c.name).copied().unwrap_or(0.0)))
+            .collect(),
+    }
+}
+
 fn summarize(
     si: usize,
     sc: &Scenario,
@@ -358,7 +412,8 @@ fn summarize(
                     .map(|(c, (o, _, _))| (c.name.clone(), o.exit_time as f64 * dt))
                     .collect(),
                 clairvoyant_s: *b as f64 * dt,
-                clairvoyant_grid_dp_s: g.map(|v| v * dt),
+                clairvoyant_grid_dp_s: g.map(|(v, _)| v * dt),
+                clairvoyant_flown_s: g.map(|(_, f)| f as f64 * dt),
             }
         })
         .collect();
@@ -417,23 +472,11 @@ fn summarize(
             }
         })
         .collect();
-    let with_dp: Vec<(f64, f64, f64)> = runs
+    let dp_runs: Vec<&RunRecord> = runs
         .iter()
-        .filter_map(|r| {
-            let best = r.exit_s.values().copied().fold(0.0, f64::max);
-            r.clairvoyant_grid_dp_s.map(|g| (g, best, r.clairvoyant_s))
-        })
+        .filter(|r| r.clairvoyant_grid_dp_s.is_some())
         .collect();
-    let grid_dp = (!with_dp.is_empty()).then(|| {
-        let m = with_dp.len() as f64;
-        GridDpSummary {
-            runs: with_dp.len(),
-            mean_s: with_dp.iter().map(|x| x.0).sum::<f64>() / m,
-            runs_below_best_strategy: with_dp.iter().filter(|x| x.0 < x.1).count(),
-            runs_above_bound: with_dp.iter().filter(|x| x.0 > x.2).count(),
-            mean_minus_best_strategy_s: with_dp.iter().map(|x| x.0 - x.1).sum::<f64>() / m,
-        }
-    });
+    let grid_dp = (!dp_runs.is_empty()).then(|| grid_dp_summary(&dp_runs, contenders));
     ScenarioComparison {
         name: sc.name.clone(),
         soc0: sc.x0[0],

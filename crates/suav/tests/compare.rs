@@ -107,6 +107,23 @@ fn bound_dominates_every_strategy_and_sdcoc_rows_are_the_closed_loop_runs() {
         assert_eq!(n, 2);
         assert!(sc.runs[0].clairvoyant_grid_dp_s.is_some());
         assert_eq!(sc.grid_dp.as_ref().unwrap().runs, 2);
+        // The flown clairvoyant control is a flight on the model: the sound bound holds it.
+        for r in sc.runs.iter().filter(|r| r.clairvoyant_flown_s.is_some()) {
+            let flown = r.clairvoyant_flown_s.unwrap();
+            assert!(
+                flown <= r.clairvoyant_s,
+                "{flown} above the bound {}",
+                r.clairvoyant_s
+            );
+        }
+        let g = sc.grid_dp.as_ref().unwrap();
+        assert!(g.clairvoyant_lower_mean_s <= g.bound_mean_s);
+        assert_eq!(g.strategy_mean_s.len(), sc.strategies.len());
+        assert!(
+            g.strategy_mean_s
+                .iter()
+                .all(|&m| m <= g.clairvoyant_lower_mean_s)
+        );
     }
     // Scenario II as printed: everyone leaves G in the first second, and so does the bound.
     let ii = &result[3];

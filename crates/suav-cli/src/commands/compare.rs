@@ -202,6 +202,28 @@ pub fn markdown(doc: &Value) -> String {
                 g["runs_below_best_strategy"],
                 g["runs_above_bound"]
             );
+            let _ = writeln!(
+                m,
+                "Its clairvoyant control flown on the model: mean {:.0} s, longer than every causal strategy on {} runs. \
+                 On these runs the clairvoyant optimum lies between {:.0} s (the best flight known with foresight) \
+                 and {:.0} s (the bound).",
+                num(&g["flown_mean_s"]),
+                g["flown_runs_above_best_strategy"],
+                num(&g["clairvoyant_lower_mean_s"]),
+                num(&g["bound_mean_s"])
+            );
+            if let Some(i) = rows.iter().position(|r| r["name"] == "sdcoc_delta_1") {
+                let (lower, bound) = (num(&g["clairvoyant_lower_mean_s"]), num(&g["bound_mean_s"]));
+                let policy = num(&g["strategy_mean_s"][i]);
+                let _ = writeln!(
+                    m,
+                    "Gap of sdcoc_delta_1 to the bound on these runs: {:.0} s, of which at most {:.0} s is the bound's own slack \
+                     and at least {:.0} s the cost of not knowing the future.",
+                    bound - policy,
+                    bound - lower,
+                    lower - policy
+                );
+            }
         }
         let best = rows
             .iter()
