@@ -40,6 +40,7 @@ pub mod montecarlo;
 pub mod policy;
 pub mod problem;
 pub mod refine;
+pub mod robust;
 pub mod solution;
 pub mod solver;
 pub mod test_problems;

@@ -1,0 +1,537 @@
+//! Robust Bellman backups: the worst case over a set of transition rows around an estimated
+//! chain (robust dynamic programming: Nilim and El Ghaoui, Operations Research 53(5), 2005;
+//! Iyengar, Mathematics of Operations Research 30(2), 2005).
+//!
+//! The chain of Section 3.3 of the paper is counted from data, so each row `p_i` is an
+//! estimate. Here each row carries a set of rows it may really be,
+//! `P_i = { q : q >= 0, sum q = 1, q_j = 0 outside C_i, ||q - p_i||_1 <= r_i }`, with `C_i`
+//! the successors the row may reach (its observed support and whatever else the user's
+//! envelope allows) and `r_i` a radius, for example the concentration bound of
+//! [`l1_radius`] from the row's number of transitions. The robust backup replaces the
+//! expectation `sum_j p_ij F_j` of the reference operator ([`crate::solver::reference`]) by
+//! its minimum over `P_i`, which for an L1 ball is a sort of the successors' values and a
+//! greedy shift of mass ([`worst_expectation`]): `r_i / 2` moves onto the lowest-value
+//! candidate, taken from the highest-value successors first. The fixed point is the value of
+//! the best policy against a disturbance that picks the worst row of every set at every step;
+//! when every true row lies in its set, it is a lower bound on the value of its own greedy
+//! policy in the true chain, and with sets that hold with probability `1 - alpha_i` each, a
+//! bound that holds with probability at least `1 - sum alpha_i`.
+//!
+//! This module is the plain reference: literal loops, single-threaded, for tests, small
+//! problems and for checking faster operators against. At radius 0 it is the reference
+//! operator to the bit.
+
+use crate::grid::{Grid, Interpolation, Stencil};
+use crate::problem::{Problem, Transition};
+use crate::solver::check::validate;
+use crate::{Error, Result, TransitionMatrix};
+
+/// The L1 radius that holds the true row with probability at least `1 - alpha`, from `n`
+/// transitions counted into a row over `support` possible successors (Weissman, Ordentlich,
+/// Seroussi, Verdu and Weinberger, HP Labs tech. report HPL-2003-97, 2003:
+/// `P(||p_hat - p||_1 >= eps) <= (2^S - 2) exp(-n eps^2 / 2)`):
+/// `eps = sqrt(2 / n * ln((2^S - 2) / alpha))`, capped at 2 (the whole simplex). A row with no
+/// count, or a single possible successor, gets 2 and 0.
+///
+/// Fails on `alpha` outside (0, 1).
+pub fn l1_radius(n: u64, support: usize, alpha: f64) -> Result<f64> {
+    if !(alpha > 0.0 && alpha < 1.0) {
+        return Err(Error::InvalidParameter {
+            name: "alpha".into(),
+            value: alpha.to_string(),
+            reason: "the confidence level's complement must be in (0, 1)".into(),
+        });
+    }
+    if support <= 1 {
+        return Ok(0.0);
+    }
+    if n == 0 {
+        return Ok(2.0);
+    }
+    // ln(2^S - 2) without overflow for large S.
+    let s = support as f64;
+    let ln_sets = s * std::f64::consts::LN_2 + (-(2.0f64.powf(1.0 - s))).ln_1p();
+    let eps = (2.0 / n as f64 * (ln_sets - alpha.ln())).sqrt();
+    Ok(eps.min(2.0))
+}
+
+/// The least expectation `sum_j q_j value(j)` over the rows `q` with support in
+/// `candidates`, summing to one, and within L1 distance `radius` of `row` (whose successors
+/// must be among the candidates). The minimizer puts `min(radius / 2, 1 - p_min)` more mass
+/// on the candidate of least value and takes the same mass from the successors of highest
+/// value first. At `radius = 0` it is `sum_j p_j value(j)` summed in the row's order.
+///
+/// `scratch` is reused between calls to avoid allocation.
+pub fn worst_expectation(
+    row: &[(usize, f64)],
+    candidates: &[usize],
+    radius: f64,
+    value: impl Fn(usize) -> f64,
+    scratch: &mut Vec<(f64, f64)>,
+) -> f64 {
+    if radius <= 0.0 || candidates.is_empty() {
+        return row.iter().map(|&(j, p)| p * value(j)).sum();
+    }
+    // The least-value candidate, first of equals.
+    let (low, low_v) =
+        candidates
+            .iter()
+            .map(|&j| (j, value(j)))
+            .fold(
+                (usize::MAX, f64::INFINITY),
+                |b, c| if c.1 < b.1 { c } else { b },
+            );
+    let p_low: f64 = row.iter().filter(|e| e.0 == low).map(|e| e.1).sum();
+    let mut shift = (0.5 * radius).min(1.0 - p_low).max(0.0);
+    // The others by decreasing value.
+    scratch.clear();
+    scratch.extend(
+        row.iter()
+            .filter(|e| e.0 != low)
+            .map(|&(j, p)| (value(j), p)),
+    );
+    scratch.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut sum = (p_low + shift) * low_v;
+    for &(v, p) in scratch.iter() {
+        let take = p.min(shift);
+        shift -= take;
+        sum += (p - take) * v;
+    }
+    sum
+}
+
+/// A chain with a set of rows around each estimated row: the candidates `C_i` and the L1
+/// radius `r_i` of every row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UncertainChain {
+    nominal: TransitionMatrix,
+    candidates: Vec<Vec<usize>>,
+    radii: Vec<f64>,
+}
+
+impl UncertainChain {
+    /// Binds the estimate to its sets. Every row's successors must be among its candidates,
+    /// candidates must be states of the chain, radii finite and non-negative; one entry per
+    /// row.
+    pub fn new(
+        nominal: TransitionMatrix,
+        candidates: Vec<Vec<usize>>,
+        radii: Vec<f64>,
+    ) -> Result<Self> {
+        let n = nominal.n_states();
+        if candidates.len() != n || radii.len() != n {
+            return Err(Error::Mismatch(format!(
+                "{} candidate lists and {} radii for a chain of {n} states",
+                candidates.len(),
+                radii.len()
+            )));
+        }
+        for (i, (c, &r)) in candidates.iter().zip(&radii).enumerate() {
+            if !(r.is_finite() && r >= 0.0) {
+                return Err(Error::InvalidParameter {
+                    name: format!("radius of row {i}"),
+                    value: r.to_string(),
+                    reason: "expected a finite number >= 0".into(),
+                });
+            }
+            if let Some(&j) = c.iter().find(|&&j| j >= n) {
+                return Err(Error::InvalidParameter {
+                    name: format!("candidates of row {i}"),
+                    value: j.to_string(),
+                    reason: format!("expected states below {n}"),
+                });
+            }
+            if let Some(&(j, _)) = nominal.row(i).iter().find(|e| !c.contains(&e.0)) {
+                return Err(Error::InvalidParameter {
+                    name: format!("candidates of row {i}"),
+                    value: format!("{c:?}"),
+                    reason: format!("must include the row's successor {j}"),
+                });
+            }
+        }
+        Ok(Self {
+            nominal,
+            candidates,
+            radii,
+        })
+    }
+
+    /// Every row's set from its count of transitions: candidates its observed support plus
+    /// `extra(i)`, and radius [`l1_radius`] over those candidates at level `alpha / rows`
+    /// (a union bound over the rows, so that every set holds at once with probability at
+    /// least `1 - alpha`). `counts[i]` is the number of transitions counted out of row `i`.
+    pub fn from_counts(
+        nominal: TransitionMatrix,
+        counts: &[u64],
+        alpha: f64,
+        extra: impl Fn(usize) -> Vec<usize>,
+    ) -> Result<Self> {
+        let n = nominal.n_states();
+        if counts.len() != n {
+            return Err(Error::Mismatch(format!(
+                "{} counts for a chain of {n} states",
+                counts.len()
+            )));
+        }
+        let per_row = alpha / n as f64;
+        let mut candidates = Vec::with_capacity(n);
+        let mut radii = Vec::with_capacity(n);
+        for (i, &count) in counts.iter().enumerate() {
+            let mut c: Vec<usize> = nominal.row(i).iter().map(|e| e.0).collect();
+            for j in extra(i) {
+                if !c.contains(&j) {
+                    c.push(j);
+                }
+            }
+            radii.push(l1_radius(count, c.len(), per_row)?);
+            candidates.push(c);
+        }
+        Self::new(nominal, candidates, radii)
+    }
+
+    /// The estimated chain.
+    pub fn nominal(&self) -> &TransitionMatrix {
+        &self.nominal
+    }
+
+    /// Row `i`'s candidates.
+    pub fn candidates(&self, i: usize) -> &[usize] {
+        &self.candidates[i]
+    }
+
+    /// Row `i`'s radius.
+    pub fn radius(&self, i: usize) -> f64 {
+        self.radii[i]
+    }
+}
+
+/// One literal robust sweep, `v_new = T_rob(v_old)`, both laid out `[w][node]`; returns
+/// `max |v_new - v_old|` (NaN if a value is not finite). The reference operator's loops with
+/// the expectation replaced by [`worst_expectation`] over each row's set.
+pub fn bellman<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    chain: &UncertainChain,
+    kind: Interpolation,
+    delta: f64,
+    v_old: &[f64],
+    v_new: &mut [f64],
+) -> Result<f64> {
+    validate(problem, grid, chain.nominal())?;
+    let n = grid.n_nodes();
+    let size = n * chain.nominal().n_states();
+    if v_old.len() != size || v_new.len() != size {
+        return Err(Error::Mismatch(format!(
+            "value arrays have {} and {} entries, expected {size} ([w][node])",
+            v_old.len(),
+            v_new.len()
+        )));
+    }
+    let d = grid.dim();
+    let mut x = vec![0.0; d];
+    let mut next = vec![0.0; d];
+    let mut stencil = Stencil::new();
+    let mut scratch = Vec::new();
+    let mut residual: f64 = 0.0;
+    for k in 0..n {
+        grid.node_into(k, &mut x);
+        for i in 0..problem.n_disturbances() {
+            let value = if problem.admissible(&x, i) {
+                let mut best = f64::NEG_INFINITY;
+                for u in 0..problem.n_controls() {
+                    let mut sum = 0.0;
+                    if let Transition::Next = problem.step(&x, u, i, &mut next) {
+                        grid.stencil_into(&next, kind, &mut stencil);
+                        let f = |j: usize| {
+                            if problem.admissible(&next, j) {
+                                stencil.apply(&v_old[j * n..(j + 1) * n])
+                            } else {
+                                0.0
+                            }
+                        };
+                        sum = worst_expectation(
+                            chain.nominal().row(i),
+                            chain.candidates(i),
+                            chain.radius(i),
+                            f,
+                            &mut scratch,
+                        );
+                    }
+                    best = best.max(problem.reward(&x, u, i) + delta * sum);
+                }
+                best
+            } else {
+                0.0
+            };
+            residual = residual.max((value - v_old[i * n + k]).abs());
+            v_new[i * n + k] = value;
+        }
+    }
+    if v_new.iter().any(|v| !v.is_finite()) {
+        return Ok(f64::NAN);
+    }
+    Ok(residual)
+}
+
+/// The robust value by plain value iteration from zero: sweeps of [`bellman`] until the
+/// residual is at most `epsilon` or `max_iterations` sweeps. Returns the value (`[w][node]`)
+/// and the number of sweeps; fails if the residual becomes NaN (an infinite robust value)
+/// or the iteration does not reach `epsilon`.
+pub fn value_iteration<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    chain: &UncertainChain,
+    kind: Interpolation,
+    delta: f64,
+    epsilon: f64,
+    max_iterations: usize,
+) -> Result<(Vec<f64>, usize)> {
+    let size = grid.n_nodes() * chain.nominal().n_states();
+    let mut v = vec![0.0; size];
+    let mut w = vec![0.0; size];
+    for it in 1..=max_iterations {
+        let r = bellman(problem, grid, chain, kind, delta, &v, &mut w)?;
+        std::mem::swap(&mut v, &mut w);
+        if r.is_nan() {
+            return Err(Error::Numerical {
+                iteration: it,
+                reason: "the robust value is not finite".into(),
+            });
+        }
+        if r <= epsilon {
+            return Ok((v, it));
+        }
+    }
+    Err(Error::Numerical {
+        iteration: max_iterations,
+        reason: format!("robust value iteration did not reach epsilon = {epsilon}"),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The least expectation over the set by brute force: every row on a grid of the simplex
+    /// with step `1 / m`, kept if it lies in the ball.
+    fn minimum_by_enumeration(p: &[f64], r: f64, v: &[f64], m: usize) -> f64 {
+        fn go(p: &[f64], r: f64, v: &[f64], m: usize, q: &mut Vec<usize>, best: &mut f64) {
+            let used: usize = q.iter().sum();
+            if q.len() + 1 == p.len() {
+                q.push(m - used);
+                let dist: f64 = q
+                    .iter()
+                    .zip(p)
+                    .map(|(&k, &b)| (k as f64 / m as f64 - b).abs())
+                    .sum();
+                if dist <= r {
+                    let e: f64 = q
+                        .iter()
+                        .zip(v)
+                        .map(|(&k, &x)| k as f64 / m as f64 * x)
+                        .sum();
+                    *best = best.min(e);
+                }
+                q.pop();
+                return;
+            }
+            for k in 0..=(m - used) {
+                q.push(k);
+                go(p, r, v, m, q, best);
+                q.pop();
+            }
+        }
+        let mut best = f64::INFINITY;
+        go(p, r, v, m, &mut Vec::new(), &mut best);
+        best
+    }
+
+    #[test]
+    fn greedy_is_the_minimum_over_the_ball() {
+        let mut state = 0x2545F4914F6CDD1Du64;
+        let mut rng = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        for case in 0..24 {
+            let s = 2 + case % 3;
+            let m = [2000, 300, 60][s - 2];
+            // Rows on the enumeration grid, so the grid holds the nominal row itself.
+            let mut k: Vec<usize> = (0..s)
+                .map(|_| 1 + (rng() * m as f64 / s as f64) as usize)
+                .collect();
+            let rest = m - k[..s - 1].iter().sum::<usize>();
+            k[s - 1] = rest;
+            let p: Vec<f64> = k.iter().map(|&x| x as f64 / m as f64).collect();
+            let v: Vec<f64> = (0..s).map(|_| 100.0 * rng()).collect();
+            let r = 2.0 * rng();
+            let row: Vec<(usize, f64)> = p.iter().copied().enumerate().collect();
+            let cands: Vec<usize> = (0..s).collect();
+            let mut scratch = Vec::new();
+            let greedy = worst_expectation(&row, &cands, r, |j| v[j], &mut scratch);
+            let brute = minimum_by_enumeration(&p, r, &v, m);
+            // The greedy minimum is exact; the grid's is within one grid step of mass (moved
+            // over a value range of at most 100) above it.
+            let slack = 2.0 * 100.0 / m as f64;
+            assert!(
+                greedy <= brute + 1e-9,
+                "case {case}: greedy {greedy} above brute {brute}"
+            );
+            assert!(
+                greedy >= brute - slack,
+                "case {case}: greedy {greedy} below brute {brute}"
+            );
+        }
+    }
+
+    #[test]
+    fn greedy_moves_half_the_radius_from_the_best_to_the_worst() {
+        let row = [(0, 0.5), (1, 0.3), (2, 0.2)];
+        let v = [10.0, 20.0, 30.0];
+        let mut sc = Vec::new();
+        // r = 0.2: 0.1 moves from successor 2 (value 30) to successor 0 (value 10).
+        let got = worst_expectation(&row, &[0, 1, 2], 0.2, |j| v[j], &mut sc);
+        assert!((got - (0.6 * 10.0 + 0.3 * 20.0 + 0.1 * 30.0)).abs() < 1e-12);
+        // r = 1: 0.5 moves, all of 2's and 0.3 of 1's.
+        let got = worst_expectation(&row, &[0, 1, 2], 1.0, |j| v[j], &mut sc);
+        assert!((got - 10.0).abs() < 1e-12);
+        // An unseen candidate of value 0 takes the mass.
+        let v4 = [10.0, 20.0, 30.0, 0.0];
+        let got = worst_expectation(&row, &[0, 1, 2, 3], 0.2, |j| v4[j], &mut sc);
+        assert!((got - (0.5 * 10.0 + 0.3 * 20.0 + 0.1 * 30.0)).abs() < 1e-12);
+        // Radius 0: the expectation.
+        let got = worst_expectation(&row, &[0, 1, 2, 3], 0.0, |j| v4[j], &mut sc);
+        assert_eq!(got, 0.5 * 10.0 + 0.3 * 20.0 + 0.2 * 30.0);
+    }
+
+    #[test]
+    fn radius_follows_the_concentration_bound() {
+        // S = 2: (2^2 - 2) = 2 sets.
+        let r = l1_radius(100, 2, 0.05).unwrap();
+        assert!((r - (2.0 / 100.0 * (2.0f64 / 0.05).ln()).sqrt()).abs() < 1e-12);
+        assert_eq!(l1_radius(0, 5, 0.05).unwrap(), 2.0);
+        assert_eq!(l1_radius(10, 1, 0.05).unwrap(), 0.0);
+        assert!(l1_radius(1_000_000, 5, 0.05).unwrap() < l1_radius(1000, 5, 0.05).unwrap());
+        assert!(l1_radius(10, 500, 0.05).unwrap() == 2.0);
+        assert!(l1_radius(10, 5, 0.0).is_err() && l1_radius(10, 5, 1.0).is_err());
+        assert!(l1_radius(10, 5, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn sets_are_checked() {
+        let m =
+            TransitionMatrix::from_rows(vec![vec![(0, 0.5), (1, 0.5)], vec![(1, 1.0)]]).unwrap();
+        assert!(UncertainChain::new(m.clone(), vec![vec![0, 1], vec![1]], vec![0.1, 0.0]).is_ok());
+        // Row 0's successor 1 missing from its candidates.
+        assert!(UncertainChain::new(m.clone(), vec![vec![0], vec![1]], vec![0.1, 0.0]).is_err());
+        assert!(
+            UncertainChain::new(m.clone(), vec![vec![0, 1], vec![1, 7]], vec![0.1, 0.0]).is_err()
+        );
+        assert!(
+            UncertainChain::new(m.clone(), vec![vec![0, 1], vec![1]], vec![-1.0, 0.0]).is_err()
+        );
+        assert!(UncertainChain::new(m.clone(), vec![vec![0, 1]], vec![0.1]).is_err());
+        let c = UncertainChain::from_counts(m, &[40, 10], 0.05, |i| vec![1 - i]).unwrap();
+        assert_eq!(c.candidates(1), &[1, 0]);
+        assert!(c.radius(0) > 0.0 && c.radius(1) > c.radius(0));
+    }
+
+    #[test]
+    fn radius_zero_is_the_reference_operator_to_the_bit() {
+        let p = crate::test_problems::Synthetic::new([4, 3, 5], 3, 2, 3, 7).unwrap();
+        let grid = p.grid().unwrap();
+        let chain = p.chain().unwrap();
+        let nw = chain.n_states();
+        let cands: Vec<Vec<usize>> = (0..nw)
+            .map(|i| chain.row(i).iter().map(|e| e.0).collect())
+            .collect();
+        let set = UncertainChain::new(chain.clone(), cands, vec![0.0; nw]).unwrap();
+        let size = grid.n_nodes() * nw;
+        let v: Vec<f64> = (0..size).map(|k| (k % 17) as f64).collect();
+        let (mut a, mut b) = (vec![0.0; size], vec![0.0; size]);
+        let ra = bellman(&p, &grid, &set, Interpolation::Linear, 0.97, &v, &mut a).unwrap();
+        let rb = crate::solver::reference::bellman(
+            &p,
+            &grid,
+            &chain,
+            Interpolation::Linear,
+            0.97,
+            &v,
+            &mut b,
+        )
+        .unwrap();
+        assert_eq!(ra.to_bits(), rb.to_bits());
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        // A positive radius can only lower the backup.
+        let set = UncertainChain::new(
+            chain.clone(),
+            (0..nw).map(|_| (0..nw).collect()).collect(),
+            vec![0.3; nw],
+        )
+        .unwrap();
+        bellman(&p, &grid, &set, Interpolation::Linear, 0.97, &v, &mut a).unwrap();
+        assert!(a.iter().zip(&b).all(|(x, y)| *x <= *y + 1e-9));
+        assert!(a.iter().zip(&b).any(|(x, y)| *x < *y - 1e-6));
+    }
+
+    /// On the two-state storm the worst row of each ball is known: `r / 2` more mass on
+    /// "storm" from calm, `r / 2` less leaving it, so the robust value is the exit time of
+    /// the storm with `a + r / 2` and `b - r / 2`, in closed form.
+    #[test]
+    fn robust_storm_is_the_storm_with_the_worst_rows() {
+        let (a, b, h, r) = (0.2, 0.5, 12, 0.2);
+        let storm = crate::test_problems::TwoStateStorm::new(a, b, h).unwrap();
+        let grid = storm.grid();
+        let set =
+            UncertainChain::new(storm.chain(), vec![vec![0, 1], vec![0, 1]], vec![r, r]).unwrap();
+        let (v, sweeps) = value_iteration(
+            &storm,
+            &grid,
+            &set,
+            Interpolation::Linear,
+            1.0,
+            1e-10,
+            100_000,
+        )
+        .unwrap();
+        assert!(sweeps > 10);
+        let worst = crate::test_problems::TwoStateStorm::new(a + r / 2.0, b - r / 2.0, h).unwrap();
+        let n = grid.n_nodes();
+        for x in 0..=h {
+            for w in 0..2 {
+                let want = worst.exit_time(x, w);
+                let got = v[w * n + x];
+                assert!(
+                    (got - want).abs() < 1e-6 * want.max(1.0),
+                    "x {x} w {w}: {got} vs {want}"
+                );
+                assert!(got <= storm.exit_time(x, w) + 1e-9);
+            }
+        }
+    }
+
+    proptest! {
+        /// The worst case is monotone in the radius and never above the nominal expectation.
+        #[test]
+        fn worst_case_is_monotone_in_the_radius(
+            p in proptest::collection::vec(0.01f64..1.0, 2..6),
+            v in proptest::collection::vec(0.0f64..1000.0, 6),
+            r1 in 0.0f64..2.0,
+            r2 in 0.0f64..2.0,
+        ) {
+            let t: f64 = p.iter().sum();
+            let row: Vec<(usize, f64)> = p.iter().map(|x| x / t).enumerate().collect();
+            let cands: Vec<usize> = (0..6).collect();
+            let mut sc = Vec::new();
+            let (lo, hi) = (r1.min(r2), r1.max(r2));
+            let a = worst_expectation(&row, &cands, lo, |j| v[j], &mut sc);
+            let b = worst_expectation(&row, &cands, hi, |j| v[j], &mut sc);
+            let nominal = worst_expectation(&row, &cands, 0.0, |j| v[j], &mut sc);
+            prop_assert!(b <= a + 1e-9);
+            prop_assert!(a <= nominal + 1e-9);
+        }
+    }
+}
