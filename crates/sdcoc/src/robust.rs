@@ -21,8 +21,8 @@
 //! problems and for checking faster operators against. At radius 0 it is the reference
 //! operator to the bit.
 
-use crate::grid::{Grid, Interpolation, Stencil};
-use crate::problem::{Problem, Transition};
+use crate::grid::{Grid, Interpolation};
+use crate::problem::Problem;
 use crate::solver::check::validate;
 use crate::{Error, Result, TransitionMatrix};
 
@@ -218,59 +218,16 @@ pub fn bellman<P: Problem>(
     v_new: &mut [f64],
 ) -> Result<f64> {
     validate(problem, grid, chain.nominal())?;
-    let n = grid.n_nodes();
-    let size = n * chain.nominal().n_states();
-    if v_old.len() != size || v_new.len() != size {
-        return Err(Error::Mismatch(format!(
-            "value arrays have {} and {} entries, expected {size} ([w][node])",
-            v_old.len(),
-            v_new.len()
-        )));
-    }
-    let d = grid.dim();
-    let mut x = vec![0.0; d];
-    let mut next = vec![0.0; d];
-    let mut stencil = Stencil::new();
     let mut scratch = Vec::new();
-    let mut residual: f64 = 0.0;
-    for k in 0..n {
-        grid.node_into(k, &mut x);
-        for i in 0..problem.n_disturbances() {
-            let value = if problem.admissible(&x, i) {
-                let mut best = f64::NEG_INFINITY;
-                for u in 0..problem.n_controls() {
-                    let mut sum = 0.0;
-                    if let Transition::Next = problem.step(&x, u, i, &mut next) {
-                        grid.stencil_into(&next, kind, &mut stencil);
-                        let f = |j: usize| {
-                            if problem.admissible(&next, j) {
-                                stencil.apply(&v_old[j * n..(j + 1) * n])
-                            } else {
-                                0.0
-                            }
-                        };
-                        sum = worst_expectation(
-                            chain.nominal().row(i),
-                            chain.candidates(i),
-                            chain.radius(i),
-                            f,
-                            &mut scratch,
-                        );
-                    }
-                    best = best.max(problem.reward(&x, u, i) + delta * sum);
-                }
-                best
-            } else {
-                0.0
-            };
-            residual = residual.max((value - v_old[i * n + k]).abs());
-            v_new[i * n + k] = value;
-        }
-    }
-    if v_new.iter().any(|v| !v.is_finite()) {
-        return Ok(f64::NAN);
-    }
-    Ok(residual)
+    crate::solver::reference::sweep(problem, grid, kind, delta, v_old, v_new, |i, f| {
+        worst_expectation(
+            chain.nominal().row(i),
+            chain.candidates(i),
+            chain.radius(i),
+            |j| f(j).unwrap_or(0.0),
+            &mut scratch,
+        )
+    })
 }
 
 /// The robust value by plain value iteration from zero: sweeps of [`bellman`] until the

@@ -20,8 +20,32 @@ pub fn bellman<P: Problem>(
     v_new: &mut [f64],
 ) -> Result<f64> {
     validate(problem, grid, chain)?;
+    sweep(problem, grid, kind, delta, v_old, v_new, |i, f| {
+        let mut sum = 0.0;
+        for &(j, p) in chain.row(i) {
+            if let Some(v) = f(j) {
+                sum += p * v;
+            }
+        }
+        sum
+    })
+}
+
+/// The loops of one literal sweep, with the expectation over the next disturbance left to
+/// `expect(i, F)`, where `F(j)` is the interpolated value of the successor under `w_j`, or
+/// `None` where `(x', w_j)` is not admissible (it counts 0). Shared by [`bellman`] and the
+/// robust sweep ([`crate::robust::bellman`]); the caller has validated the chain.
+pub(crate) fn sweep<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    kind: Interpolation,
+    delta: f64,
+    v_old: &[f64],
+    v_new: &mut [f64],
+    mut expect: impl FnMut(usize, &dyn Fn(usize) -> Option<f64>) -> f64,
+) -> Result<f64> {
     let n = grid.n_nodes();
-    let size = n * chain.n_states();
+    let size = n * problem.n_disturbances();
     if v_old.len() != size || v_new.len() != size {
         return Err(crate::Error::Mismatch(format!(
             "value arrays have {} and {} entries, expected {size} ([w][node])",
@@ -42,12 +66,13 @@ pub fn bellman<P: Problem>(
                 for u in 0..problem.n_controls() {
                     let mut sum = 0.0;
                     if let Transition::Next = problem.step(&x, u, i, &mut next) {
-                        for &(j, p) in chain.row(i) {
-                            if problem.admissible(&next, j) {
-                                grid.stencil_into(&next, kind, &mut stencil);
-                                sum += p * stencil.apply(&v_old[j * n..(j + 1) * n]);
-                            }
-                        }
+                        grid.stencil_into(&next, kind, &mut stencil);
+                        let f = |j: usize| {
+                            problem
+                                .admissible(&next, j)
+                                .then(|| stencil.apply(&v_old[j * n..(j + 1) * n]))
+                        };
+                        sum = expect(i, &f);
                     }
                     best = best.max(problem.reward(&x, u, i) + delta * sum);
                 }
