@@ -50,6 +50,57 @@ pub fn default_toml() -> String {
         .replacen(PAPER_FUEL_BLOCK, DEFAULT_FUEL_BLOCK, 1)
 }
 
+/// The largest configuration file read \[bytes\]: 16 MiB (`configs/paper.toml` is 11 KiB; a
+/// grid of 10 000 explicit nodes per axis is under 1 MiB).
+pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
+
+/// The longest line of a parser's message quoted whole \[characters\]; longer ones are cut.
+pub const MAX_EXCERPT_CHARS: usize = 240;
+
+/// Reads a configuration file as UTF-8 text, at most [`MAX_CONFIG_BYTES`].
+fn read_config_text(path: &Path) -> Result<String> {
+    use crate::mission::Stop;
+    let file = std::fs::File::open(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let refused = |message: String| Error::Config {
+        file: path.display().to_string(),
+        message,
+    };
+    let bytes =
+        crate::mission::read_limited_text(file, MAX_CONFIG_BYTES).map_err(|stop| match stop {
+            Stop::TooLarge => refused(format!(
+                "larger than the {} MiB a configuration file may have (reading stopped there); is \
+             it the file you meant?",
+                MAX_CONFIG_BYTES >> 20
+            )),
+            Stop::Nul(at) => refused(format!(
+                "binary data (a NUL byte at offset {at}): a configuration file is TOML text"
+            )),
+            Stop::Io(source) => Error::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+        })?;
+    String::from_utf8(bytes).map_err(|e| {
+        refused(format!(
+            "not UTF-8 text (invalid byte at offset {}): a configuration file is TOML",
+            e.utf8_error().valid_up_to()
+        ))
+    })
+}
+
+/// The number of values (leaves) in a TOML value; an empty table or array counts none.
+fn count_values(v: &toml::Value) -> usize {
+    match v {
+        toml::Value::Table(t) => t.values().map(count_values).sum(),
+        toml::Value::Array(a) if a.is_empty() => 0,
+        toml::Value::Array(a) => a.iter().map(count_values).sum::<usize>().max(1),
+        _ => 1,
+    }
+}
+
 /// A whole configuration file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -75,7 +126,7 @@ impl Config {
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self> {
         let mut cfg: Config = toml::from_str(text).map_err(|e| Error::Config {
             file: origin.to_string(),
-            message: e.to_string(),
+            message: crate::error::truncate_lines(&e.to_string(), MAX_EXCERPT_CHARS),
         })?;
         cfg.grid.normalize()?;
         cfg.validate()?;
@@ -93,15 +144,38 @@ impl Config {
 
     /// Reads and parses a TOML file; the mission sources' relative paths are taken relative
     /// to the file's folder ([`MissionConfig::resolve_paths`]).
+    ///
+    /// A file larger than [`MAX_CONFIG_BYTES`] is refused after reading that much (so
+    /// `/dev/zero` is not read until memory runs out). [`Config::from_file_noted`] also says
+    /// when the file sets nothing.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let mut cfg = Self::from_toml_str(&text, &path.display().to_string())?;
+        Self::from_file_noted(path).map(|(cfg, _)| cfg)
+    }
+
+    /// [`Config::from_file`], with the warnings about the file that do not stop it being
+    /// used: a file that sets no value (empty, or only comments and empty tables) gives the
+    /// defaults, and says so, since a user who meant to configure something would otherwise
+    /// never know.
+    pub fn from_file_noted(path: &Path) -> Result<(Self, Vec<String>)> {
+        let text = read_config_text(path)?;
+        let origin = path.display().to_string();
+        let mut cfg = Self::from_toml_str(&text, &origin)?;
         let base = path.parent().unwrap_or(Path::new("."));
         cfg.mission.resolve_paths(base);
-        Ok(cfg)
+        let mut warnings = Vec::new();
+        if let Ok(table) = toml::from_str::<toml::Table>(&text)
+            && count_values(&toml::Value::Table(table)) == 0
+        {
+            warnings.push(format!(
+                "{origin} sets no value ({}): every setting is the tool's default",
+                if text.trim().is_empty() {
+                    "the file is empty"
+                } else {
+                    "only comments or empty tables"
+                }
+            ));
+        }
+        Ok((cfg, warnings))
     }
 
     /// Checks every value (see [`SuavParams::validate`] and [`MissionConfig::check`]).
@@ -153,8 +227,52 @@ impl Config {
         covers("fuel_g", &fuel, l.fuel_min_g, l.fuel_max_g)?;
         let need = crate::components::fuel_cell::max_load_power_w(&self.params.fuel_cell, 0.0);
         covers("p_fc", &p_fc, 0.0, need)?;
+        within_reach("soc", &soc, l.soc_min, l.soc_max, "")?;
+        within_reach("fuel_g", &fuel, l.fuel_min_g, l.fuel_max_g, " g")?;
+        within_reach("p_fc", &p_fc, 0.0, need, " W (P_FC,max(0), eq. 26)")?;
+        let s = &self.simulation;
+        crate::settings::check_start_named(
+            &self.params,
+            [l.soc_min, s.m_fr0_g, s.p_fc0_w],
+            [
+                "params.limits.soc_min",
+                "simulation.m_fr0_g",
+                "simulation.p_fc0_w",
+            ],
+        )?;
         Ok(())
     }
+}
+
+/// Refuses an axis that reaches further beyond the admissible set `[lo, hi]` than it spans
+/// inside it (`unit` names the bound's unit): nodes outside G are never admissible, so their
+/// values are 0 by definition, and an axis such as `grid.p_fc_max_w = 1e9` (51 nodes 2e7 W
+/// apart, one of them inside the stack's 795 W) leaves no node to tell the controls apart: the
+/// fuel cell would be unusable.
+fn within_reach(name: &str, nodes: &[f64], lo: f64, hi: f64, unit: &str) -> Result<()> {
+    let (first, last) = (nodes[0], nodes[nodes.len() - 1]);
+    let outside = (lo - first).max(0.0) + (last - hi).max(0.0);
+    let inside = hi - lo;
+    if outside <= inside {
+        return Ok(());
+    }
+    let beyond = nodes.iter().filter(|&&x| x < lo || x > hi).count();
+    Err(Error::InvalidParameter {
+        name: format!("grid.{name}"),
+        value: format!(
+            "nodes from {} to {} ({beyond} of {} outside the admissible set)",
+            crate::error::show(first),
+            crate::error::show(last),
+            nodes.len()
+        ),
+        expected: format!(
+            "an axis over the admissible set [{}, {}]{unit}, reaching at most as far beyond it \
+             as it spans inside it: nodes outside it are never reached and leave the states \
+             inside it too few nodes",
+            crate::error::show(lo),
+            crate::error::show(hi)
+        ),
+    })
 }
 
 #[cfg(test)]

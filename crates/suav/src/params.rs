@@ -237,32 +237,198 @@ impl Default for Limits {
     }
 }
 
-/// Rejects `value` unless it is finite and strictly positive.
-fn positive(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(name, value, "a finite number > 0"))
+/// The physical range of one floating-point parameter: `min < value <= max` when
+/// `min_exclusive`, else `min <= value <= max` (every bound finite, so NaN, infinities and
+/// absurd magnitudes such as 1e300 are refused by the key's own name).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamRange {
+    /// Dotted configuration key (`params.airframe.mass_kg`).
+    pub key: &'static str,
+    /// Lowest value (excluded when [`ParamRange::min_exclusive`]).
+    pub min: f64,
+    /// Whether `min` itself is refused (a quantity something is divided by, or that must be
+    /// present for the model to mean anything).
+    pub min_exclusive: bool,
+    /// Highest value.
+    pub max: f64,
+    /// Unit, for messages (`kg`; empty for a dimensionless number).
+    pub unit: &'static str,
+}
+
+impl ParamRange {
+    const fn new(
+        key: &'static str,
+        min: f64,
+        min_exclusive: bool,
+        max: f64,
+        unit: &'static str,
+    ) -> Self {
+        Self {
+            key,
+            min,
+            min_exclusive,
+            max,
+            unit,
+        }
+    }
+
+    /// Whether `value` lies in the range (never for NaN).
+    pub fn contains(&self, value: f64) -> bool {
+        let above = if self.min_exclusive {
+            value > self.min
+        } else {
+            value >= self.min
+        };
+        above && value <= self.max
+    }
+
+    /// The range as the messages give it: `a number in (0, 1000] kg`.
+    pub fn describe(&self) -> String {
+        let open = if self.min_exclusive { '(' } else { '[' };
+        let unit = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        format!(
+            "a number in {open}{}, {}]{unit}",
+            crate::error::show(self.min),
+            crate::error::show(self.max)
+        )
+    }
+
+    /// Refuses `value` outside the range, naming the key, the value and the range.
+    pub fn check(&self, value: f64) -> Result<()> {
+        if self.contains(value) {
+            Ok(())
+        } else {
+            Err(invalid(
+                self.key,
+                crate::error::show(value),
+                &self.describe(),
+            ))
+        }
     }
 }
 
-/// Rejects `value` unless it is finite and `>= 0`.
-fn non_negative(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(name, value, "a finite number >= 0"))
-    }
-}
+/// The physical ranges of the floating-point parameters, in the order of the file. They are
+/// generous (a small UAV's parameters lie well inside them; the physical constants may be
+/// changed by an order of magnitude or so), but finite, and strictly positive where the models
+/// divide by the parameter: a value outside one is a typing error or a unit mix-up, not an
+/// aircraft, and would otherwise surface later as a non-finite motor power.
+pub const PARAM_RANGES: [ParamRange; 37] = [
+    ParamRange::new("params.airframe.mass_kg", 0.0, true, 1000.0, "kg"),
+    ParamRange::new("params.airframe.gravity_mps2", 0.1, false, 100.0, "m/s^2"),
+    ParamRange::new("params.airframe.wing_area_m2", 0.0, true, 1000.0, "m^2"),
+    ParamRange::new("params.airframe.cd0", 0.0, false, 10.0, ""),
+    ParamRange::new("params.airframe.induced_drag_k", 0.0, false, 10.0, ""),
+    ParamRange::new("params.propeller.diameter_m", 0.0, true, 10.0, "m"),
+    ParamRange::new("params.propeller.advance_ratio", 0.0, true, 10.0, ""),
+    ParamRange::new("params.propeller.ideal_power_factor", 1.0, false, 10.0, ""),
+    ParamRange::new("params.motor.resistance_ohm", 0.0, false, 100.0, "Ohm"),
+    ParamRange::new("params.motor.no_load_current_a", 0.0, false, 1000.0, "A"),
+    ParamRange::new("params.motor.kv_rpm_per_v", 0.0, true, 100_000.0, "RPM/V"),
+    ParamRange::new("params.fuel_cell.bias_power_w", 0.0, false, 100_000.0, "W"),
+    ParamRange::new("params.fuel_cell.kappa_aux_v", 0.0, false, 10.0, "V"),
+    ParamRange::new("params.fuel_cell.area_cm2", 0.0, true, 100_000.0, "cm^2"),
+    ParamRange::new(
+        "params.fuel_cell.gibbs_kj_per_mol",
+        0.0,
+        true,
+        10_000.0,
+        "kJ/mol",
+    ),
+    ParamRange::new(
+        "params.fuel_cell.faraday_c_per_mol",
+        0.0,
+        true,
+        1e6,
+        "C/mol",
+    ),
+    ParamRange::new("params.fuel_cell.temperature_k", 0.0, true, 1000.0, "K"),
+    ParamRange::new(
+        "params.fuel_cell.charge_transfer_coefficient",
+        0.0,
+        false,
+        1.0,
+        "",
+    ),
+    ParamRange::new(
+        "params.fuel_cell.gas_constant_j_per_mol_k",
+        0.0,
+        true,
+        100.0,
+        "J/(mol K)",
+    ),
+    ParamRange::new(
+        "params.fuel_cell.ohmic_resistance_ohm",
+        0.0,
+        true,
+        10.0,
+        "Ohm",
+    ),
+    ParamRange::new("params.fuel_cell.conc_d0_v", 0.0, false, 10.0, "V"),
+    ParamRange::new(
+        "params.fuel_cell.conc_d1_cm2_per_a",
+        0.0,
+        false,
+        1000.0,
+        "cm^2/A",
+    ),
+    ParamRange::new("params.fuel_cell.orientation_k0", 0.0, false, 100.0, ""),
+    ParamRange::new("params.fuel_cell.orientation_k1", 0.0, false, 100.0, ""),
+    ParamRange::new("params.fuel_cell.u_oc_v", 0.0, true, 10.0, "V"),
+    ParamRange::new(
+        "params.fuel_cell.activation_c0_slope_v_per_k",
+        -1.0,
+        false,
+        1.0,
+        "V/K",
+    ),
+    ParamRange::new(
+        "params.fuel_cell.activation_c0_intercept_v",
+        -100.0,
+        false,
+        100.0,
+        "V",
+    ),
+    ParamRange::new(
+        "params.fuel_cell.hydrogen_molar_mass_g_per_mol",
+        0.0,
+        true,
+        100.0,
+        "g/mol",
+    ),
+    ParamRange::new("params.battery.ocv_min_v", 0.0, true, 10.0, "V"),
+    ParamRange::new("params.battery.ocv_max_v", 0.0, true, 10.0, "V"),
+    ParamRange::new(
+        "params.battery.internal_resistance_ohm",
+        0.0,
+        true,
+        10.0,
+        "Ohm",
+    ),
+    ParamRange::new("params.battery.capacity_c", 0.0, true, 1e9, "C"),
+    ParamRange::new("params.battery.max_current_a", 0.0, true, 100_000.0, "A"),
+    ParamRange::new("params.limits.soc_min", 0.0, false, 1.0, ""),
+    ParamRange::new("params.limits.soc_max", 0.0, false, 1.0, ""),
+    ParamRange::new("params.limits.fuel_min_g", 0.0, false, 1e6, "g"),
+    ParamRange::new("params.limits.fuel_max_g", 0.0, true, 1e6, "g"),
+];
 
-/// Rejects `value` unless `lo <= value <= hi`.
-fn within(name: &str, value: f64, lo: f64, hi: f64) -> Result<()> {
-    if value.is_finite() && (lo..=hi).contains(&value) {
-        Ok(())
-    } else {
-        Err(invalid(name, value, &format!("a number in [{lo}, {hi}]")))
-    }
-}
+/// The ranges of the counts, `(key, min, max)`.
+pub const COUNT_RANGES: [(&str, u32, u32); 3] = [
+    ("params.fuel_cell.n_cells", 1, 1000),
+    ("params.fuel_cell.n_electrons", 1, 8),
+    ("params.battery.n_cells", 1, 1000),
+];
+
+/// The range of `params.limits.time_step_s` \[s\] (the same as `mission.time_step_s`'s) and
+/// of `params.limits.fc_power_step_fraction` \[-\].
+const STEP_RANGES: [ParamRange; 2] = [
+    ParamRange::new("params.limits.time_step_s", 1e-3, false, 60.0, "s"),
+    ParamRange::new("params.limits.fc_power_step_fraction", 1e-6, false, 1.0, ""),
+];
 
 /// Builds an [`Error::InvalidParameter`].
 fn invalid(name: &str, value: impl std::fmt::Display, expected: &str) -> Error {
@@ -273,139 +439,141 @@ fn invalid(name: &str, value: impl std::fmt::Display, expected: &str) -> Error {
     }
 }
 
-/// Rejects a count of zero.
-fn count(name: &str, value: u32) -> Result<()> {
-    if value >= 1 {
-        Ok(())
-    } else {
-        Err(invalid(name, value, "an integer >= 1"))
-    }
-}
-
 impl SuavParams {
-    /// Checks every value for physical sense; the error names the dotted configuration key
-    /// (`params.battery.n_cells`), the value and the valid range.
-    pub fn validate(&self) -> Result<()> {
-        let a = &self.airframe;
-        positive("params.airframe.mass_kg", a.mass_kg)?;
-        positive("params.airframe.gravity_mps2", a.gravity_mps2)?;
-        positive("params.airframe.wing_area_m2", a.wing_area_m2)?;
-        non_negative("params.airframe.cd0", a.cd0)?;
-        non_negative("params.airframe.induced_drag_k", a.induced_drag_k)?;
-
-        let p = &self.propeller;
-        positive("params.propeller.diameter_m", p.diameter_m)?;
-        positive("params.propeller.advance_ratio", p.advance_ratio)?;
-        within(
-            "params.propeller.ideal_power_factor",
+    /// Every floating-point parameter with its dotted key, in the order of [`PARAM_RANGES`]
+    /// followed by the two step settings.
+    pub fn float_values(&self) -> [(&'static str, f64); 39] {
+        let (a, p, m, f, b, l) = (
+            &self.airframe,
+            &self.propeller,
+            &self.motor,
+            &self.fuel_cell,
+            &self.battery,
+            &self.limits,
+        );
+        let values = [
+            a.mass_kg,
+            a.gravity_mps2,
+            a.wing_area_m2,
+            a.cd0,
+            a.induced_drag_k,
+            p.diameter_m,
+            p.advance_ratio,
             p.ideal_power_factor,
-            1.0,
-            10.0,
-        )?;
-
-        let m = &self.motor;
-        non_negative("params.motor.resistance_ohm", m.resistance_ohm)?;
-        non_negative("params.motor.no_load_current_a", m.no_load_current_a)?;
-        positive("params.motor.kv_rpm_per_v", m.kv_rpm_per_v)?;
-
-        let f = &self.fuel_cell;
-        count("params.fuel_cell.n_cells", f.n_cells)?;
-        non_negative("params.fuel_cell.bias_power_w", f.bias_power_w)?;
-        non_negative("params.fuel_cell.kappa_aux_v", f.kappa_aux_v)?;
-        positive("params.fuel_cell.area_cm2", f.area_cm2)?;
-        positive("params.fuel_cell.gibbs_kj_per_mol", f.gibbs_kj_per_mol)?;
-        count("params.fuel_cell.n_electrons", f.n_electrons)?;
-        positive("params.fuel_cell.faraday_c_per_mol", f.faraday_c_per_mol)?;
-        positive("params.fuel_cell.temperature_k", f.temperature_k)?;
-        within(
-            "params.fuel_cell.charge_transfer_coefficient",
+            m.resistance_ohm,
+            m.no_load_current_a,
+            m.kv_rpm_per_v,
+            f.bias_power_w,
+            f.kappa_aux_v,
+            f.area_cm2,
+            f.gibbs_kj_per_mol,
+            f.faraday_c_per_mol,
+            f.temperature_k,
             f.charge_transfer_coefficient,
-            0.0,
-            1.0,
-        )?;
-        positive(
-            "params.fuel_cell.gas_constant_j_per_mol_k",
             f.gas_constant_j_per_mol_k,
-        )?;
-        positive(
-            "params.fuel_cell.ohmic_resistance_ohm",
             f.ohmic_resistance_ohm,
-        )?;
-        non_negative("params.fuel_cell.conc_d0_v", f.conc_d0_v)?;
-        non_negative("params.fuel_cell.conc_d1_cm2_per_a", f.conc_d1_cm2_per_a)?;
-        non_negative("params.fuel_cell.orientation_k0", f.orientation_k0)?;
-        non_negative("params.fuel_cell.orientation_k1", f.orientation_k1)?;
-        if !f.activation_c0_slope_v_per_k.is_finite() {
-            return Err(invalid(
-                "params.fuel_cell.activation_c0_slope_v_per_k",
-                f.activation_c0_slope_v_per_k,
-                "a finite number",
-            ));
-        }
-        if !f.activation_c0_intercept_v.is_finite() {
-            return Err(invalid(
-                "params.fuel_cell.activation_c0_intercept_v",
-                f.activation_c0_intercept_v,
-                "a finite number",
-            ));
-        }
-        positive(
-            "params.fuel_cell.hydrogen_molar_mass_g_per_mol",
+            f.conc_d0_v,
+            f.conc_d1_cm2_per_a,
+            f.orientation_k0,
+            f.orientation_k1,
+            f.u_oc_v,
+            f.activation_c0_slope_v_per_k,
+            f.activation_c0_intercept_v,
             f.hydrogen_molar_mass_g_per_mol,
-        )?;
-        if !(f.u_oc_v.is_finite() && f.u_oc_v > f.kappa_aux_v) {
-            return Err(invalid(
+            b.ocv_min_v,
+            b.ocv_max_v,
+            b.internal_resistance_ohm,
+            b.capacity_c,
+            b.max_current_a,
+            l.soc_min,
+            l.soc_max,
+            l.fuel_min_g,
+            l.fuel_max_g,
+            l.time_step_s,
+            l.fc_power_step_fraction,
+        ];
+        let mut out = [("", 0.0); 39];
+        for (k, (r, v)) in PARAM_RANGES
+            .iter()
+            .chain(&STEP_RANGES)
+            .zip(values)
+            .enumerate()
+        {
+            out[k] = (r.key, v);
+        }
+        out
+    }
+
+    /// Checks every value for physical sense; the error names the dotted configuration key
+    /// (`params.battery.n_cells`), the value and the valid range ([`PARAM_RANGES`],
+    /// [`COUNT_RANGES`]), then the relations between keys (`ocv_max_v > ocv_min_v`,
+    /// `soc_max > soc_min`, `fuel_max_g > fuel_min_g`, `u_oc_v > kappa_aux_v`) and that the
+    /// fuel cell can deliver power at all (`P_FC,max(0) > 0`, eq. 26).
+    pub fn validate(&self) -> Result<()> {
+        for (r, (_, v)) in PARAM_RANGES
+            .iter()
+            .chain(&STEP_RANGES)
+            .zip(self.float_values())
+        {
+            r.check(v)?;
+        }
+        let counts = [
+            self.fuel_cell.n_cells,
+            self.fuel_cell.n_electrons,
+            self.battery.n_cells,
+        ];
+        for ((key, lo, hi), v) in COUNT_RANGES.iter().zip(counts) {
+            if !(*lo..=*hi).contains(&v) {
+                return Err(invalid(key, v, &format!("an integer in {lo}..={hi}")));
+            }
+        }
+
+        let (f, b, l) = (&self.fuel_cell, &self.battery, &self.limits);
+        // (key, value, the key it must exceed, its value, why)
+        for (key, value, other, below, why) in [
+            (
                 "params.fuel_cell.u_oc_v",
                 f.u_oc_v,
+                "kappa_aux_v",
+                f.kappa_aux_v,
+                " (otherwise the stack delivers no power)",
+            ),
+            (
+                "params.battery.ocv_max_v",
+                b.ocv_max_v,
+                "ocv_min_v",
+                b.ocv_min_v,
+                "",
+            ),
+            ("params.limits.soc_max", l.soc_max, "soc_min", l.soc_min, ""),
+            (
+                "params.limits.fuel_max_g",
+                l.fuel_max_g,
+                "fuel_min_g",
+                l.fuel_min_g,
+                "",
+            ),
+        ] {
+            if value <= below {
+                return Err(invalid(
+                    key,
+                    crate::error::show(value),
+                    &format!("a number > {other} = {}{why}", crate::error::show(below)),
+                ));
+            }
+        }
+        let pmax = crate::components::fuel_cell::max_load_power_w(f, 0.0);
+        if !(pmax.is_finite() && pmax > 0.0) {
+            return Err(invalid(
+                "params.fuel_cell.bias_power_w",
+                crate::error::show(f.bias_power_w),
                 &format!(
-                    "a number > kappa_aux_v = {} (otherwise the stack delivers no power)",
-                    f.kappa_aux_v
+                    "below the stack's gross maximum power n_FC (U_OC - kappa_aux)^2 / (4 R'_FC) \
+                     = {} W (eq. 26: with this bias the fuel cell delivers no power)",
+                    crate::error::show(pmax + f.bias_power_w)
                 ),
             ));
         }
-
-        let b = &self.battery;
-        count("params.battery.n_cells", b.n_cells)?;
-        non_negative("params.battery.ocv_min_v", b.ocv_min_v)?;
-        if !(b.ocv_max_v.is_finite() && b.ocv_max_v > b.ocv_min_v) {
-            return Err(invalid(
-                "params.battery.ocv_max_v",
-                b.ocv_max_v,
-                &format!("a number > ocv_min_v = {}", b.ocv_min_v),
-            ));
-        }
-        positive(
-            "params.battery.internal_resistance_ohm",
-            b.internal_resistance_ohm,
-        )?;
-        positive("params.battery.capacity_c", b.capacity_c)?;
-        positive("params.battery.max_current_a", b.max_current_a)?;
-
-        let l = &self.limits;
-        within("params.limits.soc_min", l.soc_min, 0.0, 1.0)?;
-        within("params.limits.soc_max", l.soc_max, 0.0, 1.0)?;
-        if l.soc_max <= l.soc_min {
-            return Err(invalid(
-                "params.limits.soc_max",
-                l.soc_max,
-                &format!("a number > soc_min = {}", l.soc_min),
-            ));
-        }
-        non_negative("params.limits.fuel_min_g", l.fuel_min_g)?;
-        if !(l.fuel_max_g.is_finite() && l.fuel_max_g > l.fuel_min_g) {
-            return Err(invalid(
-                "params.limits.fuel_max_g",
-                l.fuel_max_g,
-                &format!("a number > fuel_min_g = {}", l.fuel_min_g),
-            ));
-        }
-        positive("params.limits.time_step_s", l.time_step_s)?;
-        within(
-            "params.limits.fc_power_step_fraction",
-            l.fc_power_step_fraction,
-            1e-6,
-            1.0,
-        )?;
         Ok(())
     }
 }

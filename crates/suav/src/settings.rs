@@ -1,6 +1,7 @@
 //! The settings of the solve and of the closed-loop simulation (`[solver]` and `[simulation]`
 //! of the configuration file), with their checks.
 
+use crate::params::SuavParams;
 use crate::{Error, Result};
 use sdcoc::Interpolation;
 use sdcoc::solver::{Method, Precision};
@@ -139,6 +140,51 @@ impl SimulationConfig {
         }
         Ok(())
     }
+}
+
+/// The names [`check_start_state`] gives the start state's coordinates (the paper's
+/// symbols).
+pub const START_NAMES: [&str; 3] = ["SOC_0", "M_FR,0 [g]", "P_FC,0 [W]"];
+
+/// Refuses a start state `x0 = [SOC, M_FR (g), P_FC (W)]` outside the admissible set `G`
+/// (eq. 33): SOC in `[SOC_min, SOC_max]`, hydrogen in `[M_FR,min, M_FR,max]`, fuel cell load
+/// in `[0, P_FC,max(0)]` (eq. 26; the largest bound over the climb angles). A flight from
+/// outside G has left it before its first step: its exit time is 0 whatever the policy, so a
+/// mean exit of 0 s would be reported as if it were an answer.
+pub fn check_start_state(params: &SuavParams, x0: [f64; 3]) -> Result<()> {
+    check_start_named(params, x0, START_NAMES)
+}
+
+/// [`check_start_state`] with the coordinates named `names` in the error (configuration keys
+/// where they come from the file).
+pub(crate) fn check_start_named(params: &SuavParams, x0: [f64; 3], names: [&str; 3]) -> Result<()> {
+    let l = &params.limits;
+    let p_max = crate::components::fuel_cell::max_load_power_w(&params.fuel_cell, 0.0);
+    let bounds = [
+        (l.soc_min, l.soc_max, "SOC in [SOC_min, SOC_max]", ""),
+        (
+            l.fuel_min_g,
+            l.fuel_max_g,
+            "hydrogen in [M_FR,min, M_FR,max]",
+            " g",
+        ),
+        (0.0, p_max, "fuel cell load in [0, P_FC,max(0)]", " W"),
+    ];
+    for ((value, (lo, hi, what, unit)), name) in x0.into_iter().zip(bounds).zip(names) {
+        if !(value.is_finite() && value >= lo && value <= hi) {
+            return Err(bad(
+                name,
+                crate::error::show(value),
+                &format!(
+                    "a start inside the admissible set G, {what} = [{}, {}]{unit}: a flight \
+                     from outside G has left it before its first step",
+                    crate::error::show(lo),
+                    crate::error::show(hi)
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

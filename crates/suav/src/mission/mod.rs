@@ -31,6 +31,7 @@
 
 mod config;
 pub mod flight;
+mod gpxfile;
 mod profile;
 mod record;
 mod source;
@@ -48,6 +49,8 @@ pub use record::{
 };
 pub use sdcoc::markov::SequenceEnd;
 pub use source::{OperatingTrace, SourceSpec, read_gpx_track, read_gpx_track_from};
+pub use table::MAX_DATA_FILE_BYTES;
+pub(crate) use table::{Stop, read_limited_text};
 pub use trace::{HWFET_CSV, MPS_PER_MPH, SpeedTrace};
 
 use crate::components::atmosphere::air_density_kgpm3;

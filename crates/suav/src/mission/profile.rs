@@ -2,7 +2,7 @@
 //! elevation profile), from CSV or GPX, with the smoothing and the climb angle `gamma` as the
 //! angle of the smoothed profile.
 
-use super::table::{Table, check_increasing, input_error, read_text};
+use super::table::{Table, check_increasing, input_error, read_bytes, read_capped, read_text};
 use super::trace::interp;
 use crate::Result;
 use std::path::{Path, PathBuf};
@@ -31,15 +31,19 @@ impl ElevationProfile {
         )
     }
 
-    /// Reads a profile, choosing the reader by extension: `.gpx` for GPX, anything else CSV.
+    /// Reads a profile, choosing the reader by extension and content: GPX for a `.gpx` file
+    /// or one that starts like XML (`<?xml` or `<gpx`, whatever its name), CSV otherwise.
     pub fn from_path(path: &Path) -> Result<Self> {
         let is_gpx = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("gpx"));
-        if is_gpx {
-            Self::from_gpx_path(path)
+        let bytes = read_bytes(path)?;
+        if is_gpx || super::gpxfile::looks_like_xml(&bytes) {
+            Self::from_gpx_bytes(&bytes, path)
         } else {
-            Self::from_csv_path(path)
+            let text = String::from_utf8(bytes)
+                .map_err(|e| input_error(path, None, format!("not UTF-8 text: {e}")))?;
+            Self::from_csv_str(&text, path)
         }
     }
 
@@ -84,23 +88,28 @@ impl ElevationProfile {
     /// have an elevation. Consecutive points at the same position (a stop) are merged, keeping
     /// the first (project's choice: a GPX log cannot be edited by hand as easily as a CSV).
     pub fn from_gpx_path(path: &Path) -> Result<Self> {
-        let file = std::fs::File::open(path)
-            .map_err(|e| input_error(path, None, format!("cannot read: {e}")))?;
-        Self::from_gpx_reader(std::io::BufReader::new(file), path)
+        Self::from_gpx_bytes(&read_bytes(path)?, path)
     }
 
-    /// Parses GPX from a reader; `file` names it in errors.
+    /// Parses GPX from a reader (at most [`super::MAX_DATA_FILE_BYTES`]); `file` names it in
+    /// errors.
     pub fn from_gpx_reader<R: std::io::Read>(reader: R, file: &Path) -> Result<Self> {
-        let g = gpx::read(reader)
-            .map_err(|e| input_error(file, None, format!("not valid GPX: {e}")))?;
+        Self::from_gpx_bytes(&read_capped(reader, file)?, file)
+    }
+
+    /// Parses GPX bytes; `file` names it in errors, which give the line and the point.
+    fn from_gpx_bytes(bytes: &[u8], file: &Path) -> Result<Self> {
+        let (g, lines) = super::gpxfile::parse(bytes, file)?;
         let mut points: Vec<&gpx::Waypoint> = g
             .tracks
             .iter()
             .flat_map(|t| &t.segments)
             .flat_map(|s| &s.points)
             .collect();
+        let mut kind = "track point";
         if points.is_empty() {
             points = g.routes.iter().flat_map(|r| &r.points).collect();
+            kind = "route point";
         }
         if points.len() < 2 {
             return Err(input_error(
@@ -112,6 +121,14 @@ impl ElevationProfile {
                 ),
             ));
         }
+        let n = points.len();
+        let line = |k: usize| {
+            if kind == "track point" {
+                lines.track(k, n)
+            } else {
+                lines.route(k, n)
+            }
+        };
         let mut distance_m = Vec::with_capacity(points.len());
         let mut elevation_m = Vec::with_capacity(points.len());
         let mut prev: Option<(f64, f64)> = None;
@@ -122,15 +139,18 @@ impl ElevationProfile {
             let ele = w.elevation.ok_or_else(|| {
                 input_error(
                     file,
-                    None,
-                    format!("point {} (lat {lat}, lon {lon}) has no elevation", k + 1),
+                    line(k),
+                    format!("{kind} {} (lat {lat}, lon {lon}) has no elevation", k + 1),
                 )
             })?;
             if !ele.is_finite() || !lat.is_finite() || !lon.is_finite() {
                 return Err(input_error(
                     file,
-                    None,
-                    format!("point {} is not finite", k + 1),
+                    line(k),
+                    format!(
+                        "{kind} {} is not finite (lat {lat}, lon {lon}, ele {ele})",
+                        k + 1
+                    ),
                 ));
             }
             if let Some((lat0, lon0)) = prev {

@@ -31,7 +31,7 @@
 //! to the configuration file ([`super::MissionConfig::resolve_paths`]).
 
 use super::profile::{ElevationProfile, haversine_m};
-use super::table::{Table, check_increasing, input_error, read_text};
+use super::table::{Table, check_increasing, input_error, read_bytes, read_capped, read_text};
 use super::trace::SpeedTrace;
 use crate::Result;
 use sdcoc::markov::SequenceEnd;
@@ -207,18 +207,21 @@ impl SourceSpec {
 /// at the same position as the one before keep their time (a hover or a stop: speed 0) but
 /// add no profile point.
 pub fn read_gpx_track(path: &Path) -> Result<(SpeedTrace, ElevationProfile)> {
-    let file = std::fs::File::open(path)
-        .map_err(|e| input_error(path, None, format!("cannot read: {e}")))?;
-    read_gpx_track_from(std::io::BufReader::new(file), path)
+    gpx_track_of_bytes(&read_bytes(path)?, path)
 }
 
-/// [`read_gpx_track`] from a reader; `file` names it in errors.
+/// [`read_gpx_track`] from a reader (at most [`super::MAX_DATA_FILE_BYTES`]); `file` names it
+/// in errors.
 pub fn read_gpx_track_from<R: std::io::Read>(
     reader: R,
     file: &Path,
 ) -> Result<(SpeedTrace, ElevationProfile)> {
-    let g =
-        gpx::read(reader).map_err(|e| input_error(file, None, format!("not valid GPX: {e}")))?;
+    gpx_track_of_bytes(&read_capped(reader, file)?, file)
+}
+
+/// [`read_gpx_track`] of the file's bytes; errors give the line and the track point.
+fn gpx_track_of_bytes(bytes: &[u8], file: &Path) -> Result<(SpeedTrace, ElevationProfile)> {
+    let (g, lines) = super::gpxfile::parse(bytes, file)?;
     let points: Vec<&gpx::Waypoint> = g
         .tracks
         .iter()
@@ -241,21 +244,27 @@ pub fn read_gpx_track_from<R: std::io::Read>(
     let (mut dist, mut ele) = (Vec::new(), Vec::new());
     let mut prev: Option<(f64, f64)> = None;
     let mut s = 0.0;
+    let n = points.len();
     for (k, w) in points.iter().enumerate() {
         let p = w.point();
         let (lon, lat) = (p.x(), p.y());
+        let line = lines.track(k, n);
         let at = || format!("track point {} (lat {lat}, lon {lon})", k + 1);
         let when: time::OffsetDateTime = w
             .time
-            .ok_or_else(|| input_error(file, None, format!("{} has no time", at())))?
+            .ok_or_else(|| input_error(file, line, format!("{} has no time", at())))?
             .into();
         let start = *t0.get_or_insert(when);
-        times.push((k + 1, (when - start).as_seconds_f64()));
+        times.push((line, (when - start).as_seconds_f64()));
         let e = w
             .elevation
-            .ok_or_else(|| input_error(file, None, format!("{} has no elevation", at())))?;
+            .ok_or_else(|| input_error(file, line, format!("{} has no elevation", at())))?;
         if !(e.is_finite() && lat.is_finite() && lon.is_finite()) {
-            return Err(input_error(file, None, format!("{} is not finite", at())));
+            return Err(input_error(
+                file,
+                line,
+                format!("{} is not finite (ele {e})", at()),
+            ));
         }
         let step = prev.map_or(0.0, |(la, lo)| haversine_m(la, lo, lat, lon));
         steps.push(step);
@@ -266,7 +275,20 @@ pub fn read_gpx_track_from<R: std::io::Read>(
         }
         prev = Some((lat, lon));
     }
-    check_increasing(file, "track point time", &times)?;
+    if let Some(k) = (1..times.len()).find(|&k| times[k].1 <= times[k - 1].1) {
+        return Err(input_error(
+            file,
+            times[k].0,
+            format!(
+                "track point {} is not later than track point {} ({} s after the first point, \
+                 then {} s): the times must increase",
+                k + 1,
+                k,
+                times[k - 1].1,
+                times[k].1
+            ),
+        ));
+    }
     let t: Vec<f64> = times.iter().map(|&(_, t)| t).collect();
     let mut v: Vec<f64> = (1..t.len()).map(|k| steps[k] / (t[k] - t[k - 1])).collect();
     v.insert(0, v[0]);
@@ -353,6 +375,26 @@ impl OperatingTrace {
             }
         };
         let values = |c: Vec<(usize, f64)>| c.into_iter().map(|(_, v)| v).collect();
+        // The altitude gives the air density written beside the samples (ISA, eq. 4): outside
+        // the model's troposphere it would be a clamped number that means nothing.
+        if let Some((c, n)) = t.find(&["altitude_m"]) {
+            let (lo, hi) = (-500.0, crate::components::atmosphere::TROPOPAUSE_M);
+            if let Some(&(line, h)) = t
+                .column(c, &n)?
+                .iter()
+                .find(|(_, h)| !(lo..=hi).contains(h))
+            {
+                return Err(input_error(
+                    file,
+                    Some(line),
+                    format!(
+                        "`altitude_m` = {}, outside the ISA troposphere [{lo}, {hi}] m of the \
+                         models' envelope",
+                        crate::error::show(h)
+                    ),
+                ));
+            }
+        }
         Ok(Self {
             source: file.to_path_buf(),
             time_s: values(time),
