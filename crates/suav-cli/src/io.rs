@@ -40,8 +40,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// the paper's exact one).
 pub fn load_config(path: Option<&Path>) -> Result<suav::Config> {
     match path {
-        Some(p) => suav::Config::from_file(p)
-            .with_context(|| format!("loading configuration {}", p.display())),
+        Some(p) => {
+            let (cfg, warnings) = suav::Config::from_file_noted(p)
+                .with_context(|| format!("loading configuration {}", p.display()))?;
+            warnings.iter().for_each(|w| eprintln!("warning: {w}"));
+            Ok(cfg)
+        }
         None => Ok(suav::Config::default()),
     }
 }

@@ -66,11 +66,11 @@ pub enum Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// A number as the messages print it: as Rust prints it (`0.2`, `-1.5`, `NaN`, `inf`), but in
-/// scientific notation beyond 1e15 or below 1e-5 in magnitude, so that `1e300` is not
+/// scientific notation from 1e7 or below 1e-5 in magnitude, so that `1e300` is not
 /// printed with 301 digits.
 pub fn show(v: f64) -> String {
     let a = v.abs();
-    if v.is_finite() && v != 0.0 && !(1e-5..1e15).contains(&a) {
+    if v.is_finite() && v != 0.0 && !(1e-5..1e7).contains(&a) {
         format!("{v:e}")
     } else {
         v.to_string()
@@ -107,6 +107,8 @@ mod tests {
         assert_eq!(show(-2.5e-9), "-2.5e-9");
         assert_eq!(show(0.2), "0.2");
         assert_eq!(show(1490.0), "1490");
+        assert_eq!(show(1e9), "1e9");
+        assert_eq!(show(1e6), "1000000");
         assert_eq!(show(f64::NAN), "NaN");
         assert_eq!(show(f64::NEG_INFINITY), "-inf");
         assert_eq!(show(-0.0), "-0");

@@ -215,7 +215,9 @@ fn graded(name: &str, base: &[f64], g: &Grade) -> Result<Vec<f64>> {
     // Offsets from the graded end inside one cell of width `width`.
     let mut offsets = Vec::new();
     let (mut q, mut h) = (g.first_step, g.first_step);
-    while width - q >= h * g.growth {
+    // Bounded: a first step of 1e-300 with a growth of 1.0000001 would push billions of offsets
+    // before the node count below is checked.
+    while width - q >= h * g.growth && offsets.len() <= MAX_AXIS_NODES {
         offsets.push(q);
         h *= g.growth;
         q += h;

@@ -194,7 +194,7 @@ fn axes_far_beyond_the_admissible_set_are_refused() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("`grid.p_fc`") && e.contains("50 of 51 outside") && e.contains("1000000000"),
+        e.contains("`grid.p_fc`") && e.contains("50 of 51 outside") && e.contains("1e9"),
         "{e}"
     );
     for (text, key) in [
@@ -322,4 +322,22 @@ fn long_lines_in_parse_errors_are_cut() {
             "{e}"
         );
     }
+}
+
+#[test]
+fn a_grading_that_would_generate_billions_of_nodes_is_refused_at_once() {
+    // 1e-300 growing by 1e-7 a step: about 7e9 offsets before reaching the cell's far node
+    let t = std::time::Instant::now();
+    let e = Config::from_toml_str(
+        "[grid.soc]\nmin = 0.2\nmax = 0.8\npoints = 13\n\
+         grade = { toward = \"min\", first_step = 1e-300, growth = 1.0000001 }\n",
+        "x",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("grid.soc.grade.first_step") && e.contains("10000"),
+        "{e}"
+    );
+    assert!(t.elapsed().as_secs() < 5);
 }

@@ -108,6 +108,13 @@ fn child() {
         }),
         "configuration",
     );
+    check(
+        runner.run(&axis_text(), |toml| {
+            config_reader(&toml, dir.path());
+            Ok(())
+        }),
+        "grid axes",
+    );
     let chain = seed("chain_json/small.json");
     let solution = seed("solution/small.sdcoc");
     check(
@@ -408,6 +415,58 @@ fn toml_text() -> impl Strategy<Value = String> {
         }
         s
     })
+}
+
+/// A whole grid axis (so that the grading is reached) with extreme bounds, counts, steps and
+/// growths.
+fn axis_text() -> impl Strategy<Value = String> {
+    let float = prop_oneof![
+        prop::sample::select(vec![
+            "1e-300",
+            "5e-324",
+            "1e-9",
+            "0.0005",
+            "0.2",
+            "0.8",
+            "1.0000001",
+            "1.5",
+            "10.0",
+            "1e300",
+            "nan",
+            "-0.0",
+            "0.0",
+        ])
+        .prop_map(String::from),
+        (0.0f64..2.0).prop_map(|x| format!("{x:?}")),
+    ];
+    let count = prop::sample::select(vec![
+        "0",
+        "1",
+        "2",
+        "3",
+        "13",
+        "10000",
+        "10001",
+        "10000000",
+        "18446744073709551615",
+    ]);
+    let axis = prop::sample::select(vec![
+        ("grid.soc", "0.2", "0.8"),
+        ("grid.fuel_g", "2.0", "9.0"),
+        ("grid.p_fc", "0.0", "795.0"),
+    ]);
+    let toward = prop::sample::select(vec!["min", "max", "both"]);
+    (axis, count, float.clone(), float, toward, any::<bool>()).prop_map(
+        |((table, lo, hi), n, h, r, toward, with_grade)| {
+            let mut s = format!("[{table}]\nmin = {lo}\nmax = {hi}\npoints = {n}\n");
+            if with_grade {
+                s.push_str(&format!(
+                    "grade = {{ toward = \"{toward}\", first_step = {h}, growth = {r} }}\n"
+                ));
+            }
+            s
+        },
+    )
 }
 
 /// A chain file whose numbers are replaced by extremes.

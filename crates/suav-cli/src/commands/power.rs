@@ -10,8 +10,8 @@ use suav::components::powertrain::{FlightCondition, motor_operating_point};
 /// Arguments of `suav power`.
 #[derive(Debug, Args)]
 pub struct PowerArgs {
-    /// Airspeed v [m/s].
-    #[arg(long)]
+    /// Airspeed v [m/s] (a negative one is read as a number, and refused by the model).
+    #[arg(long, allow_negative_numbers = true)]
     speed_mps: f64,
     /// Climb angle gamma [deg].
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]

@@ -63,6 +63,8 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .check()
         .context("checking the simulation settings")?;
     let x0 = [a.soc0, l.cfg.simulation.m_fr0_g, l.cfg.simulation.p_fc0_w];
+    suav::settings::check_start_state(&l.cfg.params, x0)
+        .context("the start state (--soc0, --mfr0, --pfc0)")?;
     let init = experiment::initial_distribution(&l.chain, &l.cells);
     let result = if a.replay {
         let samples = read_mission_samples(&a.solution.join("mission.csv"))?;
