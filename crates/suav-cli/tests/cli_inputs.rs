@@ -441,3 +441,59 @@ fn negative_numbers_are_numbers() {
         .success()
         .stdout(predicate::str::contains("motor power P_M"));
 }
+
+#[test]
+fn missions_outside_the_models_envelope_are_refused_or_warned() {
+    let dir = tempfile::tempdir().unwrap();
+    // a profile above the troposphere: refused naming the altitude (it was clamped to 11 km)
+    write(
+        dir.path(),
+        "high.csv",
+        "distance_m,elevation_m\n0,30000\n200000,30000\n",
+    );
+    mission_refused(
+        dir.path(),
+        &["--elevation", "high.csv"],
+        &["altitude_m = 30100", "outside the models' envelope"],
+        "",
+    );
+    // the same in a power trace, with the line
+    write(
+        dir.path(),
+        "p.csv",
+        "time_s,motor_power_w,gamma_deg,altitude_m\n0,100,0,500\n1,100,0,30000\n",
+    );
+    mission_refused(
+        dir.path(),
+        &["--power-trace", "p.csv"],
+        &["p.csv:3", "altitude_m", "troposphere"],
+        "",
+    );
+    // an 80-degree wall: flown, but the samples no control can fly are said so
+    let mut wall = String::from("distance_m,elevation_m\n");
+    for k in 0..=2000 {
+        let d = 100 * k;
+        wall.push_str(&format!("{d},{}\n", if d < 100_000 { 0 } else { 8000 }));
+    }
+    write(dir.path(), "wall.csv", &wall);
+    write(
+        dir.path(),
+        "c.toml",
+        "[mission]\nterrain_smoothing_window_m = 0\n",
+    );
+    suav()
+        .args([
+            "mission",
+            "--config",
+            "c.toml",
+            "--elevation",
+            "wall.csv",
+            "--out",
+            "w",
+        ])
+        .current_dir(dir.path())
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("no control flies them"))
+        .stdout(predicate::str::contains("89.28 deg"));
+}

@@ -99,6 +99,16 @@ impl Default for SimulationConfig {
     }
 }
 
+/// The most runs of a closed-loop Monte Carlo (`simulation.runs`).
+pub const MAX_RUNS: usize = 1_000_000;
+/// The most steps of one run (`simulation.max_steps`): 115 days at 1 s.
+pub const MAX_STEPS: usize = 10_000_000;
+/// The most steps over all runs, `runs x max_steps` (the default is 1e7): beyond it the
+/// recorded trajectories of runs that all reach the cap would not fit in memory.
+pub const MAX_RUN_STEPS: u64 = 1_000_000_000;
+/// Bytes of a recorded trajectory per step (state, disturbance and control).
+const TRAJECTORY_BYTES_PER_STEP: usize = 48;
+
 /// An [`Error::InvalidParameter`] naming the dotted key, the value and what was expected.
 pub(crate) fn bad(name: &str, value: impl ToString, expected: &str) -> Error {
     Error::InvalidParameter {
@@ -126,11 +136,37 @@ impl SolverConfig {
 impl SimulationConfig {
     /// Checks the settings.
     pub fn check(&self) -> Result<()> {
-        if self.runs == 0 {
-            return Err(bad("simulation.runs", 0, "an integer >= 1"));
+        if !(1..=MAX_RUNS).contains(&self.runs) {
+            return Err(bad(
+                "simulation.runs",
+                self.runs,
+                &format!("an integer in 1..={MAX_RUNS}"),
+            ));
         }
-        if self.max_steps == 0 {
-            return Err(bad("simulation.max_steps", 0, "an integer >= 1"));
+        if !(1..=MAX_STEPS).contains(&self.max_steps) {
+            return Err(bad(
+                "simulation.max_steps",
+                self.max_steps,
+                &format!(
+                    "an integer in 1..={MAX_STEPS} (each run's disturbance sequence of \
+                     `suav compare` is drawn up front, 8 bytes a step)"
+                ),
+            ));
+        }
+        let steps = self.runs as f64 * self.max_steps as f64;
+        if steps > MAX_RUN_STEPS as f64 {
+            return Err(bad(
+                "simulation.max_steps",
+                self.max_steps,
+                &format!(
+                    "at most {MAX_RUN_STEPS} steps over all runs (simulation.runs = {} x \
+                     simulation.max_steps = {steps:.3e}): a recorded trajectory takes about \
+                     {TRAJECTORY_BYTES_PER_STEP} bytes a step, {:.0} GiB for runs that all reach \
+                     the cap",
+                    self.runs,
+                    steps * TRAJECTORY_BYTES_PER_STEP as f64 / f64::from(1u32 << 30)
+                ),
+            ));
         }
         if !self.m_fr0_g.is_finite() {
             return Err(bad("simulation.m_fr0_g", self.m_fr0_g, "a finite number"));

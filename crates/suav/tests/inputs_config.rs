@@ -341,3 +341,33 @@ fn a_grading_that_would_generate_billions_of_nodes_is_refused_at_once() {
     );
     assert!(t.elapsed().as_secs() < 5);
 }
+
+#[test]
+fn simulation_sizes_are_bounded_up_front() {
+    for (text, key, needle) in [
+        (
+            "[simulation]\nruns = 9223372036854775807\n",
+            "`simulation.runs`",
+            "1..=1000000",
+        ),
+        (
+            "[simulation]\nruns = 0\n",
+            "`simulation.runs`",
+            "1..=1000000",
+        ),
+        (
+            "[simulation]\nmax_steps = 1000000000000\n",
+            "`simulation.max_steps`",
+            "1..=10000000",
+        ),
+        (
+            "[simulation]\nruns = 100000\nmax_steps = 100000\n",
+            "`simulation.max_steps`",
+            "GiB",
+        ),
+    ] {
+        let e = Config::from_toml_str(text, "x").unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains(needle), "{text}: {e}");
+    }
+    Config::from_toml_str("[simulation]\nruns = 10000\nmax_steps = 100000\n", "x").unwrap();
+}

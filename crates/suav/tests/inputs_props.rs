@@ -28,7 +28,7 @@ const LIMIT_BYTES: u64 = 1 << 30;
 const CHILD: &str = "SUAV_INPUTS_PROPS_CHILD";
 
 /// Cases per reader.
-const CASES: u32 = 96;
+const CASES: u32 = 256;
 
 #[test]
 fn readers_hold_under_a_memory_limit() {
