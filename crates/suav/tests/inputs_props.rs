@@ -76,13 +76,20 @@ fn child() {
     );
     println!("limit holds");
     let dir = tempfile::tempdir().unwrap();
-    let mut runner = TestRunner::new(RunnerConfig {
-        cases: CASES,
-        failure_persistence: None,
-        ..RunnerConfig::default()
-    });
+    // one runner per property: a runner counts its successes over all its runs
+    let runner = || {
+        TestRunner::new(RunnerConfig {
+            cases: CASES,
+            failure_persistence: None,
+            ..RunnerConfig::default()
+        })
+    };
+    let ran = std::cell::Cell::new(0u32);
+    let count = || ran.set(ran.get() + 1);
+    println!("property: CSV readers");
     check(
-        runner.run(&(any_bytes(), csv_text()), |(bytes, csv)| {
+        runner().run(&(any_bytes(), csv_text()), |(bytes, csv)| {
+            count();
             for text in [String::from_utf8_lossy(&bytes).into_owned(), csv] {
                 csv_readers(&text, dir.path());
             }
@@ -90,8 +97,10 @@ fn child() {
         }),
         "CSV readers",
     );
+    println!("property: GPX readers");
     check(
-        runner.run(&(any_bytes(), gpx_text()), |(bytes, gpx)| {
+        runner().run(&(any_bytes(), gpx_text()), |(bytes, gpx)| {
+            count();
             for b in [bytes, gpx.into_bytes()] {
                 gpx_readers(&b, dir.path());
             }
@@ -99,8 +108,10 @@ fn child() {
         }),
         "GPX readers",
     );
+    println!("property: configuration");
     check(
-        runner.run(&(any_bytes(), toml_text()), |(bytes, toml)| {
+        runner().run(&(any_bytes(), toml_text()), |(bytes, toml)| {
+            count();
             for text in [String::from_utf8_lossy(&bytes).into_owned(), toml] {
                 config_reader(&text, dir.path());
             }
@@ -108,8 +119,10 @@ fn child() {
         }),
         "configuration",
     );
+    println!("property: grid axes");
     check(
-        runner.run(&axis_text(), |toml| {
+        runner().run(&axis_text(), |toml| {
+            count();
             config_reader(&toml, dir.path());
             Ok(())
         }),
@@ -117,10 +130,12 @@ fn child() {
     );
     let chain = seed("chain_json/small.json");
     let solution = seed("solution/small.sdcoc");
+    println!("property: chain.json and solution readers");
     check(
-        runner.run(
+        runner().run(
             &(any_bytes(), mutation(chain.len()), mutation(solution.len())),
             |(bytes, mc, ms)| {
+                count();
                 chain_reader(&bytes);
                 chain_reader(&mc.apply(&chain));
                 solution_reader(&bytes, dir.path());
@@ -131,14 +146,18 @@ fn child() {
         "chain.json and solution readers",
     );
     // numeric extremes in the JSON values of a valid chain file
+    println!("property: chain.json extremes");
     check(
-        runner.run(&json_extremes(), |text| {
+        runner().run(&json_extremes(), |text| {
+            count();
             chain_reader(text.as_bytes());
             Ok(())
         }),
         "chain.json extremes",
     );
-    println!("readers done");
+    // every property ran its cases (a runner that stopped early would test nothing)
+    assert!(ran.get() >= 6 * CASES, "only {} cases ran", ran.get());
+    println!("readers done: {} cases", ran.get());
 }
 
 /// Fails with the minimal failing input of a property.
@@ -420,25 +439,22 @@ fn toml_text() -> impl Strategy<Value = String> {
 /// A whole grid axis (so that the grading is reached) with extreme bounds, counts, steps and
 /// growths.
 fn axis_text() -> impl Strategy<Value = String> {
-    let float = prop_oneof![
-        prop::sample::select(vec![
-            "1e-300",
-            "5e-324",
-            "1e-9",
-            "0.0005",
-            "0.2",
-            "0.8",
-            "1.0000001",
-            "1.5",
-            "10.0",
-            "1e300",
-            "nan",
-            "-0.0",
-            "0.0",
-        ])
-        .prop_map(String::from),
-        (0.0f64..2.0).prop_map(|x| format!("{x:?}")),
-    ];
+    let float = |extremes: Vec<&'static str>| {
+        prop_oneof![
+            2 => prop::sample::select(extremes).prop_map(String::from),
+            1 => prop::sample::select(vec!["nan", "-0.0", "0.0", "1e300", "0.2", "10.0"])
+                .prop_map(String::from),
+            1 => (0.0f64..2.0).prop_map(|x| format!("{x:?}")),
+        ]
+    };
+    // the steps and growths that would make the grading generate billions of nodes
+    let step = float(vec!["1e-300", "5e-324", "1e-9", "0.0005"]);
+    let growth = float(vec![
+        "1.0000001",
+        "1.000000000001",
+        "1.0000000000000002",
+        "1.5",
+    ]);
     let count = prop::sample::select(vec![
         "0",
         "1",
@@ -456,7 +472,7 @@ fn axis_text() -> impl Strategy<Value = String> {
         ("grid.p_fc", "0.0", "795.0"),
     ]);
     let toward = prop::sample::select(vec!["min", "max", "both"]);
-    (axis, count, float.clone(), float, toward, any::<bool>()).prop_map(
+    (axis, count, step, growth, toward, any::<bool>()).prop_map(
         |((table, lo, hi), n, h, r, toward, with_grade)| {
             let mut s = format!("[{table}]\nmin = {lo}\nmax = {hi}\npoints = {n}\n");
             if with_grade {
