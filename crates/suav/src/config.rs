@@ -190,8 +190,9 @@ impl Config {
     }
 
     /// Checks that the sections agree: the chain's sampling interval is the model's time step,
-    /// and the state grid covers the admissible set (a successor outside the grid would be
-    /// given the value of the grid's edge).
+    /// the state grid covers the admissible set (a successor outside the grid would be given
+    /// the value of the grid's edge) without reaching further beyond it than it spans inside
+    /// it, and the simulation's start (`simulation.m_fr0_g`, `p_fc0_w`) lies in it.
     pub fn check_consistency(&self) -> Result<()> {
         let l = &self.params.limits;
         if (self.mission.time_step_s - l.time_step_s).abs() > 1e-12 * l.time_step_s {
