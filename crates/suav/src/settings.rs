@@ -1,6 +1,7 @@
 //! The settings of the solve and of the closed-loop simulation (`[solver]` and `[simulation]`
 //! of the configuration file), with their checks.
 
+use crate::params::SuavParams;
 use crate::{Error, Result};
 use sdcoc::Interpolation;
 use sdcoc::solver::{Method, Precision};
@@ -98,6 +99,16 @@ impl Default for SimulationConfig {
     }
 }
 
+/// The most runs of a closed-loop Monte Carlo (`simulation.runs`).
+pub const MAX_RUNS: usize = 1_000_000;
+/// The most steps of one run (`simulation.max_steps`): 115 days at 1 s.
+pub const MAX_STEPS: usize = 10_000_000;
+/// The most steps over all runs, `runs x max_steps` (the default is 1e7): beyond it the
+/// recorded trajectories of runs that all reach the cap would not fit in memory.
+pub const MAX_RUN_STEPS: u64 = 1_000_000_000;
+/// Bytes of a recorded trajectory per step (state, disturbance and control).
+const TRAJECTORY_BYTES_PER_STEP: usize = 48;
+
 /// An [`Error::InvalidParameter`] naming the dotted key, the value and what was expected.
 pub(crate) fn bad(name: &str, value: impl ToString, expected: &str) -> Error {
     Error::InvalidParameter {
@@ -125,11 +136,37 @@ impl SolverConfig {
 impl SimulationConfig {
     /// Checks the settings.
     pub fn check(&self) -> Result<()> {
-        if self.runs == 0 {
-            return Err(bad("simulation.runs", 0, "an integer >= 1"));
+        if !(1..=MAX_RUNS).contains(&self.runs) {
+            return Err(bad(
+                "simulation.runs",
+                self.runs,
+                &format!("an integer in 1..={MAX_RUNS}"),
+            ));
         }
-        if self.max_steps == 0 {
-            return Err(bad("simulation.max_steps", 0, "an integer >= 1"));
+        if !(1..=MAX_STEPS).contains(&self.max_steps) {
+            return Err(bad(
+                "simulation.max_steps",
+                self.max_steps,
+                &format!(
+                    "an integer in 1..={MAX_STEPS} (each run's disturbance sequence of \
+                     `suav compare` is drawn up front, 8 bytes a step)"
+                ),
+            ));
+        }
+        let steps = self.runs as f64 * self.max_steps as f64;
+        if steps > MAX_RUN_STEPS as f64 {
+            return Err(bad(
+                "simulation.max_steps",
+                self.max_steps,
+                &format!(
+                    "at most {MAX_RUN_STEPS} steps over all runs (simulation.runs = {} x \
+                     simulation.max_steps = {steps:.3e}): a recorded trajectory takes about \
+                     {TRAJECTORY_BYTES_PER_STEP} bytes a step, {:.0} GiB for runs that all reach \
+                     the cap",
+                    self.runs,
+                    steps * TRAJECTORY_BYTES_PER_STEP as f64 / f64::from(1u32 << 30)
+                ),
+            ));
         }
         if !self.m_fr0_g.is_finite() {
             return Err(bad("simulation.m_fr0_g", self.m_fr0_g, "a finite number"));
@@ -139,6 +176,51 @@ impl SimulationConfig {
         }
         Ok(())
     }
+}
+
+/// The names [`check_start_state`] gives the start state's coordinates (the paper's
+/// symbols).
+pub const START_NAMES: [&str; 3] = ["SOC_0", "M_FR,0 [g]", "P_FC,0 [W]"];
+
+/// Refuses a start state `x0 = [SOC, M_FR (g), P_FC (W)]` outside the admissible set `G`
+/// (eq. 33): SOC in `[SOC_min, SOC_max]`, hydrogen in `[M_FR,min, M_FR,max]`, fuel cell load
+/// in `[0, P_FC,max(0)]` (eq. 26; the largest bound over the climb angles). A flight from
+/// outside G has left it before its first step: its exit time is 0 whatever the policy, so a
+/// mean exit of 0 s would be reported as if it were an answer.
+pub fn check_start_state(params: &SuavParams, x0: [f64; 3]) -> Result<()> {
+    check_start_named(params, x0, START_NAMES)
+}
+
+/// [`check_start_state`] with the coordinates named `names` in the error (configuration keys
+/// where they come from the file).
+pub(crate) fn check_start_named(params: &SuavParams, x0: [f64; 3], names: [&str; 3]) -> Result<()> {
+    let l = &params.limits;
+    let p_max = crate::components::fuel_cell::max_load_power_w(&params.fuel_cell, 0.0);
+    let bounds = [
+        (l.soc_min, l.soc_max, "SOC in [SOC_min, SOC_max]", ""),
+        (
+            l.fuel_min_g,
+            l.fuel_max_g,
+            "hydrogen in [M_FR,min, M_FR,max]",
+            " g",
+        ),
+        (0.0, p_max, "fuel cell load in [0, P_FC,max(0)]", " W"),
+    ];
+    for ((value, (lo, hi, what, unit)), name) in x0.into_iter().zip(bounds).zip(names) {
+        if !(value.is_finite() && value >= lo && value <= hi) {
+            return Err(bad(
+                name,
+                crate::error::show(value),
+                &format!(
+                    "a start inside the admissible set G, {what} = [{}, {}]{unit}: a flight \
+                     from outside G has left it before its first step",
+                    crate::error::show(lo),
+                    crate::error::show(hi)
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
