@@ -23,6 +23,7 @@ pub mod experiment;
 pub mod grid;
 pub mod hybrid;
 pub mod mission;
+pub mod output;
 pub mod params;
 pub mod problem;
 pub mod protocol;
@@ -37,7 +38,11 @@ pub use error::{Error, Result};
 /// - 1: folders written before the key existed (read as they are: nothing they hold changed
 ///   meaning);
 /// - 2: `solve.json` `mission` records the sources, segments, the samples' SHA-256 and the
-///   thin-chain notes; `chain.json` may hold `row_transitions` and its generator the sources.
+///   thin-chain notes; `chain.json` may hold `row_transitions` and its generator the sources;
+/// - 3: every output folder has a `manifest.json` listing each file with its size and SHA-256
+///   (written last, required and checked by every reader), and a solution's manifest and
+///   `solve.json` carry its [`output::Fingerprint`] and whether it is verified.
 ///
-/// A folder of a later format is refused ("written by a newer suav").
-pub const SOLUTION_FOLDER_FORMAT: u32 = 2;
+/// A folder of a later format is refused ("written by a newer suav"), one of an earlier format
+/// too ("written by an older suav": solve again).
+pub const SOLUTION_FOLDER_FORMAT: u32 = 3;

@@ -1,0 +1,905 @@
+//! Output folders that always hold the files of one run, and the fingerprint of a solution.
+//!
+//! A run writes every file of its folder into a staging folder inside it
+//! ([`Staging::begin`], [`Staging::path`]); nothing the earlier run left is touched until
+//! [`Staging::commit`], which removes the old `manifest.json`, renames the staged files into
+//! place, removes the files of the earlier run that this one did not write again, and writes
+//! `manifest.json` last: every file with its size and SHA-256, the command, the tool version
+//! and the folder format ([`Manifest`]). A run that fails, is killed or runs out of disk before
+//! the commit leaves the earlier run's files and manifest as they were (its staging folder is
+//! removed on error, and by the next run after a kill); a run killed during the commit leaves
+//! a folder without a manifest, which every reader refuses.
+//!
+//! Readers require the manifest and check every listed file ([`Manifest::read_verified`]).
+//!
+//! A run never overwrites a file that no earlier run of the tool wrote there (one not listed in
+//! the folder's manifest) unless told to ([`StageOptions::force`]), never writes over one of its
+//! own inputs ([`StageOptions::inputs`]), and refuses the file system's root.
+//!
+//! [`Fingerprint`] is what a solution depends on, part by part (parameters, grid, chain,
+//! solver settings, folder format), so a mismatch can say which part differs.
+
+use crate::SOLUTION_FOLDER_FORMAT;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+/// The manifest's file name, in the folder's root.
+pub const MANIFEST_FILE: &str = "manifest.json";
+/// Prefix of the staging folders (`.suav-stage-<pid>`) inside an output folder.
+pub const STAGE_PREFIX: &str = ".suav-stage-";
+
+/// Errors of output folders: I/O, a missing, old or mismatched manifest, a file the run may
+/// not overwrite.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OutputError {
+    /// Reading or writing a file failed.
+    #[error("{}", path.display())]
+    Io {
+        /// The file or folder concerned.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The folder has no manifest.
+    #[error(
+        "{} has no {MANIFEST_FILE}: it was not written by suav, was written by a suav older than \
+         folder format {SOLUTION_FOLDER_FORMAT}, or its last run was interrupted while writing \
+         it; run the command that writes it again",
+        dir.display()
+    )]
+    NoManifest {
+        /// The folder.
+        dir: PathBuf,
+    },
+    /// The manifest cannot be read.
+    #[error("{}: {reason}; run the command that writes the folder again", path.display())]
+    BadManifest {
+        /// The manifest file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The folder was written by an older suav.
+    #[error(
+        "{}: folder format {found}, written by an older suav; this build reads format {current}: \
+         run the command that wrote it again (for a solution: solve again)",
+        path.display()
+    )]
+    OlderFormat {
+        /// The file that says the format (`manifest.json` or `solve.json`).
+        path: PathBuf,
+        /// The folder's format.
+        found: u64,
+        /// The format this build writes and reads.
+        current: u32,
+    },
+    /// The folder was written by a newer suav.
+    #[error(
+        "{}: folder format {found}, written by a newer suav; this build reads format {current} \
+         (update suav, or run the command again with this one)",
+        path.display()
+    )]
+    NewerFormat {
+        /// The manifest.
+        path: PathBuf,
+        /// The folder's format.
+        found: u64,
+        /// The format this build writes and reads.
+        current: u32,
+    },
+    /// A listed file is missing or differs from what the manifest says.
+    #[error(
+        "{}: {reason}, not the file {MANIFEST_FILE} lists (the folder mixes files of different \
+         runs, or was edited after it was written); run the command that writes it again",
+        path.display()
+    )]
+    Mismatch {
+        /// The file.
+        path: PathBuf,
+        /// How it differs.
+        reason: String,
+    },
+    /// The run would overwrite a file no earlier run of the tool wrote there.
+    #[error(
+        "{} exists and was not written by an earlier run of suav (it is not listed in {}); \
+         choose another output folder, or pass --force to overwrite it",
+        path.display(),
+        manifest.display()
+    )]
+    Foreign {
+        /// The file.
+        path: PathBuf,
+        /// The manifest that does not list it.
+        manifest: PathBuf,
+    },
+    /// The run would overwrite, or remove, one of its own inputs.
+    #[error(
+        "{} is an input of this run ({what}); writing the output folder {} would replace it: \
+         choose another output folder",
+        path.display(),
+        dir.display()
+    )]
+    OwnInput {
+        /// The input.
+        path: PathBuf,
+        /// Which input it is (the flag that named it).
+        what: String,
+        /// The output folder.
+        dir: PathBuf,
+    },
+    /// The output folder is one the tool never writes into.
+    #[error("{}: {reason}; choose another output folder", dir.display())]
+    Refused {
+        /// The folder.
+        dir: PathBuf,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// The result alias of this module.
+pub type Result<T, E = OutputError> = std::result::Result<T, E>;
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// One file of a manifest: its size and SHA-256.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileEntry {
+    /// Size in bytes.
+    pub size: u64,
+    /// SHA-256 of the contents, lower-case hex.
+    pub sha256: String,
+}
+
+/// Size and SHA-256 of a file, read in blocks.
+pub fn hash_file(path: &Path) -> Result<FileEntry> {
+    let mut f = std::fs::File::open(path).map_err(io_err(path))?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 16];
+    let mut size = 0u64;
+    loop {
+        let n = f.read(&mut buf).map_err(io_err(path))?;
+        if n == 0 {
+            break;
+        }
+        size += n as u64;
+        h.update(&buf[..n]);
+    }
+    Ok(FileEntry {
+        size,
+        sha256: hex(&h.finalize()),
+    })
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
+/// The manifest of an output folder: every file the run wrote, with its size and hash.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// The folder format ([`SOLUTION_FOLDER_FORMAT`]).
+    pub folder_format: u64,
+    /// The tool and its version (`suav 0.1.0`).
+    pub tool: String,
+    /// The command that wrote the folder (`solve`, `simulate`, ...).
+    pub command: String,
+    /// The files, by path relative to the folder (`/`-separated), the manifest itself
+    /// excluded.
+    pub files: BTreeMap<String, FileEntry>,
+    /// The fingerprint of the solution the folder holds, where it holds one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<Fingerprint>,
+    /// Why the result is not verified (an unconverged solve, uncertified bounds); empty when
+    /// it is.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unverified: Vec<String>,
+}
+
+impl Manifest {
+    /// Reads `dir/manifest.json`, refusing a folder without one, and one of another format
+    /// (an older folder without a manifest but with a `solve.json` is named as older).
+    pub fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join(MANIFEST_FILE);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Err(older_solution_folder(dir).unwrap_or(OutputError::NoManifest {
+                    dir: dir.to_path_buf(),
+                }));
+            }
+            Err(source) => return Err(OutputError::Io { path, source }),
+        };
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| OutputError::BadManifest {
+                path: path.clone(),
+                reason: format!("not JSON ({e})"),
+            })?;
+        let found = v["folder_format"]
+            .as_u64()
+            .ok_or_else(|| OutputError::BadManifest {
+                path: path.clone(),
+                reason: "no integer `folder_format`".into(),
+            })?;
+        match found.cmp(&u64::from(SOLUTION_FOLDER_FORMAT)) {
+            std::cmp::Ordering::Less => {
+                return Err(OutputError::OlderFormat {
+                    path,
+                    found,
+                    current: SOLUTION_FOLDER_FORMAT,
+                });
+            }
+            std::cmp::Ordering::Greater => {
+                return Err(OutputError::NewerFormat {
+                    path,
+                    found,
+                    current: SOLUTION_FOLDER_FORMAT,
+                });
+            }
+            std::cmp::Ordering::Equal => {}
+        }
+        serde_json::from_value(v).map_err(|e| OutputError::BadManifest {
+            path,
+            reason: e.to_string(),
+        })
+    }
+
+    /// Checks every listed file of `dir` against its size and hash.
+    pub fn verify(&self, dir: &Path) -> Result<()> {
+        for (rel, entry) in &self.files {
+            let path = dir.join(rel);
+            let found = match hash_file(&path) {
+                Ok(f) => f,
+                Err(OutputError::Io { source, .. })
+                    if source.kind() == std::io::ErrorKind::NotFound =>
+                {
+                    return Err(OutputError::Mismatch {
+                        path,
+                        reason: "missing".into(),
+                    });
+                }
+                Err(e) => return Err(e),
+            };
+            if found.size != entry.size {
+                return Err(OutputError::Mismatch {
+                    path,
+                    reason: format!("{} bytes where {} were written", found.size, entry.size),
+                });
+            }
+            if found.sha256 != entry.sha256 {
+                return Err(OutputError::Mismatch {
+                    path,
+                    reason: format!(
+                        "SHA-256 {} where {} was written",
+                        &found.sha256[..12],
+                        &entry.sha256[..entry.sha256.len().min(12)]
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Manifest::read`] then [`Manifest::verify`].
+    pub fn read_verified(dir: &Path) -> Result<Self> {
+        let m = Self::read(dir)?;
+        m.verify(dir)?;
+        Ok(m)
+    }
+
+    /// The manifest of every file under `dir` (staging folders, temporaries and the manifest
+    /// itself excluded), hashed now.
+    pub fn of_tree(dir: &Path, command: &str) -> Result<Self> {
+        let mut files = BTreeMap::new();
+        for rel in walk(dir)? {
+            if rel == MANIFEST_FILE {
+                continue;
+            }
+            files.insert(rel.clone(), hash_file(&dir.join(&rel))?);
+        }
+        Ok(Self {
+            folder_format: u64::from(SOLUTION_FOLDER_FORMAT),
+            tool: format!("suav {}", env!("CARGO_PKG_VERSION")),
+            command: command.into(),
+            files,
+            fingerprint: None,
+            unverified: Vec::new(),
+        })
+    }
+
+    /// Writes `dir/manifest.json` atomically (temporary sibling, fsync, rename).
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let bytes = serde_json::to_vec_pretty(self).map_err(|e| OutputError::BadManifest {
+            path: dir.join(MANIFEST_FILE),
+            reason: e.to_string(),
+        })?;
+        write_file_atomic(&dir.join(MANIFEST_FILE), &bytes)
+    }
+}
+
+/// A folder of format 1 or 2 (a `solve.json` before manifests existed) named as such.
+fn older_solution_folder(dir: &Path) -> Option<OutputError> {
+    let path = dir.join("solve.json");
+    let text = std::fs::read_to_string(&path).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let found = v["folder_format"].as_u64().unwrap_or(1);
+    (found < u64::from(SOLUTION_FOLDER_FORMAT)).then_some(OutputError::OlderFormat {
+        path,
+        found,
+        current: SOLUTION_FOLDER_FORMAT,
+    })
+}
+
+/// Writes `bytes` to `path` through a temporary sibling (`.<name>.<pid>.tmp`), synced and
+/// renamed: a reader never sees a half-written file. The temporary is removed on error.
+pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path.file_name().ok_or_else(|| OutputError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
+    })?;
+    let tmp = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| -> Result<()> {
+        let mut f = std::fs::File::create(&tmp).map_err(io_err(&tmp))?;
+        f.write_all(bytes).map_err(io_err(&tmp))?;
+        f.sync_all().map_err(io_err(&tmp))?;
+        std::fs::rename(&tmp, path).map_err(io_err(path))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// The files under `dir`, relative, `/`-separated, sorted; staging folders and the tool's
+/// temporaries are skipped.
+fn walk(dir: &Path) -> Result<Vec<String>> {
+    let mut out = Vec::new();
+    let mut todo = vec![(dir.to_path_buf(), String::new())];
+    while let Some((abs, rel)) = todo.pop() {
+        for e in std::fs::read_dir(&abs).map_err(io_err(&abs))? {
+            let e = e.map_err(io_err(&abs))?;
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with(STAGE_PREFIX) || is_temporary(&name) {
+                continue;
+            }
+            let r = if rel.is_empty() {
+                name
+            } else {
+                format!("{rel}/{name}")
+            };
+            let ty = e.file_type().map_err(io_err(&e.path()))?;
+            if ty.is_dir() {
+                todo.push((e.path(), r));
+            } else {
+                out.push(r);
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Whether a file name is a temporary of the tool: `.<name>.<pid>.tmp` (atomic writes) or
+/// `<name>.tmp<pid>` (the solver's checkpoints and solution files).
+pub fn is_temporary(name: &str) -> bool {
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    if let Some(inner) = name.strip_prefix('.').and_then(|n| n.strip_suffix(".tmp"))
+        && let Some((_, pid)) = inner.rsplit_once('.')
+        && digits(pid)
+    {
+        return true;
+    }
+    name.rsplit_once(".tmp").is_some_and(|(_, pid)| digits(pid))
+}
+
+/// Options of [`Staging::begin`].
+#[derive(Debug, Clone, Default)]
+pub struct StageOptions {
+    /// Overwrite files no earlier run of the tool wrote (not listed in the manifest).
+    pub force: bool,
+    /// The run's input files and folders, each with what names it (`--config`): the run never
+    /// writes over, or removes, one of them, nor writes into an input folder.
+    pub inputs: Vec<(PathBuf, String)>,
+    /// Keep the files of the earlier run that this run does not write (an update of the
+    /// folder, as `suav report` redrawing a run's figures) instead of removing them.
+    pub keep_earlier: bool,
+}
+
+/// A run's writes into an output folder, staged until [`Staging::commit`].
+///
+/// Dropped without a commit, it removes its staging folder (and the output folder, if it
+/// created it and it is empty).
+#[derive(Debug)]
+pub struct Staging {
+    dir: PathBuf,
+    stage: PathBuf,
+    created: bool,
+    earlier: Option<Manifest>,
+    opts: StageOptions,
+    inputs: Vec<(PathBuf, String)>,
+    done: bool,
+}
+
+impl Staging {
+    /// Opens `dir` for a run: refuses the file system's root and a folder that is one of the
+    /// inputs or whose earlier run holds one; creates the folder; removes staging folders and
+    /// temporaries that killed runs left; reads the earlier run's manifest (a folder without
+    /// a valid one has no file the tool may overwrite without `force`).
+    pub fn begin(dir: &Path, opts: StageOptions) -> Result<Self> {
+        if dir.as_os_str().is_empty() {
+            return Err(OutputError::Refused {
+                dir: dir.to_path_buf(),
+                reason: "an empty path".into(),
+            });
+        }
+        let created = !dir.exists();
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        let canon = std::fs::canonicalize(dir).map_err(io_err(dir))?;
+        let fail = |e: OutputError| {
+            if created {
+                let _ = std::fs::remove_dir(dir);
+            }
+            Err(e)
+        };
+        if canon.parent().is_none() {
+            return fail(OutputError::Refused {
+                dir: dir.to_path_buf(),
+                reason: "the root of the file system".into(),
+            });
+        }
+        let inputs: Vec<(PathBuf, String)> = opts
+            .inputs
+            .iter()
+            .filter_map(|(p, w)| std::fs::canonicalize(p).ok().map(|c| (c, w.clone())))
+            .collect();
+        let earlier = Manifest::read(dir).ok();
+        for (input, what) in &inputs {
+            let inside_earlier = input.strip_prefix(&canon).ok().is_some_and(|rel| {
+                let rel = rel.to_string_lossy().replace('\\', "/");
+                rel.is_empty()
+                    || earlier.as_ref().is_some_and(|m| {
+                        m.files
+                            .keys()
+                            .any(|f| *f == rel || f.starts_with(&format!("{rel}/")))
+                    })
+            });
+            if *input == canon || inside_earlier {
+                return fail(OutputError::OwnInput {
+                    path: input.clone(),
+                    what: what.clone(),
+                    dir: dir.to_path_buf(),
+                });
+            }
+        }
+        clean_stale(dir)?;
+        let stage = dir.join(format!("{STAGE_PREFIX}{}", std::process::id()));
+        std::fs::create_dir_all(&stage).map_err(io_err(&stage))?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            stage,
+            created,
+            earlier,
+            opts,
+            inputs,
+            done: false,
+        })
+    }
+
+    /// The staging folder: write every file of the run here, under the path it will have in
+    /// the output folder.
+    pub fn path(&self) -> &Path {
+        &self.stage
+    }
+
+    /// The output folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The earlier run's manifest, if the folder had a valid one.
+    pub fn earlier(&self) -> Option<&Manifest> {
+        self.earlier.as_ref()
+    }
+
+    /// Checks up front that the run may write these files (relative paths): none is an input,
+    /// and none exists unless an earlier run wrote it or `force` is set. [`Staging::commit`]
+    /// checks every staged file again.
+    pub fn check(&self, rels: &[&str]) -> Result<()> {
+        rels.iter().try_for_each(|r| self.check_one(r))
+    }
+
+    fn check_one(&self, rel: &str) -> Result<()> {
+        let target = self.dir.join(rel);
+        let Ok(meta) = std::fs::symlink_metadata(&target) else {
+            return Ok(());
+        };
+        if let Ok(c) = std::fs::canonicalize(&target)
+            && let Some((p, what)) = self.inputs.iter().find(|(p, _)| *p == c)
+        {
+            return Err(OutputError::OwnInput {
+                path: p.clone(),
+                what: what.clone(),
+                dir: self.dir.clone(),
+            });
+        }
+        let listed = self
+            .earlier
+            .as_ref()
+            .is_some_and(|m| m.files.contains_key(rel));
+        if meta.is_dir() || (!listed && !self.opts.force) {
+            return Err(OutputError::Foreign {
+                path: target,
+                manifest: self.dir.join(MANIFEST_FILE),
+            });
+        }
+        Ok(())
+    }
+
+    /// Links (or copies) a file of the earlier run into the staging folder, unchanged, so the
+    /// new manifest lists it (an update of the folder).
+    pub fn keep(&self, rel: &str) -> Result<()> {
+        let from = self.dir.join(rel);
+        let to = self.stage.join(rel);
+        if let Some(p) = to.parent() {
+            std::fs::create_dir_all(p).map_err(io_err(p))?;
+        }
+        if std::fs::hard_link(&from, &to).is_err() {
+            std::fs::copy(&from, &to).map_err(io_err(&from))?;
+        }
+        Ok(())
+    }
+
+    /// Commits the run: checks every staged file may be written, removes the earlier
+    /// manifest, renames the staged files into place, removes the earlier run's files this run
+    /// did not write (unless [`StageOptions::keep_earlier`]), and writes `manifest.json` last.
+    pub fn commit(
+        mut self,
+        command: &str,
+        fingerprint: Option<Fingerprint>,
+        unverified: Vec<String>,
+    ) -> Result<Manifest> {
+        let mut manifest = Manifest::of_tree(&self.stage, command)?;
+        manifest.fingerprint = fingerprint;
+        manifest.unverified = unverified;
+        for rel in manifest.files.keys() {
+            self.check_one(rel)?;
+        }
+        let old = self.dir.join(MANIFEST_FILE);
+        match std::fs::remove_file(&old) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => return Err(OutputError::Io { path: old, source }),
+        }
+        // Nested manifests (a solution folder inside a reproduce run) go last, deepest first.
+        let mut order: Vec<&String> = manifest.files.keys().collect();
+        order.sort_by_key(|r| (r.ends_with(MANIFEST_FILE), std::cmp::Reverse(r.len())));
+        for rel in order {
+            let to = self.dir.join(rel);
+            if let Some(p) = to.parent() {
+                std::fs::create_dir_all(p).map_err(io_err(p))?;
+            }
+            std::fs::rename(self.stage.join(rel), &to).map_err(io_err(&to))?;
+        }
+        if !self.opts.keep_earlier
+            && let Some(earlier) = &self.earlier
+        {
+            for rel in earlier.files.keys() {
+                if !manifest.files.contains_key(rel) {
+                    let p = self.dir.join(rel);
+                    let _ = std::fs::remove_file(&p);
+                    remove_empty_parents(&self.dir, &p);
+                }
+            }
+        }
+        manifest.write(&self.dir)?;
+        let _ = std::fs::remove_dir_all(&self.stage);
+        self.done = true;
+        Ok(manifest)
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_dir_all(&self.stage);
+            if self.created {
+                let _ = std::fs::remove_dir(&self.dir);
+            }
+        }
+    }
+}
+
+fn remove_empty_parents(root: &Path, file: &Path) {
+    let mut p = file.parent();
+    while let Some(d) = p {
+        if d == root || std::fs::remove_dir(d).is_err() {
+            break;
+        }
+        p = d.parent();
+    }
+}
+
+/// Removes what killed runs left in `dir`: staging folders and the tool's temporaries (in the
+/// folder itself, not below it).
+fn clean_stale(dir: &Path) -> Result<()> {
+    for e in std::fs::read_dir(dir).map_err(io_err(dir))? {
+        let e = e.map_err(io_err(dir))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        let path = e.path();
+        if name.starts_with(STAGE_PREFIX) {
+            std::fs::remove_dir_all(&path).map_err(io_err(&path))?;
+        } else if is_temporary(&name) && e.file_type().is_ok_and(|t| t.is_file()) {
+            std::fs::remove_file(&path).map_err(io_err(&path))?;
+        }
+    }
+    Ok(())
+}
+
+/// What a solution depends on, part by part: the SHA-256 of the parameters, of the grid's
+/// nodes, of the chain the solver used, and of the solver settings that shape the result, with
+/// the folder format.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Fingerprint {
+    /// The folder format the solution was written in.
+    pub folder_format: u64,
+    /// SHA-256 of the parameters (`[params]`, as JSON).
+    pub params: String,
+    /// SHA-256 of the grid's nodes, axis by axis.
+    pub grid: String,
+    /// SHA-256 of the transition matrix over the solver's disturbance states.
+    pub chain: String,
+    /// SHA-256 of the solver settings ([`SolverPart`]).
+    pub solver: String,
+}
+
+/// The solver settings that shape a solution (the iteration cap, threads and checkpoints do
+/// not change the value it converges to, and are left out).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolverPart {
+    /// Discount factor.
+    pub delta: f64,
+    /// Stopping tolerance.
+    pub epsilon: f64,
+    /// Interpolation between nodes.
+    pub interpolation: sdcoc::Interpolation,
+    /// Tolerance of the epsilon-optimal control set.
+    pub policy_epsilon: f64,
+    /// The method.
+    pub method: sdcoc::solver::Method,
+    /// The storage precision.
+    pub precision: sdcoc::solver::Precision,
+}
+
+impl SolverPart {
+    /// The part of `c` a solution depends on.
+    pub fn of(c: &sdcoc::Config) -> Self {
+        Self {
+            delta: c.delta,
+            epsilon: c.epsilon,
+            interpolation: c.interpolation,
+            policy_epsilon: c.policy_epsilon,
+            method: c.method,
+            precision: c.precision,
+        }
+    }
+}
+
+/// The name of each part of a [`Fingerprint`], in order.
+pub const FINGERPRINT_PARTS: [&str; 5] = ["folder format", "parameters", "grid", "chain", "solver"];
+
+impl Fingerprint {
+    /// The fingerprint of a solution of the problem with these parameters, on this grid, with
+    /// this chain and these solver settings.
+    pub fn of(
+        params: &crate::params::SuavParams,
+        grid: &sdcoc::Grid,
+        chain: &sdcoc::TransitionMatrix,
+        solver: &sdcoc::Config,
+    ) -> Self {
+        let json = |v: serde_json::Result<Vec<u8>>| sha256_hex(&v.unwrap_or_default());
+        let mut g = Sha256::new();
+        for a in grid.axes() {
+            g.update((a.len() as u64).to_le_bytes());
+            for x in a.points() {
+                g.update(x.to_le_bytes());
+            }
+        }
+        let mut c = Sha256::new();
+        for row in chain.rows() {
+            c.update((row.len() as u64).to_le_bytes());
+            for &(j, p) in row {
+                c.update((j as u64).to_le_bytes());
+                c.update(p.to_le_bytes());
+            }
+        }
+        Self {
+            folder_format: u64::from(SOLUTION_FOLDER_FORMAT),
+            params: json(serde_json::to_vec(params)),
+            grid: hex(&g.finalize()),
+            chain: hex(&c.finalize()),
+            solver: json(serde_json::to_vec(&SolverPart::of(solver))),
+        }
+    }
+
+    /// The parts that differ between `self` and `other` ([`FINGERPRINT_PARTS`] names).
+    pub fn differences(&self, other: &Self) -> Vec<&'static str> {
+        let same = [
+            self.folder_format == other.folder_format,
+            self.params == other.params,
+            self.grid == other.grid,
+            self.chain == other.chain,
+            self.solver == other.solver,
+        ];
+        FINGERPRINT_PARTS
+            .iter()
+            .zip(same)
+            .filter(|(_, s)| !s)
+            .map(|(n, _)| *n)
+            .collect()
+    }
+}
+
+/// The dotted keys at which two JSON documents differ, each with both values
+/// (`params.battery.capacity_ah: 2.5 in the solution, 3 here`), `prefix` first; at most
+/// `limit` of them.
+pub fn differing_keys(
+    prefix: &str,
+    solution: &serde_json::Value,
+    here: &serde_json::Value,
+    limit: usize,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    diff_into(prefix, solution, here, &mut out, limit);
+    out
+}
+
+fn diff_into(
+    key: &str,
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    out: &mut Vec<String>,
+    limit: usize,
+) {
+    use serde_json::Value;
+    if out.len() >= limit || a == b {
+        return;
+    }
+    if let (Value::Object(x), Value::Object(y)) = (a, b) {
+        let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+        for k in keys {
+            let null = Value::Null;
+            diff_into(
+                &format!("{key}.{k}"),
+                x.get(k).unwrap_or(&null),
+                y.get(k).unwrap_or(&null),
+                out,
+                limit,
+            );
+        }
+    } else {
+        out.push(format!("{key}: {a} in the solution, {b} here"));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn temporaries_are_recognised() {
+        assert!(is_temporary(".solve.json.1234.tmp"));
+        assert!(is_temporary("checkpoint.sdcoc.tmp99"));
+        assert!(!is_temporary("notes.tmp"));
+        assert!(!is_temporary("my.tmpfile"));
+        assert!(!is_temporary("solve.json"));
+    }
+
+    fn staged(dir: &Path, files: &[(&str, &str)], opts: StageOptions) -> Result<Manifest> {
+        let s = Staging::begin(dir, opts)?;
+        for (rel, text) in files {
+            let p = s.path().join(rel);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(p, text).unwrap();
+        }
+        s.commit("test", None, Vec::new())
+    }
+
+    #[test]
+    fn a_second_run_replaces_the_first_and_removes_its_leftovers() {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("out");
+        staged(&d, &[("a.txt", "1"), ("sub/b.txt", "2")], StageOptions::default()).unwrap();
+        Manifest::read_verified(&d).unwrap();
+        let m = staged(&d, &[("a.txt", "3")], StageOptions::default()).unwrap();
+        assert_eq!(m.files.len(), 1);
+        assert_eq!(std::fs::read_to_string(d.join("a.txt")).unwrap(), "3");
+        assert!(!d.join("sub").exists());
+        Manifest::read_verified(&d).unwrap();
+    }
+
+    #[test]
+    fn a_dropped_run_leaves_the_earlier_one_intact() {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("out");
+        staged(&d, &[("a.txt", "1")], StageOptions::default()).unwrap();
+        {
+            let s = Staging::begin(&d, StageOptions::default()).unwrap();
+            std::fs::write(s.path().join("a.txt"), "2").unwrap();
+        }
+        assert_eq!(std::fs::read_to_string(d.join("a.txt")).unwrap(), "1");
+        Manifest::read_verified(&d).unwrap();
+        assert_eq!(walk(&d).unwrap(), vec!["a.txt", MANIFEST_FILE]);
+    }
+
+    #[test]
+    fn foreign_files_need_force_and_inputs_are_never_written() {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("out");
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("a.txt"), "mine").unwrap();
+        let e = staged(&d, &[("a.txt", "x")], StageOptions::default()).unwrap_err();
+        assert!(matches!(e, OutputError::Foreign { .. }), "{e}");
+        assert_eq!(std::fs::read_to_string(d.join("a.txt")).unwrap(), "mine");
+        let input = StageOptions {
+            force: true,
+            inputs: vec![(d.join("a.txt"), "--config".into())],
+            ..StageOptions::default()
+        };
+        let e = staged(&d, &[("a.txt", "x")], input).unwrap_err();
+        assert!(e.to_string().contains("--config"), "{e}");
+        let force = StageOptions {
+            force: true,
+            ..StageOptions::default()
+        };
+        staged(&d, &[("a.txt", "x")], force).unwrap();
+        assert_eq!(std::fs::read_to_string(d.join("a.txt")).unwrap(), "x");
+    }
+
+    #[test]
+    fn a_tampered_file_is_named() {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("out");
+        staged(&d, &[("a.txt", "1")], StageOptions::default()).unwrap();
+        std::fs::write(d.join("a.txt"), "2").unwrap();
+        let e = Manifest::read_verified(&d).unwrap_err();
+        assert!(e.to_string().contains("a.txt"), "{e}");
+        std::fs::remove_file(d.join(MANIFEST_FILE)).unwrap();
+        assert!(matches!(
+            Manifest::read(&d).unwrap_err(),
+            OutputError::NoManifest { .. }
+        ));
+    }
+
+    #[test]
+    fn json_differences_are_named_by_key() {
+        let a = serde_json::json!({"battery": {"capacity_ah": 2.5, "n": 3}});
+        let b = serde_json::json!({"battery": {"capacity_ah": 3.0, "n": 3}});
+        assert_eq!(
+            differing_keys("params", &a, &b, 10),
+            vec!["params.battery.capacity_ah: 2.5 in the solution, 3.0 here"]
+        );
+    }
+}
