@@ -7,6 +7,7 @@ use std::path::Path;
 use suav::experiment;
 use suav::hybrid::Operating;
 use suav::mission::Mission;
+use suav::output::{Fingerprint, Manifest, SolverPart, differing_keys};
 use suav::problem::SuavProblem;
 
 /// A loaded solution folder.
@@ -21,11 +22,28 @@ pub struct Loaded {
     pub problem: SuavProblem,
     /// The solution.
     pub solution: sdcoc::Solution,
+    /// The folder's manifest (checked): its fingerprint, and why the solve is not verified.
+    pub manifest: Manifest,
 }
 
-/// Loads a solution folder written by `suav solve`.
+/// Reads a folder's manifest and checks every file it lists ([`Manifest::read_verified`]).
+pub fn read_manifest(dir: &Path) -> Result<Manifest> {
+    Manifest::read_verified(dir).with_context(|| format!("reading the folder {}", dir.display()))
+}
+
+/// Loads a solution folder written by `suav solve`: its manifest is required and every file
+/// checked against it; its configuration, chain and solution must match the fingerprint it
+/// records.
 pub fn load_solution_dir(dir: &Path) -> Result<Loaded> {
-    check_folder_format(dir)?;
+    let manifest = read_manifest(dir)?;
+    let Some(stored) = manifest.fingerprint.clone() else {
+        bail!(
+            "{}: not a solution folder (its manifest, written by `suav {}`, has no solution \
+             fingerprint); give a folder written by `suav solve`",
+            dir.display(),
+            manifest.command
+        );
+    };
     let cfg_path = dir.join("config.toml");
     let cfg = suav::Config::from_file(&cfg_path)
         .with_context(|| format!("reading {}", cfg_path.display()))?;
@@ -35,12 +53,26 @@ pub fn load_solution_dir(dir: &Path) -> Result<Loaded> {
     let sol_path = dir.join("solution.sdcoc");
     let solution = sdcoc::Solution::load(&sol_path)
         .with_context(|| format!("reading {}", sol_path.display()))?;
-    if solution.chain != transitions {
-        bail!(
-            "{} was not solved with the chain of {}",
-            sol_path.display(),
-            dir.join("chain.json").display()
-        );
+    let grid = cfg
+        .grid
+        .grid(&cfg.params)
+        .with_context(|| format!("{}: building the grid", cfg_path.display()))?;
+    let scfg = cfg.solver.to_sdcoc();
+    let of_files = Fingerprint::of(&cfg.params, &grid, &transitions, &scfg);
+    let of_solution = Fingerprint::of(&cfg.params, &solution.grid, &solution.chain, &scfg);
+    for (what, fp) in [
+        ("config.toml and chain.json", of_files),
+        ("solution.sdcoc", of_solution),
+    ] {
+        let parts = stored.differences(&fp);
+        if !parts.is_empty() {
+            bail!(
+                "{}: the {} of {what} differ from the solution's fingerprint in its manifest: \
+                 the folder's files do not belong to one solve; solve again",
+                dir.display(),
+                parts.join(", ")
+            );
+        }
     }
     Ok(Loaded {
         cfg,
@@ -48,34 +80,122 @@ pub fn load_solution_dir(dir: &Path) -> Result<Loaded> {
         cells,
         problem,
         solution,
+        manifest,
     })
 }
 
-/// Refuses a solution folder of a later layout than this build reads
-/// ([`suav::SOLUTION_FOLDER_FORMAT`]); a folder without the key is format 1, read as it is.
-pub fn check_folder_format(dir: &Path) -> Result<()> {
-    let path = dir.join("solve.json");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok(());
-    };
-    let doc: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    let format = match &doc["folder_format"] {
-        serde_json::Value::Null => 1,
-        v => v.as_u64().with_context(|| {
-            format!(
-                "{}: `folder_format` = {v}, expected an integer",
-                path.display()
-            )
-        })?,
-    };
-    if format > u64::from(suav::SOLUTION_FOLDER_FORMAT) {
-        bail!(
-            "{}: folder format {format}, written by a newer suav; this build reads formats up to {} \
-             (update suav, or solve again with this one)",
-            path.display(),
-            suav::SOLUTION_FOLDER_FORMAT
+/// Says on standard error, for every command that uses a solution, that it is not verified
+/// (an unconverged solve, uncertified bounds), naming the folder; returns the reasons.
+pub fn warn_unverified(dir: &Path, l: &Loaded) -> Vec<String> {
+    let why = &l.manifest.unverified;
+    if !why.is_empty() {
+        eprintln!(
+            "warning: the solution in {} is NOT verified: its solve {}; what follows from it \
+             is not a verified value",
+            dir.display(),
+            why.join(", ")
         );
+    }
+    why.clone()
+}
+
+/// A mismatch between what a solution (or checkpoint) was computed with and what a run is
+/// asked to use: the differing parts, and for the parameters and solver settings the keys.
+pub fn mismatch_text(
+    parts: &[&str],
+    params: (&suav::params::SuavParams, &suav::params::SuavParams),
+    solver: (&sdcoc::Config, &sdcoc::Config),
+) -> String {
+    let json = |v: serde_json::Result<serde_json::Value>| v.unwrap_or_default();
+    let mut keys = differing_keys(
+        "params",
+        &json(serde_json::to_value(params.0)),
+        &json(serde_json::to_value(params.1)),
+        5,
+    );
+    keys.extend(differing_keys(
+        "solver",
+        &json(serde_json::to_value(SolverPart::of(solver.0))),
+        &json(serde_json::to_value(SolverPart::of(solver.1))),
+        5,
+    ));
+    let parts: Vec<&str> = parts
+        .iter()
+        .copied()
+        .filter(|p| *p != "folder format")
+        .collect();
+    format!(
+        "the {} differ{}",
+        parts.join(", "),
+        if keys.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", keys.join("; "))
+        }
+    )
+}
+
+/// What `checkpoint.json` records beside a checkpoint: the fingerprint of the run that writes
+/// it, and its parameters and solver settings (to name what differs).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CheckpointRecord {
+    fingerprint: Fingerprint,
+    params: suav::params::SuavParams,
+    solver: sdcoc::Config,
+}
+
+/// Before a solve into `dir`: with `resume` and a checkpoint there, refuses it unless
+/// `checkpoint.json` beside it records the same parameters, grid, chain and solver settings;
+/// when the run writes checkpoints, records its own fingerprint in `checkpoint.json`.
+pub fn guard_checkpoint(
+    cfg: &suav::Config,
+    setup: &suav::experiment::Setup,
+    dir: &Path,
+    resume: bool,
+) -> Result<()> {
+    let checkpoint = dir.join("checkpoint.sdcoc");
+    let record_path = dir.join("checkpoint.json");
+    let scfg = cfg.solver.to_sdcoc();
+    let here = CheckpointRecord {
+        fingerprint: Fingerprint::of(&cfg.params, &setup.grid, &setup.transitions, &scfg),
+        params: cfg.params.clone(),
+        solver: scfg,
+    };
+    if resume && checkpoint.exists() {
+        let text = std::fs::read_to_string(&record_path).with_context(|| {
+            format!(
+                "--resume: {} has no readable {} beside it to say which run wrote it (an older \
+                 suav, or not suav); solve again without --resume",
+                checkpoint.display(),
+                record_path.display()
+            )
+        })?;
+        let stored: CheckpointRecord = serde_json::from_str(&text).with_context(|| {
+            format!(
+                "--resume: {} is not a checkpoint record; solve again without --resume",
+                record_path.display()
+            )
+        })?;
+        let parts = stored.fingerprint.differences(&here.fingerprint);
+        if !parts.is_empty() {
+            bail!(
+                "--resume: {} was written by a run with other settings: {}; resume with that \
+                 run's configuration, or solve again without --resume",
+                checkpoint.display(),
+                mismatch_text(
+                    &parts,
+                    (&stored.params, &here.params),
+                    (&stored.solver, &here.solver)
+                )
+                .replace(" in the solution,", " in the checkpoint,")
+            );
+        }
+    }
+    if cfg.solver.checkpoint_every > 0 {
+        crate::io::write_atomic(
+            &record_path,
+            &serde_json::to_vec_pretty(&here).context("serialising checkpoint.json")?,
+        )?;
     }
     Ok(())
 }
@@ -138,6 +258,7 @@ pub fn read_mission_dir(
     Mission,
     sdcoc::markov::EstimatedChain,
 )> {
+    read_manifest(dir)?;
     let chain_path = dir.join("chain.json");
     let text = std::fs::read_to_string(&chain_path)
         .with_context(|| format!("reading {}", chain_path.display()))?;

@@ -2,37 +2,13 @@
 //! reader never sees a half-written file and a failed run leaves the earlier file intact.
 
 use anyhow::{Context, Result};
-use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// Writes `bytes` to `path` atomically (temporary sibling file, fsync, rename).
+/// Writes `bytes` to `path` atomically (temporary sibling, fsync, rename;
+/// [`suav::output::write_file_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .with_context(|| format!("{} is not a file path", path.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| -> Result<()> {
-        let mut f = std::fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
-        f.write_all(bytes)
-            .with_context(|| format!("cannot write {}", tmp.display()))?;
-        f.sync_all()
-            .with_context(|| format!("cannot sync {}", tmp.display()))?;
-        std::fs::rename(&tmp, path)
-            .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    suav::output::write_file_atomic(path, bytes)
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Loads the configuration from `path`, or the tool's defaults when `None` (the paper's setup
@@ -45,3 +21,82 @@ pub fn load_config(path: Option<&Path>) -> Result<suav::Config> {
         None => Ok(suav::Config::default()),
     }
 }
+
+/// The flag every command that writes an output folder shares.
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct ForceArg {
+    /// Overwrite files in the output folder that no earlier run of suav wrote there (files not
+    /// listed in its manifest.json). The run's own inputs are never overwritten.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// The input files of a run with configuration `cfg` (read from `config`, if given): the
+/// configuration file and every mission source file, each with the flag that names it.
+pub fn inputs_of(cfg: &suav::Config, config: Option<&Path>) -> Vec<(PathBuf, String)> {
+    use suav::mission::SourceSpec;
+    let mut out: Vec<(PathBuf, String)> = config
+        .map(|p| (p.to_path_buf(), "--config".to_string()))
+        .into_iter()
+        .collect();
+    for s in &cfg.mission.sources {
+        match s {
+            SourceSpec::SpeedElevation {
+                speed, elevation, ..
+            } => {
+                out.extend(speed.iter().map(|p| (p.clone(), "--speed".into())));
+                out.extend(elevation.iter().map(|p| (p.clone(), "--elevation".into())));
+            }
+            SourceSpec::GpxTrack { path, .. } => out.push((path.clone(), "--gpx-track".into())),
+            SourceSpec::PowerTrace { path, .. } => {
+                out.push((path.clone(), "--power-trace".into()));
+            }
+            SourceSpec::Px4Ulog { path, .. } => out.push((path.clone(), "--ulog".into())),
+            SourceSpec::Builtin { .. } => {}
+        }
+    }
+    out
+}
+
+/// Opens the output folder `out` of a run ([`suav::output::Staging::begin`]): every file goes
+/// into its staging folder until [`suav::output::Staging::commit`].
+pub fn open_out(
+    out: &Path,
+    force: ForceArg,
+    inputs: Vec<(PathBuf, String)>,
+) -> Result<suav::output::Staging> {
+    suav::output::Staging::begin(
+        out,
+        suav::output::StageOptions {
+            force: force.force,
+            inputs,
+            keep_earlier: false,
+        },
+    )
+    .with_context(|| format!("output folder {}", out.display()))
+}
+
+/// Commits a run's output folder without a fingerprint.
+pub fn commit(st: suav::output::Staging, command: &str) -> Result<()> {
+    let dir = st.dir().to_path_buf();
+    st.commit(command, None, Vec::new())
+        .with_context(|| format!("writing output folder {}", dir.display()))?;
+    Ok(())
+}
+
+/// Exit status of a solve that did not converge or whose bounds are not certified (its
+/// solution is written, marked unverified), unless `--accept-unconverged` is given.
+pub const EXIT_UNVERIFIED: u8 = 3;
+
+/// The error of a run whose result is written but not verified; the process exits with
+/// [`EXIT_UNVERIFIED`].
+#[derive(Debug)]
+pub struct Unverified(pub String);
+
+impl std::fmt::Display for Unverified {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Unverified {}

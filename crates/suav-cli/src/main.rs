@@ -11,7 +11,15 @@ use clap::{Parser, Subcommand};
 
 /// Stochastic drift counteraction optimal control of a fuel-cell hybrid small UAV.
 #[derive(Debug, Parser)]
-#[command(name = "suav", version, about, long_about = None)]
+#[command(
+    name = "suav",
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit status: 0 success; 1 error; 3 `suav solve` wrote a solution that did not \
+                  converge or whose bounds are not certified (marked unverified in its \
+                  manifest.json and solve.json; --accept-unconverged exits 0 with it)."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -65,6 +73,10 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => std::process::ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<io::Unverified>().is_some() => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::from(io::EXIT_UNVERIFIED)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE

@@ -218,9 +218,11 @@ impl Manifest {
         let text = match std::fs::read_to_string(&path) {
             Ok(t) => t,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                return Err(older_solution_folder(dir).unwrap_or(OutputError::NoManifest {
-                    dir: dir.to_path_buf(),
-                }));
+                return Err(
+                    older_solution_folder(dir).unwrap_or(OutputError::NoManifest {
+                        dir: dir.to_path_buf(),
+                    }),
+                );
             }
             Err(source) => return Err(OutputError::Io { path, source }),
         };
@@ -831,7 +833,12 @@ mod tests {
     fn a_second_run_replaces_the_first_and_removes_its_leftovers() {
         let t = tempfile::tempdir().unwrap();
         let d = t.path().join("out");
-        staged(&d, &[("a.txt", "1"), ("sub/b.txt", "2")], StageOptions::default()).unwrap();
+        staged(
+            &d,
+            &[("a.txt", "1"), ("sub/b.txt", "2")],
+            StageOptions::default(),
+        )
+        .unwrap();
         Manifest::read_verified(&d).unwrap();
         let m = staged(&d, &[("a.txt", "3")], StageOptions::default()).unwrap();
         assert_eq!(m.files.len(), 1);

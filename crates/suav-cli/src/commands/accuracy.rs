@@ -44,6 +44,9 @@ pub struct AccuracyArgs {
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
+    /// Overwriting files of the output folder that suav did not write.
+    #[command(flatten)]
+    pub force: crate::io::ForceArg,
 }
 
 /// The grids compared: the paper's uniform grid and the configuration's (when they differ),
@@ -274,20 +277,24 @@ pub fn run(a: AccuracyArgs) -> Result<()> {
     cfg.validate().context("checking the settings")?;
     let settings = settings(a.quick, a.random_starts);
     settings.check()?;
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("creating output folder {}", a.out.display()))?;
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    let st = crate::io::open_out(
+        &a.out,
+        a.force,
+        crate::io::inputs_of(&cfg, a.config.as_deref()),
+    )?;
     let report = study(
         &cfg,
         &setup,
         &grids(&cfg, a.quick),
         &[],
         &settings,
-        &a.out,
+        st.path(),
         a.quiet,
     )?;
-    let md = write_report(&a.out, &report)?;
-    crate::figures::render_accuracy(&a.out).context("drawing the figure")?;
+    let md = write_report(st.path(), &report)?;
+    crate::figures::render_accuracy(st.path()).context("drawing the figure")?;
+    crate::io::commit(st, "accuracy")?;
     if !a.quiet {
         println!("{md}");
         eprintln!(

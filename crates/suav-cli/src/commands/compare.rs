@@ -47,6 +47,9 @@ pub struct CompareArgs {
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
+    /// Overwriting files of the output folder that suav did not write.
+    #[command(flatten)]
+    pub force: crate::io::ForceArg,
 }
 
 /// The scenarios compared: those of `suav reproduce` that can be flown (II as printed leaves
@@ -274,9 +277,13 @@ pub fn run(a: CompareArgs) -> Result<()> {
     }
     a.source.apply(&mut cfg);
     cfg.validate().context("checking the settings")?;
-    let out = &a.out;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    let st = crate::io::open_out(
+        &a.out,
+        a.force,
+        crate::io::inputs_of(&cfg, a.config.as_deref()),
+    )?;
+    let out = st.path();
     let mut solved = Vec::new();
     for delta in [1.0, 0.95] {
         let mut c = cfg.clone();
@@ -297,12 +304,13 @@ pub fn run(a: CompareArgs) -> Result<()> {
     let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
     let written = write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
     let figures = crate::figures::render_compare(out).context("drawing the figures")?;
+    crate::io::commit(st, "compare")?;
     if !a.quiet {
         println!("{}", written.markdown);
         eprintln!(
             "compare: {:.1} s; wrote {} ({} figure files)",
             t0.elapsed().as_secs_f64(),
-            out.display(),
+            a.out.display(),
             figures.iter().map(|f| f.files.len()).sum::<usize>()
         );
     }

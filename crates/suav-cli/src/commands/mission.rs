@@ -24,6 +24,9 @@ pub struct MissionArgs {
     /// Output folder for `mission.csv` and `chain.json` (created if needed).
     #[arg(long)]
     out: PathBuf,
+    /// Overwriting files of the output folder that suav did not write.
+    #[command(flatten)]
+    force: crate::io::ForceArg,
 }
 
 /// The `chain.json` document: the chain, and what made it.
@@ -140,10 +143,14 @@ pub fn run(a: MissionArgs) -> Result<()> {
         }
     }
 
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("creating output folder {}", a.out.display()))?;
-    write_atomic(&a.out.join("mission.csv"), &csv_bytes)?;
-    write_atomic(&a.out.join("chain.json"), &json)?;
+    let st = crate::io::open_out(
+        &a.out,
+        a.force,
+        crate::io::inputs_of(&cfg, a.config.as_deref()),
+    )?;
+    let w = st.path();
+    write_atomic(&w.join("mission.csv"), &csv_bytes)?;
+    write_atomic(&w.join("chain.json"), &json)?;
     if !checks.is_empty() {
         let stats: Vec<serde_json::Value> = checks
             .iter()
@@ -160,11 +167,12 @@ pub fn run(a: MissionArgs) -> Result<()> {
             })
             .collect();
         write_atomic(
-            &a.out.join("model_vs_log.json"),
+            &w.join("model_vs_log.json"),
             &serde_json::to_vec_pretty(&stats).context("serialising model_vs_log.json")?,
         )?;
-        crate::figures::render_power_check(&a.out, &checks).context("drawing model_vs_log")?;
+        crate::figures::render_power_check(w, &checks).context("drawing model_vs_log")?;
     }
+    crate::io::commit(st, "mission")?;
 
     let s = &summary;
     let mut o = std::io::stdout().lock();

@@ -1,7 +1,9 @@
 //! `suav report --from DIR`: redraws the figures and rewrites `report.html` from the files of an
-//! earlier run (the folder of `suav reproduce`), without solving again.
+//! earlier run (the folder of `suav reproduce`), without solving again. The folder's manifest is
+//! required and checked first; the new figures and report replace the old ones in one commit
+//! (figures not drawn again are removed, every other file of the run is kept as it is).
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -14,6 +16,9 @@ pub struct ReportArgs {
     /// No summary on standard error.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Overwriting files of the folder that suav did not write.
+    #[command(flatten)]
+    pub force: crate::io::ForceArg,
 }
 
 /// Runs `suav report`.
@@ -21,8 +26,33 @@ pub fn run(a: ReportArgs) -> Result<()> {
     if !a.from.is_dir() {
         bail!("{} is not a folder", a.from.display());
     }
-    let figures = crate::figures::render_all(&a.from)?;
-    crate::report::write_report(&a.from, &figures)?;
+    let earlier = crate::folder::read_manifest(&a.from)?;
+    if earlier.command != "reproduce" {
+        bail!(
+            "{} was written by `suav {}`, not `suav reproduce`: `suav report --from` redraws the \
+             figures of a reproduce run",
+            a.from.display(),
+            earlier.command
+        );
+    }
+    let st = suav::output::Staging::begin(
+        &a.from,
+        suav::output::StageOptions {
+            force: a.force.force,
+            inputs: Vec::new(),
+            keep_earlier: false,
+        },
+    )
+    .with_context(|| format!("output folder {}", a.from.display()))?;
+    for rel in earlier.files.keys() {
+        if !rel.starts_with("figures/") && rel != "report.html" {
+            st.keep(rel)
+                .with_context(|| format!("staging {}", a.from.join(rel).display()))?;
+        }
+    }
+    let figures = crate::figures::render_all(st.path())?;
+    crate::report::write_report(st.path(), &figures)?;
+    crate::io::commit(st, "reproduce")?;
     if !a.quiet {
         let drawn = figures.iter().filter(|f| f.missing.is_none()).count();
         let missing: Vec<&str> = figures

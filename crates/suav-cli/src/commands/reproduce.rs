@@ -59,6 +59,9 @@ pub struct ReproduceArgs {
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
+    /// Overwriting files of the output folder that suav did not write.
+    #[command(flatten)]
+    pub force: crate::io::ForceArg,
 }
 
 fn tag(delta: f64) -> String {
@@ -178,7 +181,7 @@ fn scenario_part(
         std::fs::create_dir_all(&dir)?;
         let label = format!("solve delta={delta}");
         let report = solve_setup(&c, setup, &dir, false, &label, progress.quiet)?;
-        write_solution_dir(&dir, &c, setup, &report)?;
+        let manifest = write_solution_dir(&dir, &c, setup, &report)?;
         if delta == 1.0 {
             part.delta1 = Some(report.clone());
         }
@@ -203,6 +206,7 @@ fn scenario_part(
             cells: setup.cells.clone(),
             problem: setup.problem.clone(),
             solution: sol,
+            manifest,
         };
         for run in runs {
             let sdir = out.join(&run.entry.dir);
@@ -216,6 +220,7 @@ fn scenario_part(
                 predicted,
                 false,
                 &[],
+                None,
             )?;
             write_bands(&sdir, &c, &run.result)?;
             part.scenarios.push(run.entry);
@@ -253,11 +258,15 @@ fn table2_part(
 pub fn run(a: ReproduceArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
     let (cfg, default_cfg) = configs(&a)?;
-    let out = &a.out;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let mut progress = Progress { quiet: a.quiet };
 
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
+    let st = crate::io::open_out(
+        &a.out,
+        a.force,
+        crate::io::inputs_of(&cfg, a.config.as_deref()),
+    )?;
+    let out = st.path();
     let warnings = write_mission(out, &cfg, &setup, &progress)?;
     let part = scenario_part(out, &cfg, &setup, &mut progress)?;
 
@@ -321,18 +330,19 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             "seconds": t0.elapsed().as_secs_f64(),
         },
     });
-    finish(out, &summary, default_part.is_some(), a.quiet, t0)
+    finish(st, &summary, default_part.is_some(), a.quiet, t0)
 }
 
 /// Writes `summary.json` and `summary.md`, draws the figures and writes the report (as
 /// `suav report --from` does, from the files just written).
 fn finish(
-    out: &Path,
+    st: suav::output::Staging,
     summary: &Value,
     default_grid: bool,
     quiet: bool,
     t0: std::time::Instant,
 ) -> Result<()> {
+    let out = st.path();
     write_atomic(
         &out.join("summary.json"),
         &serde_json::to_vec_pretty(summary)?,
@@ -344,6 +354,9 @@ fn finish(
         figures.extend(default_grid_figures(out)?);
     }
     crate::report::write_report(out, &figures).context("writing report.html")?;
+    let dest = st.dir().to_path_buf();
+    crate::io::commit(st, "reproduce")?;
+    let out = dest.as_path();
     if !quiet {
         eprintln!(
             "{} figures in {}, report {}",

@@ -1,7 +1,10 @@
 //! `suav simulate`: the lookahead policy of a solution in closed loop on the continuous model
 //! (paper Section 5.3), `w` drawn from the chain or replayed from the mission.
 
-use crate::folder::{Loaded, load_solution_dir, read_mission_samples};
+use crate::folder::{
+    Loaded, load_solution_dir, mismatch_text, read_mission_dir, read_mission_samples,
+    warn_unverified,
+};
 use crate::io::write_atomic;
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -9,6 +12,7 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 use suav::experiment::{self, ClosedLoop};
 use suav::hybrid::Operating;
+use suav::output::Fingerprint;
 
 /// Arguments of `suav simulate`.
 #[derive(Debug, Args)]
@@ -35,14 +39,44 @@ pub struct SimulateArgs {
     /// outlasts it) instead of drawing w from the chain: one deterministic run.
     #[arg(long)]
     pub replay: bool,
+    /// A configuration whose `[simulation]` settings to fly with; refused unless its
+    /// parameters, grid, chain (its mission) and solver settings are those the solution was
+    /// computed with (default: the solution folder's own configuration).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Replay the mission of this folder (written by `suav mission`) instead of the
+    /// solution's own; refused unless its chain is the solution's, or --other-mission is given.
+    #[arg(long, value_name = "DIR", requires = "replay")]
+    pub mission: Option<PathBuf>,
+    /// Fly the policy in the mission of --mission although its chain is not the one the
+    /// solution was computed for (a robustness study); recorded in simulation.json.
+    #[arg(long, requires = "mission")]
+    pub other_mission: bool,
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
+    /// Overwriting files of the output folder that suav did not write.
+    #[command(flatten)]
+    pub force: crate::io::ForceArg,
 }
 
 /// Runs `suav simulate`.
 pub fn run(a: SimulateArgs) -> Result<()> {
     let mut l = load_solution_dir(&a.solution)?;
+    let unverified = warn_unverified(&a.solution, &l);
+    if let Some(path) = &a.config {
+        let c = crate::io::load_config(Some(path))?;
+        check_config(&l, &a.solution, &c, path)?;
+        l.cfg.simulation = c.simulation;
+    }
+    let mission_csv = match &a.mission {
+        Some(dir) => dir.join("mission.csv"),
+        None => a.solution.join("mission.csv"),
+    };
+    let other_mission = match &a.mission {
+        Some(dir) => Some(check_mission(&l, &a.solution, dir, a.other_mission)?),
+        None => None,
+    };
     if let Some(r) = a.runs {
         l.cfg.simulation.runs = r;
     }
@@ -65,7 +99,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let x0 = [a.soc0, l.cfg.simulation.m_fr0_g, l.cfg.simulation.p_fc0_w];
     let init = experiment::initial_distribution(&l.chain, &l.cells);
     let result = if a.replay {
-        let samples = read_mission_samples(&a.solution.join("mission.csv"))?;
+        let samples = read_mission_samples(&mission_csv)?;
         let reps = l.cfg.simulation.max_steps.div_ceil(samples.len()).max(1);
         let seq: Vec<Operating> = samples
             .iter()
@@ -78,8 +112,14 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     } else {
         experiment::closed_loop(&l.problem, &l.solution, x0, &init, &l.cfg.simulation, true)?
     };
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("creating output folder {}", a.out.display()))?;
+    let mut inputs = vec![(a.solution.clone(), "--solution".to_string())];
+    inputs.extend(a.config.iter().map(|p| (p.clone(), "--config".to_string())));
+    inputs.extend(
+        a.mission
+            .iter()
+            .map(|p| (p.clone(), "--mission".to_string())),
+    );
+    let st = crate::io::open_out(&a.out, a.force, inputs)?;
     // A replay starts from the mission's first sample, not from the chain's occupancy: the
     // solver's prediction for that start is not computed.
     let predicted =
@@ -87,13 +127,25 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let dt = l.cfg.params.limits.time_step_s;
     // The flight against the data it was planned from: a mission shorter than the flight means
     // the chain is used beyond what it has seen.
-    let n_samples = read_mission_samples(&a.solution.join("mission.csv"))?.len();
+    let n_samples = read_mission_samples(&mission_csv)?.len();
     let data_s = n_samples.saturating_sub(1) as f64 * dt;
     let mut warnings = Vec::new();
-    let verification = solve_verification(&a.solution, &l.solution);
+    let verification = if unverified.is_empty() {
+        Ok(())
+    } else {
+        Err(unverified.join(", "))
+    };
     if let Err(why) = &verification {
         warnings.push(format!(
             "the policy and its prediction come from a solve that {why}"
+        ));
+    }
+    if let Some(m) = &other_mission
+        && m["same_chain"] == json!(false)
+    {
+        warnings.push(format!(
+            "flown in another mission than the one it was solved for ({}, --other-mission)",
+            m["folder"].as_str().unwrap_or_default()
         ));
     }
     if result.mean_exit_s > data_s {
@@ -103,7 +155,17 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             result.mean_exit_s
         ));
     }
-    write_simulation(&a.out, &l, &result, x0, predicted, a.replay, &warnings)?;
+    write_simulation(
+        st.path(),
+        &l,
+        &result,
+        x0,
+        predicted,
+        a.replay,
+        &warnings,
+        other_mission.as_ref(),
+    )?;
+    crate::io::commit(st, "simulate")?;
     println!(
         "{} run(s) from SOC {}, M_FR {} g, P_FC {} W{}: mean exit {:.1} s, 95% CI [{:.1}, {:.1}] s{}",
         result.exit_s.len(),
@@ -141,23 +203,79 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     Ok(())
 }
 
-/// Whether the folder's solve converged and its bounds were certified (from the solution and
-/// `solve.json`); `Err` says what is missing.
-fn solve_verification(dir: &Path, sol: &sdcoc::Solution) -> std::result::Result<(), String> {
-    if sol.termination != sdcoc::Termination::Converged {
-        return Err("did NOT converge (iteration cap)".into());
+/// Refuses a `--config` whose parameters, grid, chain (its mission) or solver settings are not
+/// those the solution in `dir` was computed with, naming what differs.
+fn check_config(l: &Loaded, dir: &Path, c: &suav::Config, path: &Path) -> Result<()> {
+    c.validate()
+        .with_context(|| format!("checking {}", path.display()))?;
+    let setup = suav::experiment::Setup::build(c)
+        .with_context(|| format!("{}: building its mission and chain", path.display()))?;
+    let scfg = c.solver.to_sdcoc();
+    let here = Fingerprint::of(&c.params, &setup.grid, &setup.transitions, &scfg);
+    let stored = l
+        .manifest
+        .fingerprint
+        .as_ref()
+        .context("the solution has no fingerprint")?;
+    let parts = stored.differences(&here);
+    if !parts.is_empty() {
+        bail!(
+            "--config {}: {}, from those the solution in {} was computed with; simulate it with \
+             its own configuration (leave out --config), or solve again with this one{}",
+            path.display(),
+            mismatch_text(
+                &parts,
+                (&l.cfg.params, &c.params),
+                (&l.cfg.solver.to_sdcoc(), &scfg)
+            ),
+            dir.display(),
+            if parts.contains(&"chain") {
+                " (the chain comes from the mission: to fly the policy in another one, build it \
+                 with `suav mission` and pass --replay --mission DIR --other-mission)"
+            } else {
+                ""
+            }
+        );
     }
-    let doc = std::fs::read_to_string(dir.join("solve.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-    match doc.as_ref().map(|d| &d["bounds"]["verified"]) {
-        Some(serde_json::Value::Bool(true)) => Ok(()),
-        Some(serde_json::Value::Bool(false)) => Err("has bounds that are NOT verified".into()),
-        _ => Err("has no certified bounds (solve.json gives none)".into()),
-    }
+    Ok(())
 }
 
-/// Writes `runs.csv`, `trajectory.csv` (first run) and `simulation.json`.
+/// Checks the mission folder of `--mission` against the solution: its chain must be the one
+/// the solution was computed for, unless `other` (`--other-mission`); returns what
+/// `simulation.json` records about it.
+fn check_mission(l: &Loaded, dir: &Path, mdir: &Path, other: bool) -> Result<serde_json::Value> {
+    let (_, mission, chain) = read_mission_dir(mdir)?;
+    let (_, transitions) = suav::experiment::occupied_subchain(&chain)
+        .with_context(|| format!("{}: its chain", mdir.display()))?;
+    let here = Fingerprint::of(
+        &l.cfg.params,
+        &l.solution.grid,
+        &transitions,
+        &l.cfg.solver.to_sdcoc(),
+    );
+    let same = l
+        .manifest
+        .fingerprint
+        .as_ref()
+        .is_some_and(|f| f.chain == here.chain);
+    if !same && !other {
+        bail!(
+            "--mission {}: the chain differs from the one the solution in {} was computed for \
+             (another mission); pass --other-mission to fly the policy in it on purpose",
+            mdir.display(),
+            dir.display()
+        );
+    }
+    Ok(json!({
+        "folder": mdir.display().to_string(),
+        "fingerprint_sha256": mission.fingerprint(),
+        "same_chain": same,
+        "other_mission": other,
+    }))
+}
+
+/// Writes `runs.csv`, `trajectory.csv` (first run) and `simulation.json` (with the mission
+/// flown, when `--mission` gave one).
 pub fn write_simulation(
     out: &Path,
     l: &Loaded,
@@ -166,6 +284,7 @@ pub fn write_simulation(
     predicted: Option<f64>,
     replay: bool,
     warnings: &[String],
+    other_mission: Option<&serde_json::Value>,
 ) -> Result<()> {
     let mut runs = csv::Writer::from_writer(Vec::new());
     runs.write_record(["run", "exit_s", "cause"])?;
@@ -197,6 +316,9 @@ pub fn write_simulation(
         "predicted_value_s": predicted,
         "predicted_is_exit_time": l.solution.config.delta == 1.0,
         "warnings": warnings,
+        "solution_verified": l.manifest.unverified.is_empty(),
+        "solution_fingerprint": l.manifest.fingerprint,
+        "mission": other_mission,
     });
     write_atomic(
         &out.join("simulation.json"),

@@ -85,15 +85,24 @@ pub struct SolveArgs {
     /// The axes the refinement may refine, by name: soc, fuel, p_fc (default all).
     #[arg(long, value_delimiter = ',', requires = "adapt_grid")]
     pub adapt_axes: Vec<String>,
-    /// Resume from the checkpoint in the output folder, if there is one.
+    /// Resume from the checkpoint in the output folder, if there is one (refused when the
+    /// checkpoint's run had other parameters, grid, chain or solver settings:
+    /// `checkpoint.json` beside it records them).
     #[arg(long)]
     pub resume: bool,
+    /// Exit 0 even when the solve did not converge or its bounds are not certified (without
+    /// it such a solve exits with code 3, after writing the solution, marked unverified).
+    #[arg(long)]
+    pub accept_unconverged: bool,
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
+    /// Overwriting files of the output folder that suav did not write.
+    #[command(flatten)]
+    pub force: crate::io::ForceArg,
 }
 
 /// What every output records about its mission: the summary, the sources, the segments,
@@ -236,8 +245,15 @@ pub fn run(a: SolveArgs) -> Result<()> {
             eprintln!("warning: {w}");
         }
     }
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("creating output folder {}", a.out.display()))?;
+    let mut inputs = crate::io::inputs_of(&cfg, a.config.as_deref());
+    inputs.extend(
+        a.mission
+            .iter()
+            .map(|d| (d.clone(), "--mission".to_string())),
+    );
+    let st = crate::io::open_out(&a.out, a.force, inputs)?;
+    st.check(&SOLUTION_FILES)
+        .with_context(|| format!("output folder {}", a.out.display()))?;
     let label = format!("solve delta={}", cfg.solver.delta);
     let report = if a.adapt_grid {
         if a.resume {
@@ -263,14 +279,18 @@ pub fn run(a: SolveArgs) -> Result<()> {
         );
         setup.grid = report.solution.grid.clone();
         write_atomic(
-            &a.out.join("refinement.json"),
+            &st.path().join("refinement.json"),
             &serde_json::to_vec_pretty(&doc).context("serialising refinement.json")?,
         )?;
         report
     } else {
+        crate::folder::guard_checkpoint(&cfg, &setup, &a.out, a.resume)?;
         solve_setup(&cfg, &setup, &a.out, a.resume, &label, a.quiet)?
     };
-    write_solution_dir(&a.out, &cfg, &setup, &report)?;
+    let written = write_solution_dir(st.path(), &cfg, &setup, &report)?;
+    let unverified = written.unverified.clone();
+    st.commit("solve", written.fingerprint, written.unverified)
+        .with_context(|| format!("writing output folder {}", a.out.display()))?;
     let sol = &report.solution;
     if !a.quiet {
         eprintln!(
@@ -288,7 +308,48 @@ pub fn run(a: SolveArgs) -> Result<()> {
             a.out.display()
         );
     }
+    if !unverified.is_empty() && !a.accept_unconverged {
+        return Err(crate::io::Unverified(format!(
+            "{label}: {}; the solution was written to {}, marked unverified (pass \
+             --accept-unconverged to exit 0 with it)",
+            unverified.join(", "),
+            a.out.display()
+        ))
+        .into());
+    }
     Ok(())
+}
+
+/// The files of a solution folder (refinement.json only with `--adapt-grid`).
+pub const SOLUTION_FILES: [&str; 13] = [
+    "solution.sdcoc",
+    "value.npy",
+    "policy.npy",
+    "residuals.npy",
+    "axis_0.npy",
+    "axis_1.npy",
+    "axis_2.npy",
+    "config.toml",
+    "mission.csv",
+    "chain.json",
+    "convergence.csv",
+    "solve.json",
+    "refinement.json",
+];
+
+/// Why a solve's result is not verified: it did not converge, or its bounds are not
+/// certified; empty when it is.
+pub fn unverified_reasons(report: &sdcoc::solver::Report) -> Vec<String> {
+    let mut out = Vec::new();
+    if report.solution.termination != sdcoc::Termination::Converged {
+        out.push("did NOT converge (iteration cap)".to_string());
+    }
+    match report.bounds {
+        Some(b) if b.verified => {}
+        Some(_) => out.push("bounds NOT certified".to_string()),
+        None => out.push("no certified bounds".to_string()),
+    }
+    out
 }
 
 /// "converged" or "NOT converged (iteration cap)".
@@ -411,14 +472,19 @@ pub fn adapt(
     Ok((r.report, doc))
 }
 
-/// Writes a solution folder (see the module docs).
+/// Writes a solution folder (see the module docs) with its own `manifest.json` (so a solution
+/// folder inside a larger run is read on its own too), and returns that manifest (the
+/// solution's fingerprint, and why it is not verified).
 pub fn write_solution_dir(
     dir: &Path,
     cfg: &suav::Config,
     setup: &Setup,
     report: &sdcoc::solver::Report,
-) -> Result<()> {
+) -> Result<suav::output::Manifest> {
     let sol = &report.solution;
+    let fingerprint =
+        suav::output::Fingerprint::of(&cfg.params, &sol.grid, &sol.chain, &cfg.solver.to_sdcoc());
+    let unverified = unverified_reasons(report);
     sol.save(&dir.join("solution.sdcoc"))
         .context("writing the solution")?;
     sol.write_npy(dir).context("writing the .npy arrays")?;
@@ -477,6 +543,9 @@ pub fn write_solution_dir(
         "seconds": sol.seconds,
         "termination": sol.termination,
         "converged": sol.termination == sdcoc::Termination::Converged,
+        "verified": unverified.is_empty(),
+        "unverified": unverified,
+        "fingerprint": fingerprint,
         "sweeps": report.sweeps,
         "bounds": report.bounds,
         "mission": mission_record(setup),
@@ -485,5 +554,12 @@ pub fn write_solution_dir(
         &dir.join("solve.json"),
         &serde_json::to_vec_pretty(&doc).context("serialising solve.json")?,
     )?;
-    Ok(())
+    let mut manifest = suav::output::Manifest::of_tree(dir, "solve")
+        .with_context(|| format!("hashing {}", dir.display()))?;
+    manifest.fingerprint = Some(fingerprint);
+    manifest.unverified = unverified;
+    manifest
+        .write(dir)
+        .with_context(|| format!("writing the manifest of {}", dir.display()))?;
+    Ok(manifest)
 }
