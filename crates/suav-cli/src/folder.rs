@@ -124,8 +124,13 @@ pub fn mismatch_text(
         .copied()
         .filter(|p| *p != "folder format")
         .collect();
+    let verb = if parts.len() == 1 && parts[0] != "parameters" {
+        "differs"
+    } else {
+        "differ"
+    };
     format!(
-        "the {} differ{}",
+        "the {} {verb}{}",
         parts.join(", "),
         if keys.is_empty() {
             String::new()

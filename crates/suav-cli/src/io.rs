@@ -1,12 +1,25 @@
-//! Output files, written atomically: a temporary file in the same folder, then a rename, so a
-//! reader never sees a half-written file and a failed run leaves the earlier file intact.
+//! Output files and folders: files written atomically (a temporary file in the same folder,
+//! then a rename), and output folders opened and committed through [`suav::output::Staging`]
+//! (every file staged, then committed with `manifest.json` last), with the `--force` flag every
+//! writing command shares, and the exit status of an unverified solve.
 
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
 /// Writes `bytes` to `path` atomically (temporary sibling, fsync, rename;
 /// [`suav::output::write_file_atomic`]).
+///
+/// For the tests of a run that fails part-way: when the environment variable
+/// `SUAV_TEST_FAIL_WRITE` names the file (`solve.json`), the write fails as a full disk would.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(name) = std::env::var_os("SUAV_TEST_FAIL_WRITE")
+        && path.file_name() == Some(name.as_os_str())
+    {
+        anyhow::bail!(
+            "cannot write {}: failure injected by SUAV_TEST_FAIL_WRITE",
+            path.display()
+        );
+    }
     suav::output::write_file_atomic(path, bytes)
         .with_context(|| format!("cannot write {}", path.display()))
 }
@@ -73,7 +86,18 @@ pub fn open_out(
             keep_earlier: false,
         },
     )
-    .with_context(|| format!("output folder {}", out.display()))
+    .map_err(Into::into)
+}
+
+/// [`open_out`] for a run whose inputs are its configuration and mission sources
+/// ([`inputs_of`]).
+pub fn open_out_of(
+    out: &Path,
+    force: ForceArg,
+    cfg: &suav::Config,
+    config: Option<&Path>,
+) -> Result<suav::output::Staging> {
+    open_out(out, force, inputs_of(cfg, config))
 }
 
 /// Commits a run's output folder without a fingerprint.

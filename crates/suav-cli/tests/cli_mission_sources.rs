@@ -426,6 +426,7 @@ fn an_unverified_solve_says_so_when_flown() {
             "1",
             "--max-iterations",
             "3",
+            "--accept-unconverged",
             "--config",
         ])
         .arg(&cfg)
@@ -449,9 +450,9 @@ fn an_unverified_solve_says_so_when_flown() {
     assert!(w.to_string().contains("NOT converge"), "{w}");
 }
 
-/// The solution folder's layout is versioned: `solve.json` says its `folder_format`; a folder
-/// of a later format is refused with the versions named, one without the key (format 1) is
-/// read as it is.
+/// The solution folder's layout is versioned: its manifest (and `solve.json`) say its
+/// `folder_format`; a folder of a later format is refused with the versions named, one of an
+/// earlier format as written by an older suav.
 #[test]
 fn a_folder_of_a_newer_format_is_refused() {
     let dir = tempfile::tempdir().unwrap();
@@ -464,12 +465,12 @@ fn a_folder_of_a_newer_format_is_refused() {
         .arg(&sol)
         .assert()
         .success();
-    let path = sol.join("solve.json");
-    let mut doc = json(&path);
     assert_eq!(
-        doc["folder_format"].as_u64(),
+        json(&sol.join("solve.json"))["folder_format"].as_u64(),
         Some(u64::from(suav::SOLUTION_FOLDER_FORMAT))
     );
+    let path = sol.join("manifest.json");
+    let mut doc = json(&path);
     let fly = |out: &str| {
         let mut c = suav();
         c.args(["simulate", "--runs", "2", "--solution"])
@@ -478,13 +479,17 @@ fn a_folder_of_a_newer_format_is_refused() {
             .arg(dir.path().join(out));
         c
     };
+    fly("ok").assert().success();
     doc["folder_format"] = serde_json::json!(suav::SOLUTION_FOLDER_FORMAT + 1);
     std::fs::write(&path, doc.to_string()).unwrap();
     fly("a").assert().failure().stderr(
         predicate::str::contains("written by a newer suav")
-            .and(predicate::str::contains("solve.json")),
+            .and(predicate::str::contains("manifest.json")),
     );
-    doc.as_object_mut().unwrap().remove("folder_format");
+    doc["folder_format"] = serde_json::json!(suav::SOLUTION_FOLDER_FORMAT - 1);
     std::fs::write(&path, doc.to_string()).unwrap();
-    fly("b").assert().success();
+    fly("b").assert().failure().stderr(
+        predicate::str::contains("written by an older suav")
+            .and(predicate::str::contains("solve again")),
+    );
 }

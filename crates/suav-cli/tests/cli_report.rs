@@ -206,8 +206,10 @@ fn report_is_self_contained_with_tables_captions_and_provenance() {
     assert!(!html.contains("Figures not drawn"), "a figure is missing");
 }
 
+/// A folder that is not a reproduce run (the issue: it exited 0 with "0 figures" and wrote
+/// report.html into it) is refused, and nothing is written into it.
 #[test]
-fn report_of_a_partial_folder_lists_what_is_missing() {
+fn report_of_a_folder_not_written_by_reproduce_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let pol = Command::cargo_bin("suav")
         .unwrap()
@@ -221,12 +223,35 @@ fn report_of_a_partial_folder_lists_what_is_missing() {
         .args(["report", "--from"])
         .arg(dir.path())
         .assert()
-        .success()
-        .stderr(predicates::str::contains("not drawn"));
-    assert!(dir.path().join("figures/fig02_polarization.png").exists());
-    let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
-    assert!(html.contains("Figures not drawn"));
-    assert!(html.contains("fig05_convergence"));
+        .failure()
+        .stderr(predicates::str::contains("manifest.json"));
+    assert!(!dir.path().join("report.html").exists());
+    assert!(!dir.path().join("figures").exists());
+}
+
+/// A reproduce run with a file removed after it was written is refused (its figures would
+/// be drawn from part of a run), naming the file.
+#[test]
+fn report_of_a_damaged_run_is_refused() {
+    use predicates::prelude::PredicateBooleanExt;
+    let dir = tempfile::tempdir().unwrap();
+    let src = run_dir();
+    let status = std::process::Command::new("cp")
+        .arg("-r")
+        .arg(src)
+        .arg(dir.path().join("run"))
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let run = dir.path().join("run");
+    std::fs::remove_file(run.join("summary.json")).unwrap();
+    Command::cargo_bin("suav")
+        .unwrap()
+        .args(["report", "--from"])
+        .arg(&run)
+        .assert()
+        .failure()
+        .stderr(predicates::str::contains("summary.json").and(predicates::str::contains("missing")));
 }
 
 #[test]

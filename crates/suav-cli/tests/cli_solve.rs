@@ -116,7 +116,7 @@ fn an_iteration_cap_is_reported_as_not_converged() {
         .args(["--max-iterations", "5", "--out"])
         .arg(dir.path())
         .assert()
-        .success()
+        .code(3)
         .stderr(predicate::str::contains("NOT converged"));
     let s = json(&dir.path().join("solve.json"));
     assert_eq!(s["converged"], false);
@@ -237,7 +237,7 @@ fn a_damaged_solution_is_refused() {
         .arg(dir.path().join("sim"))
         .assert()
         .failure()
-        .stderr(predicate::str::contains("config.toml"));
+        .stderr(predicate::str::contains("manifest.json"));
 }
 
 #[test]

@@ -133,7 +133,7 @@ pub enum OutputError {
         dir: PathBuf,
     },
     /// The output folder is one the tool never writes into.
-    #[error("{}: {reason}; choose another output folder", dir.display())]
+    #[error("output folder {}: {reason}; choose another output folder", dir.display())]
     Refused {
         /// The folder.
         dir: PathBuf,

@@ -278,11 +278,7 @@ pub fn run(a: AccuracyArgs) -> Result<()> {
     let settings = settings(a.quick, a.random_starts);
     settings.check()?;
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
-    let st = crate::io::open_out(
-        &a.out,
-        a.force,
-        crate::io::inputs_of(&cfg, a.config.as_deref()),
-    )?;
+    let st = crate::io::open_out_of(&a.out, a.force, &cfg, a.config.as_deref())?;
     let report = study(
         &cfg,
         &setup,

@@ -278,11 +278,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
     a.source.apply(&mut cfg);
     cfg.validate().context("checking the settings")?;
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
-    let st = crate::io::open_out(
-        &a.out,
-        a.force,
-        crate::io::inputs_of(&cfg, a.config.as_deref()),
-    )?;
+    let st = crate::io::open_out_of(&a.out, a.force, &cfg, a.config.as_deref())?;
     let out = st.path();
     let mut solved = Vec::new();
     for delta in [1.0, 0.95] {

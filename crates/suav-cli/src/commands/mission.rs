@@ -143,11 +143,7 @@ pub fn run(a: MissionArgs) -> Result<()> {
         }
     }
 
-    let st = crate::io::open_out(
-        &a.out,
-        a.force,
-        crate::io::inputs_of(&cfg, a.config.as_deref()),
-    )?;
+    let st = crate::io::open_out_of(&a.out, a.force, &cfg, a.config.as_deref())?;
     let w = st.path();
     write_atomic(&w.join("mission.csv"), &csv_bytes)?;
     write_atomic(&w.join("chain.json"), &json)?;

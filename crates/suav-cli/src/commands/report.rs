@@ -35,6 +35,19 @@ pub fn run(a: ReportArgs) -> Result<()> {
             earlier.command
         );
     }
+    for rel in earlier.files.keys().filter(|r| r.ends_with("/manifest.json")) {
+        let sub = a.from.join(rel.trim_end_matches("/manifest.json"));
+        if let Ok(m) = suav::output::Manifest::read(&sub)
+            && !m.unverified.is_empty()
+        {
+            eprintln!(
+                "warning: the solution in {} is NOT verified: its solve {}; the figures drawn \
+                 from it are not verified values",
+                sub.display(),
+                m.unverified.join(", ")
+            );
+        }
+    }
     let st = suav::output::Staging::begin(
         &a.from,
         suav::output::StageOptions {
@@ -42,8 +55,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
             inputs: Vec::new(),
             keep_earlier: false,
         },
-    )
-    .with_context(|| format!("output folder {}", a.from.display()))?;
+    )?;
     for rel in earlier.files.keys() {
         if !rel.starts_with("figures/") && rel != "report.html" {
             st.keep(rel)

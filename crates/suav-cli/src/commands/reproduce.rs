@@ -261,11 +261,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     let mut progress = Progress { quiet: a.quiet };
 
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
-    let st = crate::io::open_out(
-        &a.out,
-        a.force,
-        crate::io::inputs_of(&cfg, a.config.as_deref()),
-    )?;
+    let st = crate::io::open_out_of(&a.out, a.force, &cfg, a.config.as_deref())?;
     let out = st.path();
     let warnings = write_mission(out, &cfg, &setup, &progress)?;
     let part = scenario_part(out, &cfg, &setup, &mut progress)?;

@@ -252,8 +252,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
             .map(|d| (d.clone(), "--mission".to_string())),
     );
     let st = crate::io::open_out(&a.out, a.force, inputs)?;
-    st.check(&SOLUTION_FILES)
-        .with_context(|| format!("output folder {}", a.out.display()))?;
+    st.check(&SOLUTION_FILES)?;
     let label = format!("solve delta={}", cfg.solver.delta);
     let report = if a.adapt_grid {
         if a.resume {
