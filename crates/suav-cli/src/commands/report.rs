@@ -26,7 +26,15 @@ pub fn run(a: ReportArgs) -> Result<()> {
     if !a.from.is_dir() {
         bail!("{} is not a folder", a.from.display());
     }
-    let earlier = crate::folder::read_manifest(&a.from)?;
+    // The figures and report.html are what this command draws again: they may be missing;
+    // every other file of the run must be as reproduce wrote it.
+    let redrawn = |rel: &str| rel.starts_with("figures/") || rel == "report.html";
+    let mut earlier = suav::output::Manifest::read(&a.from)
+        .with_context(|| format!("reading the folder {}", a.from.display()))?;
+    earlier.files.retain(|rel, _| !redrawn(rel));
+    earlier
+        .verify(&a.from)
+        .with_context(|| format!("reading the folder {}", a.from.display()))?;
     if earlier.command != "reproduce" {
         bail!(
             "{} was written by `suav {}`, not `suav reproduce`: `suav report --from` redraws the \
@@ -57,10 +65,8 @@ pub fn run(a: ReportArgs) -> Result<()> {
         },
     )?;
     for rel in earlier.files.keys() {
-        if !rel.starts_with("figures/") && rel != "report.html" {
-            st.keep(rel)
-                .with_context(|| format!("staging {}", a.from.join(rel).display()))?;
-        }
+        st.keep(rel)
+            .with_context(|| format!("staging {}", a.from.join(rel).display()))?;
     }
     let figures = crate::figures::render_all(st.path())?;
     crate::report::write_report(st.path(), &figures)?;
