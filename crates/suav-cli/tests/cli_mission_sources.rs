@@ -351,7 +351,7 @@ fn solve_takes_the_folder_suav_mission_wrote() {
         .arg(dir.path().join("y"))
         .assert()
         .failure()
-        .stderr(predicate::str::contains("chain.json"));
+        .stderr(predicate::str::contains("has no manifest.json"));
 }
 
 #[test]
