@@ -71,16 +71,18 @@ pub fn inputs_of(cfg: &suav::Config, config: Option<&Path>) -> Vec<(PathBuf, Str
     out
 }
 
-/// Opens the output folder `out` of a run ([`suav::output::Staging::begin`]): every file goes
-/// into its staging folder until [`suav::output::Staging::commit`].
+/// Opens the output folder `out` of a run of `command` ([`suav::output::Staging::begin`]):
+/// every file goes into its staging folder until [`commit`].
 pub fn open_out(
     out: &Path,
+    command: &str,
     force: ForceArg,
     inputs: Vec<(PathBuf, String)>,
 ) -> Result<suav::output::Staging> {
     suav::output::Staging::begin(
         out,
         suav::output::StageOptions {
+            command: command.into(),
             force: force.force,
             inputs,
             keep_earlier: false,
@@ -93,17 +95,18 @@ pub fn open_out(
 /// ([`inputs_of`]).
 pub fn open_out_of(
     out: &Path,
+    command: &str,
     force: ForceArg,
     cfg: &suav::Config,
     config: Option<&Path>,
 ) -> Result<suav::output::Staging> {
-    open_out(out, force, inputs_of(cfg, config))
+    open_out(out, command, force, inputs_of(cfg, config))
 }
 
 /// Commits a run's output folder without a fingerprint.
-pub fn commit(st: suav::output::Staging, command: &str) -> Result<()> {
+pub fn commit(st: suav::output::Staging) -> Result<()> {
     let dir = st.dir().to_path_buf();
-    st.commit(command, None, Vec::new())
+    st.commit(None, Vec::new())
         .with_context(|| format!("writing output folder {}", dir.display()))?;
     Ok(())
 }

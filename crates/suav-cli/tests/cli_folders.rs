@@ -96,10 +96,13 @@ fn outputs_never_replace_the_users_files_nor_the_runs_inputs() {
         if force {
             c.arg("--force");
         }
-        c.assert().failure().stderr(
-            predicate::str::contains("config.toml")
-                .and(predicate::str::contains("is an input of this run (--config)")),
-        );
+        c.assert()
+            .failure()
+            .stderr(
+                predicate::str::contains("config.toml").and(predicate::str::contains(
+                    "is an input of this run (--config)",
+                )),
+            );
     }
     assert_eq!(std::fs::read(&cfg).unwrap(), before);
     assert!(!d.join("solve.json").exists() && !d.join("manifest.json").exists());
@@ -126,15 +129,35 @@ fn outputs_never_replace_the_users_files_nor_the_runs_inputs() {
             .and(predicate::str::contains("--force"))
             .and(predicate::str::contains("not written by an earlier run")),
     );
-    assert_eq!(std::fs::read_to_string(f.join("chain.json")).unwrap(), "my notes");
+    assert_eq!(
+        std::fs::read_to_string(f.join("chain.json")).unwrap(),
+        "my notes"
+    );
     assert!(!f.join("solve.json").exists());
     solve(&cfg, &f, &["--force"]).success();
     let m = json(&f.join("manifest.json"));
     assert!(m["files"]["chain.json"]["sha256"].is_string());
     assert!(m["files"].get("keep.txt").is_none());
-    assert_eq!(std::fs::read_to_string(f.join("keep.txt")).unwrap(), "untouched");
+    assert_eq!(
+        std::fs::read_to_string(f.join("keep.txt")).unwrap(),
+        "untouched"
+    );
     // ... and a second run into the folder the tool wrote needs no --force.
     solve(&cfg, &f, &[]).success();
+    // Another command's output there (this solve) is not replaced without --force.
+    let sol_before = snapshot(&f);
+    suav()
+        .args(["mission", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&f)
+        .assert()
+        .failure()
+        .stderr(
+            predicate::str::contains("holds the output of `suav solve`")
+                .and(predicate::str::contains("--force")),
+        );
+    assert_eq!(snapshot(&f), sol_before);
 
     // `--out /` wrote 12 files into `/`.
     solve(&cfg, Path::new("/"), &["--force"])
@@ -282,17 +305,26 @@ fn a_solution_is_flown_only_with_what_it_was_solved_for() {
     // The same configuration is accepted (its [simulation] settings are used).
     let same = small_with(d, "same.toml", &[("runs = 8", "runs = 8\nseed = 77")]);
     simulate(&sol, &d.join("ok"), &["--config", same.to_str().unwrap()]).success();
-    assert_eq!(json(&d.join("ok/simulation.json"))["seed"].as_u64(), Some(77));
+    assert_eq!(
+        json(&d.join("ok/simulation.json"))["seed"].as_u64(),
+        Some(77)
+    );
     // The example: another battery capacity, flown silently.
     let cases: [(&str, &[(&str, &str)], &[&str]); 4] = [
         (
             "battery",
-            &[("[grid.p_fc]", "[params.battery]\ncapacity_c = 10000.0\n\n[grid.p_fc]")],
+            &[(
+                "[grid.p_fc]",
+                "[params.battery]\ncapacity_c = 10000.0\n\n[grid.p_fc]",
+            )],
             &["the parameters differ", "params.battery.capacity_c"],
         ),
         (
             "grid",
-            &[("min = 0.2\nmax = 0.8\npoints = 5", "min = 0.2\nmax = 0.8\npoints = 6")],
+            &[(
+                "min = 0.2\nmax = 0.8\npoints = 5",
+                "min = 0.2\nmax = 0.8\npoints = 6",
+            )],
             &["the grid differ"],
         ),
         (
@@ -339,7 +371,12 @@ fn another_mission_is_flown_only_on_purpose_and_recorded() {
     // Its own mission, built again: accepted without --other-mission.
     let own = d.join("own");
     mission(&cfg, &own);
-    simulate(&sol, &d.join("s_own"), &["--replay", "--mission", own.to_str().unwrap()]).success();
+    simulate(
+        &sol,
+        &d.join("s_own"),
+        &["--replay", "--mission", own.to_str().unwrap()],
+    )
+    .success();
     let doc = json(&d.join("s_own/simulation.json"));
     assert_eq!(doc["mission"]["same_chain"], true);
     // Another mission (a speed trace of the user's): refused without the flag ...
@@ -359,7 +396,8 @@ fn another_mission_is_flown_only_on_purpose_and_recorded() {
     simulate(&sol, &d.join("s_other"), &["--replay", "--mission", o])
         .failure()
         .stderr(
-            predicate::str::contains("the chain differs").and(predicate::str::contains("--other-mission")),
+            predicate::str::contains("the chain differs")
+                .and(predicate::str::contains("--other-mission")),
         );
     assert!(!d.join("s_other").exists());
     // ... accepted with it, and recorded in simulation.json.
@@ -396,15 +434,25 @@ fn a_resume_from_another_runs_checkpoint_is_refused() {
     let cases: [(&str, &[(&str, &str)], &str); 3] = [
         (
             "battery",
-            &[("[grid.p_fc]", "[params.battery]\ncapacity_c = 10000.0\n\n[grid.p_fc]")],
+            &[(
+                "[grid.p_fc]",
+                "[params.battery]\ncapacity_c = 10000.0\n\n[grid.p_fc]",
+            )],
             "params.battery.capacity_c: 14400.0 in the checkpoint, 10000.0 here",
         ),
         (
             "grid",
-            &[("min = 2.0\nmax = 9.0\npoints = 5", "min = 2.0\nmax = 9.0\npoints = 6")],
+            &[(
+                "min = 2.0\nmax = 9.0\npoints = 5",
+                "min = 2.0\nmax = 9.0\npoints = 6",
+            )],
             "the grid differ",
         ),
-        ("chain", &[("gamma_bins = 3", "gamma_bins = 2")], "the chain differ"),
+        (
+            "chain",
+            &[("gamma_bins = 3", "gamma_bins = 2")],
+            "the chain differ",
+        ),
     ];
     for (name, edits, needle) in cases {
         let c = ck(&format!("{name}.toml"), edits);
@@ -433,7 +481,10 @@ fn an_unconverged_solve_exits_3_and_every_use_says_so() {
     // The example: an unconverged solve exited 0 and was flown without comment.
     solve(&cfg, &sol, &["--max-iterations", "2"])
         .code(3)
-        .stderr(predicate::str::contains("NOT converge").and(predicate::str::contains("--accept-unconverged")));
+        .stderr(
+            predicate::str::contains("NOT converge")
+                .and(predicate::str::contains("--accept-unconverged")),
+        );
     let s = json(&sol.join("solve.json"));
     assert_eq!(s["verified"], false);
     assert!(s["unverified"].to_string().contains("NOT converge"));
@@ -442,12 +493,28 @@ fn an_unconverged_solve_exits_3_and_every_use_says_so() {
     simulate(&sol, &d.join("sim"), &[])
         .success()
         .stderr(predicate::str::contains("is NOT verified"));
-    assert_eq!(json(&d.join("sim/simulation.json"))["solution_verified"], false);
+    assert_eq!(
+        json(&d.join("sim/simulation.json"))["solution_verified"],
+        false
+    );
     // Accepted on purpose: exit 0, still marked.
-    solve(&cfg, &sol, &["--max-iterations", "2", "--accept-unconverged"]).success();
-    assert_eq!(json(&sol.join("manifest.json"))["unverified"][0], "did NOT converge (iteration cap)");
+    solve(
+        &cfg,
+        &sol,
+        &["--max-iterations", "2", "--accept-unconverged"],
+    )
+    .success();
+    assert_eq!(
+        json(&sol.join("manifest.json"))["unverified"][0],
+        "did NOT converge (iteration cap)"
+    );
     // Another cap, other method.
-    solve(&cfg, &sol, &["--max-iterations", "1", "--method", "gauss_seidel"]).code(3);
+    solve(
+        &cfg,
+        &sol,
+        &["--max-iterations", "1", "--method", "gauss_seidel"],
+    )
+    .code(3);
     // A converged solve exits 0, is verified, and is flown without the warning.
     solve(&cfg, &sol, &[]).success();
     assert_eq!(json(&sol.join("solve.json"))["verified"], true);

@@ -251,7 +251,9 @@ fn report_of_a_damaged_run_is_refused() {
         .arg(&run)
         .assert()
         .failure()
-        .stderr(predicates::str::contains("summary.json").and(predicates::str::contains("missing")));
+        .stderr(
+            predicates::str::contains("summary.json").and(predicates::str::contains("missing")),
+        );
 }
 
 #[test]

@@ -117,6 +117,20 @@ pub enum OutputError {
         /// The manifest that does not list it.
         manifest: PathBuf,
     },
+    /// The folder holds another command's output, which the run would remove.
+    #[error(
+        "{} holds the output of `suav {earlier}`, which writing `suav {command}` there would \
+         remove: choose another output folder, or pass --force to replace it",
+        dir.display()
+    )]
+    OtherCommand {
+        /// The folder.
+        dir: PathBuf,
+        /// The command of the earlier run.
+        earlier: String,
+        /// The command of this run.
+        command: String,
+    },
     /// The run would overwrite, or remove, one of its own inputs.
     #[error(
         "{} is an input of this run ({what}); writing the output folder {} would replace it: \
@@ -419,6 +433,9 @@ pub fn is_temporary(name: &str) -> bool {
 /// Options of [`Staging::begin`].
 #[derive(Debug, Clone, Default)]
 pub struct StageOptions {
+    /// The command that writes the folder (`solve`), recorded in the manifest. A folder whose
+    /// earlier run was another command's is not replaced without `force`.
+    pub command: String,
     /// Overwrite files no earlier run of the tool wrote (not listed in the manifest).
     pub force: bool,
     /// The run's input files and folders, each with what names it (`--config`): the run never
@@ -494,6 +511,16 @@ impl Staging {
                     dir: dir.to_path_buf(),
                 });
             }
+        }
+        if let Some(m) = &earlier
+            && m.command != opts.command
+            && !opts.force
+        {
+            return Err(OutputError::OtherCommand {
+                dir: dir.to_path_buf(),
+                earlier: m.command.clone(),
+                command: opts.command.clone(),
+            });
         }
         clean_stale(dir)?;
         let stage = dir.join(format!("{STAGE_PREFIX}{}", std::process::id()));
@@ -578,11 +605,10 @@ impl Staging {
     /// did not write (unless [`StageOptions::keep_earlier`]), and writes `manifest.json` last.
     pub fn commit(
         mut self,
-        command: &str,
         fingerprint: Option<Fingerprint>,
         unverified: Vec<String>,
     ) -> Result<Manifest> {
-        let mut manifest = Manifest::of_tree(&self.stage, command)?;
+        let mut manifest = Manifest::of_tree(&self.stage, &self.opts.command)?;
         manifest.fingerprint = fingerprint;
         manifest.unverified = unverified;
         for rel in manifest.files.keys() {
@@ -820,13 +846,19 @@ mod tests {
     }
 
     fn staged(dir: &Path, files: &[(&str, &str)], opts: StageOptions) -> Result<Manifest> {
-        let s = Staging::begin(dir, opts)?;
+        let s = Staging::begin(
+            dir,
+            StageOptions {
+                command: "test".into(),
+                ..opts
+            },
+        )?;
         for (rel, text) in files {
             let p = s.path().join(rel);
             std::fs::create_dir_all(p.parent().unwrap()).unwrap();
             std::fs::write(p, text).unwrap();
         }
-        s.commit("test", None, Vec::new())
+        s.commit(None, Vec::new())
     }
 
     #[test]
@@ -853,7 +885,11 @@ mod tests {
         let d = t.path().join("out");
         staged(&d, &[("a.txt", "1")], StageOptions::default()).unwrap();
         {
-            let s = Staging::begin(&d, StageOptions::default()).unwrap();
+            let opts = StageOptions {
+                command: "test".into(),
+                ..StageOptions::default()
+            };
+            let s = Staging::begin(&d, opts).unwrap();
             std::fs::write(s.path().join("a.txt"), "2").unwrap();
         }
         assert_eq!(std::fs::read_to_string(d.join("a.txt")).unwrap(), "1");
@@ -883,6 +919,30 @@ mod tests {
         };
         staged(&d, &[("a.txt", "x")], force).unwrap();
         assert_eq!(std::fs::read_to_string(d.join("a.txt")).unwrap(), "x");
+    }
+
+    #[test]
+    fn another_commands_folder_is_replaced_only_with_force() {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("out");
+        staged(&d, &[("a.txt", "1")], StageOptions::default()).unwrap();
+        let other = StageOptions {
+            command: "other".into(),
+            ..StageOptions::default()
+        };
+        let e = Staging::begin(&d, other.clone()).unwrap_err();
+        assert!(matches!(e, OutputError::OtherCommand { .. }), "{e}");
+        let s = Staging::begin(
+            &d,
+            StageOptions {
+                force: true,
+                ..other
+            },
+        )
+        .unwrap();
+        std::fs::write(s.path().join("b.txt"), "2").unwrap();
+        assert_eq!(s.commit(None, Vec::new()).unwrap().command, "other");
+        assert!(!d.join("a.txt").exists());
     }
 
     #[test]

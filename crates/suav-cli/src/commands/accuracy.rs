@@ -278,7 +278,7 @@ pub fn run(a: AccuracyArgs) -> Result<()> {
     let settings = settings(a.quick, a.random_starts);
     settings.check()?;
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
-    let st = crate::io::open_out_of(&a.out, a.force, &cfg, a.config.as_deref())?;
+    let st = crate::io::open_out_of(&a.out, "accuracy", a.force, &cfg, a.config.as_deref())?;
     let report = study(
         &cfg,
         &setup,
@@ -290,7 +290,7 @@ pub fn run(a: AccuracyArgs) -> Result<()> {
     )?;
     let md = write_report(st.path(), &report)?;
     crate::figures::render_accuracy(st.path()).context("drawing the figure")?;
-    crate::io::commit(st, "accuracy")?;
+    crate::io::commit(st)?;
     if !a.quiet {
         println!("{md}");
         eprintln!(

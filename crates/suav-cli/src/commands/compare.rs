@@ -278,7 +278,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
     a.source.apply(&mut cfg);
     cfg.validate().context("checking the settings")?;
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
-    let st = crate::io::open_out_of(&a.out, a.force, &cfg, a.config.as_deref())?;
+    let st = crate::io::open_out_of(&a.out, "compare", a.force, &cfg, a.config.as_deref())?;
     let out = st.path();
     let mut solved = Vec::new();
     for delta in [1.0, 0.95] {
@@ -300,7 +300,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
     let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
     let written = write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
     let figures = crate::figures::render_compare(out).context("drawing the figures")?;
-    crate::io::commit(st, "compare")?;
+    crate::io::commit(st)?;
     if !a.quiet {
         println!("{}", written.markdown);
         eprintln!(

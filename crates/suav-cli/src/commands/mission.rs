@@ -143,7 +143,7 @@ pub fn run(a: MissionArgs) -> Result<()> {
         }
     }
 
-    let st = crate::io::open_out_of(&a.out, a.force, &cfg, a.config.as_deref())?;
+    let st = crate::io::open_out_of(&a.out, "mission", a.force, &cfg, a.config.as_deref())?;
     let w = st.path();
     write_atomic(&w.join("mission.csv"), &csv_bytes)?;
     write_atomic(&w.join("chain.json"), &json)?;
@@ -168,7 +168,7 @@ pub fn run(a: MissionArgs) -> Result<()> {
         )?;
         crate::figures::render_power_check(w, &checks).context("drawing model_vs_log")?;
     }
-    crate::io::commit(st, "mission")?;
+    crate::io::commit(st)?;
 
     let s = &summary;
     let mut o = std::io::stdout().lock();

@@ -43,7 +43,11 @@ pub fn run(a: ReportArgs) -> Result<()> {
             earlier.command
         );
     }
-    for rel in earlier.files.keys().filter(|r| r.ends_with("/manifest.json")) {
+    for rel in earlier
+        .files
+        .keys()
+        .filter(|r| r.ends_with("/manifest.json"))
+    {
         let sub = a.from.join(rel.trim_end_matches("/manifest.json"));
         if let Ok(m) = suav::output::Manifest::read(&sub)
             && !m.unverified.is_empty()
@@ -59,6 +63,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     let st = suav::output::Staging::begin(
         &a.from,
         suav::output::StageOptions {
+            command: "reproduce".into(),
             force: a.force.force,
             inputs: Vec::new(),
             keep_earlier: false,
@@ -70,7 +75,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     }
     let figures = crate::figures::render_all(st.path())?;
     crate::report::write_report(st.path(), &figures)?;
-    crate::io::commit(st, "reproduce")?;
+    crate::io::commit(st)?;
     if !a.quiet {
         let drawn = figures.iter().filter(|f| f.missing.is_none()).count();
         let missing: Vec<&str> = figures

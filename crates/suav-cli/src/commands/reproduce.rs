@@ -261,7 +261,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     let mut progress = Progress { quiet: a.quiet };
 
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
-    let st = crate::io::open_out_of(&a.out, a.force, &cfg, a.config.as_deref())?;
+    let st = crate::io::open_out_of(&a.out, "reproduce", a.force, &cfg, a.config.as_deref())?;
     let out = st.path();
     let warnings = write_mission(out, &cfg, &setup, &progress)?;
     let part = scenario_part(out, &cfg, &setup, &mut progress)?;
@@ -351,7 +351,7 @@ fn finish(
     }
     crate::report::write_report(out, &figures).context("writing report.html")?;
     let dest = st.dir().to_path_buf();
-    crate::io::commit(st, "reproduce")?;
+    crate::io::commit(st)?;
     let out = dest.as_path();
     if !quiet {
         eprintln!(

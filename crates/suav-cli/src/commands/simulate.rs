@@ -119,7 +119,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             .iter()
             .map(|p| (p.clone(), "--mission".to_string())),
     );
-    let st = crate::io::open_out(&a.out, a.force, inputs)?;
+    let st = crate::io::open_out(&a.out, "simulate", a.force, inputs)?;
     // A replay starts from the mission's first sample, not from the chain's occupancy: the
     // solver's prediction for that start is not computed.
     let predicted =
@@ -165,7 +165,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         &warnings,
         other_mission.as_ref(),
     )?;
-    crate::io::commit(st, "simulate")?;
+    crate::io::commit(st)?;
     println!(
         "{} run(s) from SOC {}, M_FR {} g, P_FC {} W{}: mean exit {:.1} s, 95% CI [{:.1}, {:.1}] s{}",
         result.exit_s.len(),

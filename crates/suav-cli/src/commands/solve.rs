@@ -251,7 +251,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
             .iter()
             .map(|d| (d.clone(), "--mission".to_string())),
     );
-    let st = crate::io::open_out(&a.out, a.force, inputs)?;
+    let st = crate::io::open_out(&a.out, "solve", a.force, inputs)?;
     st.check(&SOLUTION_FILES)?;
     let label = format!("solve delta={}", cfg.solver.delta);
     let report = if a.adapt_grid {
@@ -288,7 +288,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
     };
     let written = write_solution_dir(st.path(), &cfg, &setup, &report)?;
     let unverified = written.unverified.clone();
-    st.commit("solve", written.fingerprint, written.unverified)
+    st.commit(written.fingerprint, written.unverified)
         .with_context(|| format!("writing output folder {}", a.out.display()))?;
     let sol = &report.solution;
     if !a.quiet {
