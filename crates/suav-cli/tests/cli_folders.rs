@@ -37,6 +37,9 @@ fn small_with(dir: &Path, name: &str, edits: &[(&str, &str)]) -> PathBuf {
     p
 }
 
+/// Text edits of a configuration: `(from, to)`.
+type Edits<'a> = &'a [(&'a str, &'a str)];
+
 fn solve(cfg: &Path, out: &Path, extra: &[&str]) -> assert_cmd::assert::Assert {
     suav()
         .args(["solve", "--quiet", "--config"])
@@ -310,7 +313,7 @@ fn a_solution_is_flown_only_with_what_it_was_solved_for() {
         Some(77)
     );
     // The example: another battery capacity, flown silently.
-    let cases: [(&str, &[(&str, &str)], &[&str]); 4] = [
+    let cases: [(&str, Edits, &[&str]); 4] = [
         (
             "battery",
             &[(
@@ -431,7 +434,7 @@ fn a_resume_from_another_runs_checkpoint_is_refused() {
     let rec = json(&sol.join("checkpoint.json"));
     assert!(rec["fingerprint"]["params"].is_string());
     // The example: other parameters, the other run's history carried on.
-    let cases: [(&str, &[(&str, &str)], &str); 3] = [
+    let cases: [(&str, Edits, &str); 3] = [
         (
             "battery",
             &[(

@@ -218,9 +218,11 @@ fn scenario_part(
                 &run.result,
                 run.x0,
                 predicted,
-                false,
-                &[],
-                None,
+                &super::simulate::Flight {
+                    replay: false,
+                    warnings: &[],
+                    mission: None,
+                },
             )?;
             write_bands(&sdir, &c, &run.result)?;
             part.scenarios.push(run.entry);

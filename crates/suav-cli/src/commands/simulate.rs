@@ -161,9 +161,11 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         &result,
         x0,
         predicted,
-        a.replay,
-        &warnings,
-        other_mission.as_ref(),
+        &Flight {
+            replay: a.replay,
+            warnings: &warnings,
+            mission: other_mission.as_ref(),
+        },
     )?;
     crate::io::commit(st)?;
     println!(
@@ -274,6 +276,17 @@ fn check_mission(l: &Loaded, dir: &Path, mdir: &Path, other: bool) -> Result<ser
     }))
 }
 
+/// How a simulation was flown, besides its numbers (recorded in `simulation.json`).
+#[derive(Clone, Copy)]
+pub struct Flight<'a> {
+    /// The mission's samples replayed (not drawn from the chain).
+    pub replay: bool,
+    /// The warnings said on the terminal.
+    pub warnings: &'a [String],
+    /// The mission of `--mission`, when one was given.
+    pub mission: Option<&'a serde_json::Value>,
+}
+
 /// Writes `runs.csv`, `trajectory.csv` (first run) and `simulation.json` (with the mission
 /// flown, when `--mission` gave one).
 pub fn write_simulation(
@@ -282,10 +295,13 @@ pub fn write_simulation(
     r: &ClosedLoop,
     x0: [f64; 3],
     predicted: Option<f64>,
-    replay: bool,
-    warnings: &[String],
-    other_mission: Option<&serde_json::Value>,
+    flight: &Flight<'_>,
 ) -> Result<()> {
+    let Flight {
+        replay,
+        warnings,
+        mission,
+    } = *flight;
     let mut runs = csv::Writer::from_writer(Vec::new());
     runs.write_record(["run", "exit_s", "cause"])?;
     for (k, (t, c)) in r.exit_s.iter().zip(&r.exit_cause).enumerate() {
@@ -318,7 +334,7 @@ pub fn write_simulation(
         "warnings": warnings,
         "solution_verified": l.manifest.unverified.is_empty(),
         "solution_fingerprint": l.manifest.fingerprint,
-        "mission": other_mission,
+        "mission": mission,
     });
     write_atomic(
         &out.join("simulation.json"),
