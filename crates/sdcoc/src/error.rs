@@ -71,6 +71,23 @@ pub enum Error {
         /// The pass (1-based) that could not be completed.
         pass: usize,
     },
+    /// A checkpoint does not belong to this run: it was written by another method, with other
+    /// settings, or for another problem or grid (resuming would not continue the same solve).
+    #[error(
+        "{path}: the checkpoint does not fit this run: its {what} is {checkpoint}, this run's is \
+         {run} (resume with the checkpoint's settings, or start afresh without resuming)"
+    )]
+    CheckpointMismatch {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// What differs (`method`, `delta`, `interpolation`, `precision`, `epsilon`, `size`,
+        /// `grid axis 0`, ...).
+        what: String,
+        /// The checkpoint's setting, as text.
+        checkpoint: String,
+        /// This run's setting, as text.
+        run: String,
+    },
     /// A problem, grid, chain or stored state do not fit together (sizes differ).
     #[error("mismatch: {0}")]
     Mismatch(String),

@@ -64,6 +64,42 @@ fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
+/// Removes the temporary files that atomic writes of `path` by other processes left behind
+/// (`<name>.tmp<pid>`, as [`write_atomic`] names them): a run killed between creating its
+/// temporary file and renaming it leaves one. Only names of exactly that form are touched;
+/// returns how many were removed. Checkpoint writers call it before every write, since a
+/// killed solve is the usual way a checkpoint's temporary is left.
+pub(crate) fn remove_stale_temporaries(path: &Path) -> usize {
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name().and_then(|n| n.to_str())) else {
+        return 0;
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let Ok(entries) = fs::read_dir(dir) else {
+        return 0;
+    };
+    let prefix = format!("{name}.tmp");
+    let own = std::process::id().to_string();
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(pid) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
+            continue;
+        };
+        let stale = !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) && pid != own;
+        if stale
+            && entry.file_type().is_ok_and(|t| t.is_file())
+            && fs::remove_file(entry.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, synced, then
 /// renamed over `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

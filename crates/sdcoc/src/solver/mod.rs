@@ -22,6 +22,7 @@
 
 pub mod bounds;
 pub(crate) mod check;
+mod checkpoint;
 pub(crate) mod config;
 pub mod fast;
 pub(crate) mod layered;
@@ -30,12 +31,12 @@ pub mod separable;
 
 pub use bounds::Bounds;
 use check::validate;
+pub use checkpoint::CHECKPOINT_MAGIC;
 pub use config::{CheckedConfig, Config, Method, Precision, Termination};
 pub use fast::{FastBellman, Stencils, Storage};
 pub use layered::{GaussSeidelPlan, gauss_seidel, policy_iteration};
 
 use crate::grid::Grid;
-use crate::io::{read_container, write_container};
 use crate::policy::choice::NO_CONTROL;
 use crate::problem::Problem;
 use crate::solution::Solution;
@@ -81,12 +82,13 @@ pub enum Start<'a> {
     Zero,
     /// A given value, laid out `[w][node]` (warm start, e.g. for sweeps over `delta`).
     Value(&'a [f64]),
-    /// Resume from a checkpoint file written by an earlier run.
+    /// Resume from a checkpoint file written by an earlier run of the same method and
+    /// settings (see [`Config::checkpoint_every`]): the result is the uninterrupted run's,
+    /// bit for bit. A checkpoint of another method, `delta`, interpolation, precision or grid
+    /// (or, for the layered methods, `epsilon`) is refused with
+    /// [`Error::CheckpointMismatch`].
     Checkpoint(&'a Path),
 }
-
-/// Magic bytes of checkpoint files.
-pub const CHECKPOINT_MAGIC: [u8; 8] = *b"SDCOCCKP";
 
 /// A solution with what the solver certifies about it.
 #[derive(Debug, Clone)]
@@ -112,6 +114,8 @@ struct Iteration<'c> {
     cfg: &'c Config,
     grid: &'c Grid,
     n_w: usize,
+    /// Whether the run started from `V_0 = 0` (recorded in checkpoints).
+    from_zero: bool,
     residuals: &'c mut Vec<f64>,
     seconds: &'c mut Vec<f64>,
 }
@@ -168,16 +172,19 @@ impl Iteration<'_> {
                 && cfg.checkpoint_every > 0
                 && iteration.is_multiple_of(cfg.checkpoint_every)
             {
-                let v64: Vec<f64> = v.iter().map(|x| x.get()).collect();
-                save_checkpoint(
-                    path,
+                let saved = checkpoint::Saved {
+                    value: v.iter().map(|x| x.get()).collect(),
+                    residuals: self.residuals.clone(),
+                    seconds: self.seconds.clone(),
+                    from_zero: self.from_zero,
+                    layered: None,
+                };
+                let run = checkpoint::Run {
                     cfg,
-                    self.grid,
-                    self.n_w,
-                    &v64,
-                    self.residuals,
-                    self.seconds,
-                )?;
+                    grid: self.grid,
+                    n_w: self.n_w,
+                };
+                run.save(path, &saved, None)?;
             }
         }
         Ok((
@@ -331,26 +338,13 @@ impl ValueIteration {
         want_bounds: bool,
     ) -> Result<Report> {
         let t0 = Instant::now();
-        let pool = match self.cfg.config().threads {
-            None => None,
-            Some(t) => Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .map_err(|e| Error::InvalidParameter {
-                        name: "threads".into(),
-                        value: t.to_string(),
-                        reason: format!("cannot build a thread pool: {e}"),
-                    })?,
-            ),
-        };
+        let pool = build_pool(self.cfg.config().threads)?;
         validate(problem, grid, chain)?;
         let cfg = self.cfg.config();
-        let size = grid.n_nodes() * problem.n_disturbances();
-        let mut residuals = Vec::new();
-        let mut iteration_seconds = Vec::new();
-        let v = match start {
-            Start::Zero => vec![0.0; size],
+        let n_w = problem.n_disturbances();
+        let size = grid.n_nodes() * n_w;
+        let begin = match start {
+            Start::Zero => Begin::Zero,
             Start::Value(v0) => {
                 if v0.len() != size {
                     return Err(Error::Mismatch(format!(
@@ -358,38 +352,76 @@ impl ValueIteration {
                         v0.len()
                     )));
                 }
-                v0.to_vec()
+                Begin::Value(v0)
             }
             Start::Checkpoint(path) => {
-                let (v0, res, secs) = load_checkpoint(path, cfg, grid, problem.n_disturbances())?;
-                residuals = res;
-                iteration_seconds = secs;
-                v0
+                Begin::Resume(checkpoint::Run { cfg, grid, n_w }.load(path)?)
             }
         };
-        let from_zero = matches!(start, Start::Zero);
-        if matches!(cfg.method, Method::GaussSeidel | Method::PolicyIteration) {
-            if matches!(start, Start::Checkpoint(_)) {
-                return Err(Error::InvalidParameter {
-                    name: "method".into(),
-                    value: format!("{:?}", cfg.method),
-                    reason: "does not resume from checkpoints (use Start::Value)".into(),
-                });
-            }
-            return self.run_layered(
-                problem,
-                grid,
-                chain,
-                &pool,
-                (!from_zero).then_some(v.as_slice()),
-                observer,
-                want_bounds,
-                t0,
-            );
+        if let Some(path) = &cfg.checkpoint_path
+            && cfg.checkpoint_every > 0
+        {
+            crate::io::remove_stale_temporaries(path);
         }
+        let run = Solve {
+            cfg,
+            grid,
+            chain,
+            pool: &pool,
+            want_bounds,
+            t0,
+        };
+        if matches!(cfg.method, Method::GaussSeidel | Method::PolicyIteration) {
+            run.layered(problem, begin, observer)
+        } else {
+            run.plain(problem, begin, observer)
+        }
+    }
+}
+
+/// Where a solve begins: from zero, a warm-start value (`[w][node]`, its size checked) or a
+/// checkpoint read for this run.
+enum Begin<'a> {
+    Zero,
+    Value(&'a [f64]),
+    Resume(checkpoint::Saved),
+}
+
+/// One solve's settings, grid, chain and pool.
+struct Solve<'a> {
+    cfg: &'a Config,
+    grid: &'a Grid,
+    chain: &'a TransitionMatrix,
+    pool: &'a Option<rayon::ThreadPool>,
+    want_bounds: bool,
+    t0: Instant,
+}
+
+impl Solve<'_> {
+    /// Plain value iteration ([`Method::Fast`] or [`Method::Reference`]); the policy table
+    /// and the bounds use the fast operator.
+    fn plain<P: Problem, O: Observer>(
+        &self,
+        problem: &P,
+        begin: Begin<'_>,
+        observer: &mut O,
+    ) -> Result<Report> {
+        let (cfg, grid, chain, pool, t0) = (self.cfg, self.grid, self.chain, self.pool, self.t0);
+        let size = grid.n_nodes() * problem.n_disturbances();
+        let mut residuals = Vec::new();
+        let mut iteration_seconds = Vec::new();
+        let (v, from_zero) = match begin {
+            Begin::Zero => (vec![0.0; size], true),
+            Begin::Value(v0) => (v0.to_vec(), false),
+            Begin::Resume(saved) => {
+                residuals = saved.residuals;
+                iteration_seconds = saved.seconds;
+                (saved.value, saved.from_zero)
+            }
+        };
         let op = match cfg.method {
             Method::Fast | Method::GaussSeidel | Method::PolicyIteration => {
-                Op::Fast(in_pool(&pool, || {
+                Op::Fast(in_pool(pool, || {
                     FastBellman::new(problem, grid, chain, cfg.interpolation, cfg.delta)
                 })?)
             }
@@ -399,21 +431,21 @@ impl ValueIteration {
                 chain,
             },
         };
-        let n_w = problem.n_disturbances();
         let mut run = Iteration {
             cfg,
             grid,
-            n_w,
+            n_w: problem.n_disturbances(),
+            from_zero,
             residuals: &mut residuals,
             seconds: &mut iteration_seconds,
         };
         let (v, termination, iteration, stop_tolerance) = match (&op, cfg.precision) {
             (Op::Fast(f), Precision::F32) => {
-                run.iterate::<f32, _>(v, observer, |a, b| in_pool(&pool, || f.apply_stats(a, b)))?
+                run.iterate::<f32, _>(v, observer, |a, b| in_pool(pool, || f.apply_stats(a, b)))?
             }
             // The f64 stopping rule does not use max |V|: the sweep need not compute it.
             (Op::Fast(f), Precision::F64) => run.iterate::<f64, _>(v, observer, |a, b| {
-                in_pool(&pool, || f.apply(a, b)).map(|r| (r, 0.0))
+                in_pool(pool, || f.apply(a, b)).map(|r| (r, 0.0))
             })?,
             (
                 Op::Reference {
@@ -433,35 +465,29 @@ impl ValueIteration {
         let mut policy = vec![NO_CONTROL; size];
         let fast = match op {
             Op::Fast(f) => f,
-            Op::Reference { .. } => in_pool(&pool, || {
+            Op::Reference { .. } => in_pool(pool, || {
                 FastBellman::new(problem, grid, chain, cfg.interpolation, cfg.delta)
             })?,
         };
-        in_pool(&pool, || {
+        in_pool(pool, || {
             fast.apply_with_policy(&v, &mut v_new, &mut policy, cfg.policy_epsilon)
         })?;
-        let bounds = if want_bounds && cfg.interpolation == crate::grid::Interpolation::Linear {
-            let r_min = in_pool(&pool, || min_reward(problem, grid));
-            Some(in_pool(&pool, || {
-                bounds::certify(&fast, &v, &v_new, r_min)
-            })?)
+        let bounds = if self.want_bounds && cfg.interpolation == crate::grid::Interpolation::Linear
+        {
+            let r_min = in_pool(pool, || min_reward(problem, grid));
+            Some(in_pool(pool, || bounds::certify(&fast, &v, &v_new, r_min))?)
         } else {
             None
         };
         let sweeps = residuals.len() as f64;
-        let solution = Solution {
-            grid: grid.clone(),
-            chain: chain.clone(),
-            config: cfg.clone(),
-            value: v,
+        let solution = self.solution(
+            v,
             policy,
-            iterations: iteration,
+            iteration,
             residuals,
             iteration_seconds,
-            seconds: t0.elapsed().as_secs_f64(),
             termination,
-            crate_version: env!("CARGO_PKG_VERSION").to_string(),
-        };
+        );
         Ok(Report {
             solution,
             bounds,
@@ -471,35 +497,79 @@ impl ValueIteration {
         })
     }
 
-    /// Gauss-Seidel or modified policy iteration on the layered plan; the policy table and
-    /// the bounds use the plan's own (parallel) Bellman operator.
-    #[allow(clippy::too_many_arguments)]
-    fn run_layered<P: Problem, O: Observer>(
+    /// The solution of this solve (`[w][node]` value and policy).
+    fn solution(
+        &self,
+        value: Vec<f64>,
+        policy: Vec<u32>,
+        iterations: usize,
+        residuals: Vec<f64>,
+        iteration_seconds: Vec<f64>,
+        termination: Termination,
+    ) -> Solution {
+        Solution {
+            grid: self.grid.clone(),
+            chain: self.chain.clone(),
+            config: self.cfg.clone(),
+            value,
+            policy,
+            iterations,
+            residuals,
+            iteration_seconds,
+            seconds: self.t0.elapsed().as_secs_f64(),
+            termination,
+            crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        }
+    }
+
+    /// Gauss-Seidel or modified policy iteration on the layered plan, with its checkpoints;
+    /// the policy table and the bounds use the plan's own (parallel) Bellman operator.
+    fn layered<P: Problem, O: Observer>(
         &self,
         problem: &P,
-        grid: &Grid,
-        chain: &TransitionMatrix,
-        pool: &Option<rayon::ThreadPool>,
-        v0: Option<&[f64]>,
+        begin: Begin<'_>,
         observer: &mut O,
-        want_bounds: bool,
-        t0: Instant,
     ) -> Result<Report> {
-        let cfg = self.cfg.config();
+        let (cfg, grid, pool, t0) = (self.cfg, self.grid, self.pool, self.t0);
         let plan = in_pool(pool, || {
-            GaussSeidelPlan::new(problem, grid, chain, cfg.interpolation)
+            GaussSeidelPlan::new(problem, grid, self.chain, cfg.interpolation)
         })?;
         if cfg.delta == 1.0
             && let Some(inf) = infinite_from_plan(&plan, grid)
         {
             return Err(infinite_error(&inf));
         }
+        let n_w = problem.n_disturbances();
+        let size = grid.n_nodes() * n_w;
+        let (mut v, mut policy, from_zero, resume, history) = match begin {
+            Begin::Zero => (plan.start_node_major(None)?, None, true, None, Vec::new()),
+            Begin::Value(v0) => (
+                plan.start_node_major(Some(v0))?,
+                None,
+                false,
+                None,
+                Vec::new(),
+            ),
+            Begin::Resume(saved) => {
+                let (state, ev, pol) = saved.layered.ok_or_else(|| {
+                    Error::InvalidInput("a layered resume needs a layered checkpoint".into())
+                })?;
+                plan.check_resume(&state, pol.as_deref())?;
+                (
+                    saved.value,
+                    pol,
+                    saved.from_zero,
+                    Some((state, ev)),
+                    saved.seconds,
+                )
+            }
+        };
+        let pass_seconds = std::cell::RefCell::new(history);
         let mut last = Instant::now();
-        let mut pass_seconds = Vec::new();
         let on_pass = |it, res| {
             let now = Instant::now();
             let seconds = (now - last).as_secs_f64();
-            pass_seconds.push(seconds);
+            pass_seconds.borrow_mut().push(seconds);
             observer.observe(&IterationRecord {
                 iteration: it,
                 residual: res,
@@ -507,51 +577,77 @@ impl ValueIteration {
             });
             last = now;
         };
-        let mut v = plan.start_node_major(v0)?;
+        let path = cfg
+            .checkpoint_path
+            .as_deref()
+            .filter(|_| cfg.checkpoint_every > 0);
+        let ckpt_run = checkpoint::Run { cfg, grid, n_w };
+        let mut save =
+            |state: &layered::LayerState, v: &[f64], ev: &[f64], pol: Option<&[u32]>| match path {
+                Some(path) => {
+                    let saved = checkpoint::Saved {
+                        value: v.to_vec(),
+                        residuals: state.residuals.clone(),
+                        seconds: pass_seconds.borrow().clone(),
+                        from_zero,
+                        layered: None,
+                    };
+                    ckpt_run.save(path, &saved, Some((state, ev, pol)))
+                }
+                None => Ok(()),
+            };
+        let ckpt = layered::Checkpoints {
+            resume,
+            every: if path.is_some() {
+                cfg.checkpoint_every
+            } else {
+                0
+            },
+            save: Some(&mut save),
+        };
         let (delta, eps, cap) = (cfg.delta, cfg.epsilon, cfg.max_iterations);
         let settings = layered::LayerSettings {
             threads: pool
                 .as_ref()
                 .map_or_else(rayon::current_num_threads, |p| p.current_num_threads()),
-            ..layered::LayerSettings::new(delta, eps, cap, v0.is_none())
+            ..layered::LayerSettings::new(delta, eps, cap, from_zero)
         };
         let out = if cfg.method == Method::PolicyIteration {
-            layered::policy_iteration::solve(&plan, settings, &mut v, on_pass)?.passes
+            let pol = policy.get_or_insert_with(|| vec![0u32; size]);
+            layered::policy_iteration::solve(&plan, settings, &mut v, pol, on_pass, ckpt)?.passes
         } else {
-            plan.solve_layers(settings, &mut v, None, on_pass)?
+            plan.solve_layers(settings, &mut v, None, on_pass, ckpt)?
         };
+        let pass_seconds = pass_seconds.into_inner();
         let solve_seconds = t0.elapsed().as_secs_f64();
-        let size = v.len();
         let mut policy = vec![NO_CONTROL; size];
         let mut tv = vec![0.0; size];
         in_pool(pool, || {
             plan.jacobi(delta, &v, &mut tv, Some((&mut policy, cfg.policy_epsilon)))
         });
-        let bounds = if want_bounds && cfg.interpolation == crate::grid::Interpolation::Linear {
+        let bounds = if self.want_bounds && cfg.interpolation == crate::grid::Interpolation::Linear
+        {
             let op = layered::PlanOperator { plan: &plan, delta };
             let b = in_pool(pool, || bounds::certify(&op, &v, &tv, plan.r_min()))?;
-            (v0.is_none() || b.lower_violation == 0.0).then_some(b)
+            (from_zero || b.lower_violation == 0.0).then_some(b)
         } else {
             None
         };
         let n_pass = out.residuals.len();
-        let solution = Solution {
-            grid: grid.clone(),
-            chain: chain.clone(),
-            config: cfg.clone(),
-            value: plan.to_w_major(&v),
-            policy: plan.to_w_major(&policy),
-            iterations: n_pass,
-            iteration_seconds: pass_seconds,
-            residuals: out.residuals,
-            seconds: t0.elapsed().as_secs_f64(),
-            termination: if out.converged {
-                Termination::Converged
-            } else {
-                Termination::MaxIterations
-            },
-            crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        let termination = if out.converged {
+            Termination::Converged
+        } else {
+            Termination::MaxIterations
         };
+        let (value, policy) = (plan.to_w_major(&v), plan.to_w_major(&policy));
+        let solution = self.solution(
+            value,
+            policy,
+            n_pass,
+            out.residuals,
+            pass_seconds,
+            termination,
+        );
         Ok(Report {
             solution,
             bounds,
@@ -562,21 +658,26 @@ impl ValueIteration {
     }
 }
 
+/// A pool of `threads` threads (`None`: rayon's global pool).
+fn build_pool(threads: Option<usize>) -> Result<Option<rayon::ThreadPool>> {
+    threads
+        .map(|t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| Error::InvalidParameter {
+                    name: "threads".into(),
+                    value: t.to_string(),
+                    reason: format!("cannot build a thread pool: {e}"),
+                })
+        })
+        .transpose()
+}
+
 /// Runs `f` in a pool of `threads` threads (`None`: rayon's global pool), as the solver does
 /// for [`Config::threads`]; for benchmarks of the operators outside a solve.
 pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R> {
-    match threads {
-        None => Ok(f()),
-        Some(t) => Ok(rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build()
-            .map_err(|e| Error::InvalidParameter {
-                name: "threads".into(),
-                value: t.to_string(),
-                reason: format!("cannot build a thread pool: {e}"),
-            })?
-            .install(f)),
-    }
+    Ok(in_pool(&build_pool(threads)?, f))
 }
 
 /// The number of threads of the current pool (rayon's global pool outside one).
@@ -589,122 +690,4 @@ fn in_pool<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Se
         Some(p) => p.install(f),
         None => f(),
     }
-}
-
-/// Writes a checkpoint: the value, the residual history and the grid's axes (so that a
-/// resume on another grid of the same shape is refused).
-fn save_checkpoint(
-    path: &Path,
-    cfg: &Config,
-    grid: &Grid,
-    n_w: usize,
-    v: &[f64],
-    residuals: &[f64],
-    seconds: &[f64],
-) -> Result<()> {
-    let n_nodes = grid.n_nodes();
-    let axis_names: Vec<String> = (0..grid.dim()).map(|a| format!("axis_{a}")).collect();
-    let mut arrays: Vec<(&str, &[f64])> = vec![
-        ("value", v),
-        ("residuals", residuals),
-        ("iteration_seconds", seconds),
-    ];
-    for (name, axis) in axis_names.iter().zip(grid.axes()) {
-        arrays.push((name.as_str(), axis.points()));
-    }
-    let meta = serde_json::json!({
-        "kind": "checkpoint",
-        "crate_version": env!("CARGO_PKG_VERSION"),
-        "n_nodes": n_nodes,
-        "n_disturbances": n_w,
-        "iterations": residuals.len(),
-        "delta": cfg.delta,
-        "interpolation": cfg.interpolation,
-        "dim": grid.dim(),
-    });
-    write_container(path, &CHECKPOINT_MAGIC, meta, &arrays)
-}
-
-fn load_checkpoint(
-    path: &Path,
-    cfg: &Config,
-    grid: &Grid,
-    n_w: usize,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
-    let n_nodes = grid.n_nodes();
-    let mut c = read_container(path, &CHECKPOINT_MAGIC)?;
-    let got = (
-        c.meta.get("n_nodes").and_then(|v| v.as_u64()),
-        c.meta.get("n_disturbances").and_then(|v| v.as_u64()),
-    );
-    if got != (Some(n_nodes as u64), Some(n_w as u64)) {
-        return Err(Error::Format {
-            path: path.to_path_buf(),
-            reason: format!(
-                "checkpoint is for {:?} nodes x {:?} disturbances, the problem has {n_nodes} x {n_w}",
-                got.0, got.1
-            ),
-        });
-    }
-    // The residual history only continues the same iteration: same delta and interpolation
-    // (to warm-start under other settings, load the value and use `Start::Value`).
-    let delta = c.meta.get("delta").and_then(|v| v.as_f64());
-    let interp: Option<crate::grid::Interpolation> = c
-        .meta
-        .get("interpolation")
-        .and_then(|v| serde_json::from_value(v.clone()).ok());
-    if delta != Some(cfg.delta) || interp != Some(cfg.interpolation) {
-        return Err(Error::Format {
-            path: path.to_path_buf(),
-            reason: format!(
-                "checkpoint was written with delta = {delta:?}, interpolation = {interp:?}; \
-                 this run has delta = {}, interpolation = {:?}",
-                cfg.delta, cfg.interpolation
-            ),
-        });
-    }
-    // The same grid, node for node (bitwise): a checkpoint of another grid of the same shape
-    // would otherwise be returned as this grid's solution.
-    for (a, axis) in grid.axes().iter().enumerate() {
-        let name = format!("axis_{a}");
-        let Ok(points) = c.take(path, &name) else {
-            return Err(Error::Format {
-                path: path.to_path_buf(),
-                reason: format!(
-                    "checkpoint holds no {name} (written by an older build, without its grid): \
-                     start afresh"
-                ),
-            });
-        };
-        let same = points.len() == axis.len()
-            && points
-                .iter()
-                .zip(axis.points())
-                .all(|(x, y)| x.to_bits() == y.to_bits());
-        if !same {
-            return Err(Error::Format {
-                path: path.to_path_buf(),
-                reason: format!(
-                    "checkpoint was written on another grid: its axis {a} has {} points from {} to \
-                     {}, this run's {} from {} to {} (or the same ends, other nodes)",
-                    points.len(),
-                    points.first().copied().unwrap_or(f64::NAN),
-                    points.last().copied().unwrap_or(f64::NAN),
-                    axis.len(),
-                    axis.min(),
-                    axis.max()
-                ),
-            });
-        }
-    }
-    let v = c.take(path, "value")?;
-    let r = c.take(path, "residuals")?;
-    let s = c.take(path, "iteration_seconds")?;
-    if v.len() != n_nodes * n_w || r.len() != s.len() {
-        return Err(Error::Format {
-            path: path.to_path_buf(),
-            reason: "checkpoint arrays have inconsistent lengths".into(),
-        });
-    }
-    Ok((v, r, s))
 }

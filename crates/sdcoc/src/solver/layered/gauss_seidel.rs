@@ -3,7 +3,7 @@
 //! [`super`] for the method).
 
 pub use super::driver::GaussSeidelOutcome;
-use super::driver::LayerSettings;
+use super::driver::{Checkpoints, LayerSettings};
 pub use super::plan::GaussSeidelPlan;
 use crate::Result;
 
@@ -22,7 +22,7 @@ impl GaussSeidelPlan {
     ) -> Result<GaussSeidelOutcome> {
         let mut v = self.start_node_major(v0)?;
         let settings = LayerSettings::new(delta, epsilon, max_passes, v0.is_none());
-        let out = self.solve_layers(settings, &mut v, None, on_pass)?;
+        let out = self.solve_layers(settings, &mut v, None, on_pass, Checkpoints::none())?;
         Ok(GaussSeidelOutcome {
             value: self.to_w_major(&v),
             ..out

@@ -1,6 +1,7 @@
 //! Conversions between the public `[w][node]` layout and the plan's node-major `[node][w]`
 //! layout of values and policies, with the checks of a warm start and a policy table.
 
+use super::driver::LayerState;
 use super::plan::GaussSeidelPlan;
 use crate::{Error, Result};
 
@@ -64,6 +65,25 @@ impl GaussSeidelPlan {
             }
         }
         Ok(out)
+    }
+
+    /// Checks a checkpoint's layered state and node-major policy against this plan: a block
+    /// of the plan, passes that add up, controls of the problem.
+    pub(crate) fn check_resume(&self, state: &LayerState, policy: Option<&[u32]>) -> Result<()> {
+        if state.block >= self.blocks.len() {
+            return Err(Error::Mismatch(format!(
+                "the checkpoint resumes in block {}, the problem has {} blocks",
+                state.block,
+                self.blocks.len()
+            )));
+        }
+        if let Some(u) = policy.and_then(|p| p.iter().find(|&&u| u as usize >= self.m)) {
+            return Err(Error::Mismatch(format!(
+                "the checkpoint's policy holds control {u}; the problem has {} controls",
+                self.m
+            )));
+        }
+        Ok(())
     }
 
     /// `[node][w]` to `[w][node]`.

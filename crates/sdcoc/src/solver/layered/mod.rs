@@ -83,6 +83,6 @@ mod rounding;
 mod stencil;
 mod view;
 
-pub(crate) use driver::LayerSettings;
+pub(crate) use driver::{BlockState, Checkpoints, LayerSettings, LayerState};
 pub(crate) use operators::PlanOperator;
 pub use plan::GaussSeidelPlan;

@@ -181,6 +181,27 @@ impl Parts {
 
     /// Writes the values (and the policy, if given) back to node-major arrays.
     pub(super) fn write_back(self, v: &mut [f64], policy: Option<&mut [u32]>) {
+        self.copy_to(v, policy);
+    }
+
+    /// Copies the expectations to a node-major array.
+    pub(super) fn copy_ev_to(&self, ev: &mut [f64]) {
+        let nw = self.nw;
+        for b in &self.bufs {
+            ev[b.lo * nw..(b.lo + b.len) * nw].copy_from_slice(&b.ev);
+        }
+    }
+
+    /// Sets the expectations from a node-major array (a checkpoint's).
+    pub(super) fn set_ev(&mut self, ev: &[f64]) {
+        let nw = self.nw;
+        for b in &mut self.bufs {
+            b.ev.copy_from_slice(&ev[b.lo * nw..(b.lo + b.len) * nw]);
+        }
+    }
+
+    /// Copies the values (and the policy, if given) to node-major arrays.
+    pub(super) fn copy_to(&self, v: &mut [f64], policy: Option<&mut [u32]>) {
         let nw = self.nw;
         for b in &self.bufs {
             v[b.lo * nw..(b.lo + b.len) * nw].copy_from_slice(&b.v);

@@ -40,7 +40,7 @@
 
 pub use super::anderson::ANDERSON_DEPTH;
 use super::anderson::Anderson;
-use super::driver::{GaussSeidelOutcome, Improvement, LayerSettings};
+use super::driver::{Checkpoints, GaussSeidelOutcome, Improvement, LayerSettings};
 use super::plan::GaussSeidelPlan;
 use crate::Result;
 
@@ -58,24 +58,26 @@ pub struct PolicyIterationOutcome {
     pub improvements: usize,
 }
 
-/// Runs modified policy iteration on the node-major value `v` (updated in place); `guess`:
-/// start each layer from the layers below. The outcome's `passes.value` is empty.
+/// Runs modified policy iteration on the node-major value `v` and policy `policy` (both
+/// updated in place; the policy all zeros at the start, a checkpoint's when resuming);
+/// `guess`: start each layer from the layers below. The outcome's `passes.value` is empty.
 pub(crate) fn solve(
     plan: &GaussSeidelPlan,
     settings: LayerSettings,
     v: &mut [f64],
+    policy: &mut [u32],
     on_pass: impl FnMut(usize, f64),
+    ckpt: Checkpoints<'_>,
 ) -> Result<PolicyIterationOutcome> {
-    let mut policy = vec![0u32; v.len()];
     let tolerance = |change: f64, eps: f64| (EVALUATION_FRACTION * change).max(0.5 * eps);
     let mut imp = Improvement {
-        policy: &mut policy,
+        policy,
         tolerance: &tolerance,
         improvements: 0,
         anderson: Anderson::default(),
         fixed: false,
     };
-    let passes = plan.solve_layers(settings, v, Some(&mut imp), on_pass)?;
+    let passes = plan.solve_layers(settings, v, Some(&mut imp), on_pass, ckpt)?;
     Ok(PolicyIterationOutcome {
         improvements: imp.improvements,
         passes,
@@ -112,7 +114,15 @@ impl GaussSeidelPlan {
     ) -> Result<PolicyIterationOutcome> {
         let mut v = self.start_node_major(v0)?;
         let settings = LayerSettings::new(delta, epsilon, max_passes, v0.is_none());
-        let mut out = solve(self, settings, &mut v, on_pass)?;
+        let mut policy = vec![0u32; v.len()];
+        let mut out = solve(
+            self,
+            settings,
+            &mut v,
+            &mut policy,
+            on_pass,
+            Checkpoints::none(),
+        )?;
         out.passes.value = self.to_w_major(&v);
         Ok(out)
     }
@@ -155,7 +165,13 @@ impl GaussSeidelPlan {
             fixed: true,
         };
         let settings = LayerSettings::new(delta, epsilon, max_passes, v0.is_none());
-        let mut out = self.solve_layers(settings, &mut v, Some(&mut imp), |_, _| {})?;
+        let mut out = self.solve_layers(
+            settings,
+            &mut v,
+            Some(&mut imp),
+            |_, _| {},
+            Checkpoints::none(),
+        )?;
         out.value = self.to_w_major(&v);
         Ok(out)
     }
