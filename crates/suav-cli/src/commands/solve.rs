@@ -299,6 +299,34 @@ pub fn termination_text(sol: &sdcoc::Solution) -> &'static str {
     }
 }
 
+/// The checkpoint and label of the solve under way, for the Ctrl-C handler.
+static INTERRUPTED_SOLVE: std::sync::Mutex<Option<(PathBuf, String)>> = std::sync::Mutex::new(None);
+
+/// On Ctrl-C (SIGINT) during this solve, says in one line whether the solve can be resumed
+/// from `checkpoint` with `--resume`, then exits with 130 (the handler is installed once per
+/// process; later solves only set the checkpoint it names).
+fn say_resumable_on_interrupt(checkpoint: &Path, label: &str) {
+    if let Ok(mut at) = INTERRUPTED_SOLVE.lock() {
+        *at = Some((checkpoint.to_path_buf(), label.to_string()));
+    }
+    static INSTALL: std::sync::Once = std::sync::Once::new();
+    INSTALL.call_once(|| {
+        // Another handler already installed (none today) keeps its own behaviour.
+        let _ = ctrlc::set_handler(|| {
+            let at = INTERRUPTED_SOLVE.lock().ok().and_then(|a| a.clone());
+            match at {
+                Some((path, label)) if path.exists() => eprintln!(
+                    "\ninterrupted: {label} can be resumed from {}: run the same `suav solve` \
+                     command with --resume",
+                    path.display()
+                ),
+                _ => eprintln!("\ninterrupted"),
+            }
+            std::process::exit(130);
+        });
+    });
+}
+
 /// Solves `setup` with the settings of `cfg`, checkpointing into `dir` when the configuration
 /// asks for it, and resuming from that checkpoint when `resume` is set and it exists.
 pub fn solve_setup(
@@ -316,6 +344,9 @@ pub fn solve_setup(
         scfg.checkpoint_path = Some(checkpoint.clone());
     }
     let vi = ValueIteration::new(scfg.check().context("checking the solver settings")?);
+    if cfg.solver.checkpoint_every > 0 {
+        say_resumable_on_interrupt(&checkpoint, label);
+    }
     let mut progress = SolveProgress::new(label, quiet);
     let start = if resume && checkpoint.exists() {
         sdcoc::solver::Start::Checkpoint(&checkpoint)
@@ -332,6 +363,9 @@ pub fn solve_setup(
         )
         .context("value iteration")?;
     progress.finish();
+    if let Ok(mut at) = INTERRUPTED_SOLVE.lock() {
+        *at = None;
+    }
     // Every command that solves says so when the value it goes on with is not verified (even
     // with --quiet: this is not progress).
     let converged = report.solution.termination == sdcoc::Termination::Converged;
