@@ -583,10 +583,30 @@ fn build_row<P: Problem>(
     table: Option<&SuccessorTable>,
     store: bool,
 ) -> RowPlan {
-    let n = grid.n_nodes();
-    let d = grid.dim();
-    let m = problem.n_controls();
-    // Local groups by admissibility key, in order of first appearance along the row.
+    let groups = row_groups(problem, chain, i);
+    let mut scan = scan_row(problem, grid, i, &groups, table, store);
+    let (sources, n_combos, combo_build) = combinations(&scan, kind, grid, groups.len());
+    scan.cells.shrink_to_fit();
+    scan.ts.shrink_to_fit();
+    RowPlan {
+        groups,
+        sources,
+        n_combos,
+        combo_build,
+        node_ok: scan.node_ok,
+        mask_id: scan.mask_id,
+        cells: scan.cells,
+        ts: scan.ts,
+    }
+}
+
+/// The local groups of row `i` by admissibility key, in order of first appearance along the
+/// row: the `(j, p_ij)` of each.
+fn row_groups<P: Problem>(
+    problem: &P,
+    chain: &TransitionMatrix,
+    i: usize,
+) -> Vec<Vec<(usize, f64)>> {
     let mut key_to_group: HashMap<usize, usize> = HashMap::new();
     let mut groups: Vec<Vec<(usize, f64)>> = Vec::new();
     for &(j, p) in chain.row(i) {
@@ -597,6 +617,32 @@ fn build_row<P: Problem>(
         });
         groups[g].push((j, p));
     }
+    groups
+}
+
+/// What one scan of row `i`'s states and controls finds: the masks (sets of groups
+/// admissible after the step) and how often each occurs, and per state and control the
+/// mask and the successor's stencil.
+struct RowScan {
+    masks: Vec<Vec<u32>>,
+    mask_count: Vec<usize>,
+    node_ok: Vec<bool>,
+    mask_id: Vec<u32>,
+    cells: Vec<u32>,
+    ts: Vec<f64>,
+}
+
+/// Steps every admissible `(x_k, w_i)` under every control (or reads the step from `table`)
+/// and records its mask and, if `store`, its successor's stencil.
+fn scan_row<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    i: usize,
+    groups: &[Vec<(usize, f64)>],
+    table: Option<&SuccessorTable>,
+    store: bool,
+) -> RowScan {
+    let (n, d, m) = (grid.n_nodes(), grid.dim(), problem.n_controls());
     let reps: Vec<usize> = groups.iter().map(|g| g[0].0).collect();
     let mut masks: Vec<Vec<u32>> = vec![Vec::new()];
     let mut mask_index: HashMap<Vec<u32>, u32> = HashMap::new();
@@ -659,13 +705,37 @@ fn build_row<P: Problem>(
             }
         }
     }
-    // Materialize a combination when interpolating its groups one by one would cost more
-    // than summing them on the whole grid once per sweep.
+    RowScan {
+        masks,
+        mask_count,
+        node_ok,
+        mask_id,
+        cells,
+        ts,
+    }
+}
+
+/// A materialized combination: its mask id, the slot of the largest materialized subset it
+/// is built from, and the groups it adds to that subset.
+type ComboBuild = (usize, Option<usize>, Vec<u32>);
+
+/// Which masks to materialize as combinations, and how: a combination is materialized when
+/// interpolating its groups one by one would cost more than summing them on the whole grid
+/// once per sweep; smaller masks are built first, each from its largest materialized subset.
+/// Returns each mask's sources (slots of the expected-value buffer), the number of
+/// combinations and how each is built (`ng` groups: combination slots start at `ng`).
+fn combinations(
+    scan: &RowScan,
+    kind: Interpolation,
+    grid: &Grid,
+    ng: usize,
+) -> (Vec<Vec<u32>>, usize, Vec<ComboBuild>) {
+    let (masks, mask_count) = (&scan.masks, &scan.mask_count);
+    let (n, d) = (grid.n_nodes(), grid.dim());
     let corner_cost = match kind {
         Interpolation::Linear => 1usize << d,
         Interpolation::Cubic => 1usize << (2 * d),
     };
-    // Build order: smaller masks first, each from its largest materialized subset.
     let mut chosen: Vec<usize> = (0..masks.len())
         .filter(|&mid| {
             let s = masks[mid].len();
@@ -674,7 +744,7 @@ fn build_row<P: Problem>(
         .collect();
     chosen.sort_by_key(|&mid| (masks[mid].len(), mid));
     let mut combo_slot: Vec<Option<usize>> = vec![None; masks.len()];
-    let mut combo_build: Vec<(usize, Option<usize>, Vec<u32>)> = Vec::with_capacity(chosen.len());
+    let mut combo_build: Vec<ComboBuild> = Vec::with_capacity(chosen.len());
     for &mid in &chosen {
         let mask = &masks[mid];
         let base = combo_build
@@ -695,7 +765,7 @@ fn build_row<P: Problem>(
         combo_build.push((mid, base.map(|b| b.0), add));
     }
     let n_combos = combo_build.len();
-    let ng = groups.len() as u32;
+    let ng = ng as u32;
     let sources = masks
         .iter()
         .zip(&combo_slot)
@@ -704,18 +774,7 @@ fn build_row<P: Problem>(
             None => mask.clone(),
         })
         .collect();
-    cells.shrink_to_fit();
-    ts.shrink_to_fit();
-    RowPlan {
-        groups,
-        sources,
-        n_combos,
-        combo_build,
-        node_ok,
-        mask_id,
-        cells,
-        ts,
-    }
+    (sources, n_combos, combo_build)
 }
 
 #[cfg(test)]

@@ -541,29 +541,7 @@ impl Solve<'_> {
         }
         let n_w = problem.n_disturbances();
         let size = grid.n_nodes() * n_w;
-        let (mut v, mut policy, from_zero, resume, history) = match begin {
-            Begin::Zero => (plan.start_node_major(None)?, None, true, None, Vec::new()),
-            Begin::Value(v0) => (
-                plan.start_node_major(Some(v0))?,
-                None,
-                false,
-                None,
-                Vec::new(),
-            ),
-            Begin::Resume(saved) => {
-                let (state, ev, pol) = saved.layered.ok_or_else(|| {
-                    Error::InvalidInput("a layered resume needs a layered checkpoint".into())
-                })?;
-                plan.check_resume(&state, pol.as_deref())?;
-                (
-                    saved.value,
-                    pol,
-                    saved.from_zero,
-                    Some((state, ev)),
-                    saved.seconds,
-                )
-            }
-        };
+        let (mut v, mut policy, from_zero, resume, history) = layered_start(&plan, begin)?;
         let pass_seconds = std::cell::RefCell::new(history);
         let mut last = Instant::now();
         let on_pass = |it, res| {
@@ -618,17 +596,40 @@ impl Solve<'_> {
         } else {
             plan.solve_layers(settings, &mut v, None, on_pass, ckpt)?
         };
-        let pass_seconds = pass_seconds.into_inner();
         let solve_seconds = t0.elapsed().as_secs_f64();
+        self.layered_report(
+            &plan,
+            &v,
+            out,
+            pass_seconds.into_inner(),
+            solve_seconds,
+            from_zero,
+        )
+    }
+
+    /// The report of a layered solve: the policy table and the bounds from the plan's own
+    /// (parallel) Bellman operator on the node-major value `v`.
+    fn layered_report(
+        &self,
+        plan: &GaussSeidelPlan,
+        v: &[f64],
+        out: layered::gauss_seidel::GaussSeidelOutcome,
+        pass_seconds: Vec<f64>,
+        solve_seconds: f64,
+        from_zero: bool,
+    ) -> Result<Report> {
+        let (cfg, pool) = (self.cfg, self.pool);
+        let delta = cfg.delta;
+        let size = v.len();
         let mut policy = vec![NO_CONTROL; size];
         let mut tv = vec![0.0; size];
         in_pool(pool, || {
-            plan.jacobi(delta, &v, &mut tv, Some((&mut policy, cfg.policy_epsilon)))
+            plan.jacobi(delta, v, &mut tv, Some((&mut policy, cfg.policy_epsilon)))
         });
         let bounds = if self.want_bounds && cfg.interpolation == crate::grid::Interpolation::Linear
         {
-            let op = layered::PlanOperator { plan: &plan, delta };
-            let b = in_pool(pool, || bounds::certify(&op, &v, &tv, plan.r_min()))?;
+            let op = layered::PlanOperator { plan, delta };
+            let b = in_pool(pool, || bounds::certify(&op, v, &tv, plan.r_min()))?;
             (from_zero || b.lower_violation == 0.0).then_some(b)
         } else {
             None
@@ -639,7 +640,7 @@ impl Solve<'_> {
         } else {
             Termination::MaxIterations
         };
-        let (value, policy) = (plan.to_w_major(&v), plan.to_w_major(&policy));
+        let (value, policy) = (plan.to_w_major(v), plan.to_w_major(&policy));
         let solution = self.solution(
             value,
             policy,
@@ -656,6 +657,45 @@ impl Solve<'_> {
             stop_tolerance: cfg.epsilon,
         })
     }
+}
+
+/// The node-major start of a layered solve: the values, the policy (a checkpoint's), whether
+/// it starts from zero, the driver's state and expectations to resume from, and the seconds
+/// of the passes so far.
+#[allow(clippy::type_complexity)]
+fn layered_start(
+    plan: &GaussSeidelPlan,
+    begin: Begin<'_>,
+) -> Result<(
+    Vec<f64>,
+    Option<Vec<u32>>,
+    bool,
+    Option<(layered::LayerState, Vec<f64>)>,
+    Vec<f64>,
+)> {
+    Ok(match begin {
+        Begin::Zero => (plan.start_node_major(None)?, None, true, None, Vec::new()),
+        Begin::Value(v0) => (
+            plan.start_node_major(Some(v0))?,
+            None,
+            false,
+            None,
+            Vec::new(),
+        ),
+        Begin::Resume(saved) => {
+            let (state, ev, pol) = saved.layered.ok_or_else(|| {
+                Error::InvalidInput("a layered resume needs a layered checkpoint".into())
+            })?;
+            plan.check_resume(&state, pol.as_deref())?;
+            (
+                saved.value,
+                pol,
+                saved.from_zero,
+                Some((state, ev)),
+                saved.seconds,
+            )
+        }
+    })
 }
 
 /// A pool of `threads` threads (`None`: rayon's global pool).

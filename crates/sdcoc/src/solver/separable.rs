@@ -198,15 +198,50 @@ impl SuccessorTable {
                 "step dependencies: a table has more than 2^32 entries per (u, w)".into(),
             ));
         }
-        let shape = grid.shape();
-        let axes = grid.axes();
-        let node_x = |idx: &[usize], x: &mut [f64]| {
-            for a in 0..d {
-                x[a] = axes[a].points()[idx[a]];
-            }
-        };
-        // The outcome first: the successor tables look up in it which state to step from.
-        let lo = &layouts[d];
+        let (outcome, reasons) = Self::outcome_table(problem, grid, &layouts[d])?;
+        let mut coord = Vec::with_capacity(d);
+        let mut pos = Vec::with_capacity(d);
+        for a in 0..d {
+            let (ca, cp) = Self::successor_table(problem, grid, &layouts, a, &outcome);
+            coord.push(ca);
+            pos.push(cp);
+        }
+        let mut node_off = vec![0u32; n * (d + 1)];
+        node_off
+            .par_chunks_mut(d + 1)
+            .enumerate()
+            .for_each(|(k, off)| {
+                let idx = grid.multi_index(k);
+                for (o, l) in off.iter_mut().zip(&layouts) {
+                    *o = l.offset(&idx) as u32;
+                }
+            });
+        let step_calls = layouts.iter().map(|l| l.size(m, n_w)).sum();
+        Ok(Self {
+            d,
+            m,
+            n_w,
+            n,
+            layouts,
+            coord,
+            pos,
+            outcome,
+            reasons,
+            node_off,
+            step_calls,
+        })
+    }
+
+    /// The outcome table (layout `lo`): per entry 0 if the step goes on, else the code
+    /// (1-based) of its exit reason in the returned list. The successor tables look up in it
+    /// which state to step from.
+    fn outcome_table<P: Problem>(
+        problem: &P,
+        grid: &Grid,
+        lo: &Layout,
+    ) -> Result<(Vec<u16>, Vec<ExitReason>)> {
+        let (d, m, n_w) = (grid.dim(), problem.n_controls(), problem.n_disturbances());
+        let (shape, axes) = (grid.shape(), grid.axes());
         let per_w = lo.len * lo.n_u(m);
         let mut found: Vec<Vec<ExitReason>> = vec![Vec::new(); n_w];
         let mut raw = vec![0u16; per_w * n_w];
@@ -217,7 +252,7 @@ impl SuccessorTable {
                 let (mut idx, mut x, mut next) = (vec![0; d], vec![0.0; d], vec![0.0; d]);
                 for (e, o) in out.iter_mut().enumerate() {
                     lo.fill(e % lo.len, &mut idx, &shape);
-                    node_x(&idx, &mut x);
+                    node_x(axes, &idx, &mut x);
                     *o = match problem.step(&x, e / lo.len, w, &mut next) {
                         Transition::Next => 0,
                         Transition::Exit(r) => {
@@ -260,91 +295,76 @@ impl SuccessorTable {
                     .map(|&o| if o == 0 { 0 } else { map[o as usize - 1] })
             })
             .collect();
-        let mut coord = Vec::with_capacity(d);
-        let mut pos = Vec::with_capacity(d);
-        for a in 0..d {
-            let la = &layouts[a];
-            let per_w = la.len * la.n_u(m);
-            // Coordinates not in the successor's dependencies that the outcome depends on
-            // (and the control, if only the outcome depends on it) are searched for a
-            // combination that does not exit; all others are taken at node 0.
-            let free: Vec<usize> = lo
-                .axes
-                .iter()
-                .copied()
-                .filter(|b| !la.axes.contains(b))
-                .collect();
-            let free_n: usize = free.iter().map(|&b| shape[b]).product();
-            let u_free = lo.control && !la.control;
-            let mut ca = vec![f64::NAN; per_w * n_w];
-            let mut cp = vec![Located::default(); per_w * n_w];
-            ca.par_chunks_mut(per_w)
-                .zip(cp.par_chunks_mut(per_w))
-                .enumerate()
-                .for_each(|(w, (ca, cp))| {
-                    let (mut idx, mut x, mut next) = (vec![0; d], vec![0.0; d], vec![0.0; d]);
-                    let out_w = &outcome[w * lo.len * lo.n_u(m)..(w + 1) * lo.len * lo.n_u(m)];
-                    for e in 0..per_w {
-                        let (off, u0) = (e % la.len, e / la.len);
-                        idx.fill(0);
-                        la.fill(off, &mut idx, &shape);
-                        let mut rep = None;
-                        'search: for f in 0..free_n {
-                            let mut r = f;
-                            for &b in free.iter().rev() {
-                                idx[b] = r % shape[b];
-                                r /= shape[b];
-                            }
-                            let us = if u_free { 0..m } else { u0..u0 + 1 };
-                            for u in us {
-                                let uo = if lo.control { u } else { 0 };
-                                if out_w[uo * lo.len + lo.offset(&idx)] == 0 {
-                                    rep = Some(u);
-                                    break 'search;
-                                }
-                            }
+        Ok((outcome, reasons))
+    }
+
+    /// The table of successor coordinate `a`: per entry the coordinate and its cell, from a
+    /// state with the entry's coordinates that does not exit (NaN where there is none).
+    fn successor_table<P: Problem>(
+        problem: &P,
+        grid: &Grid,
+        layouts: &[Layout],
+        a: usize,
+        outcome: &[u16],
+    ) -> (Vec<f64>, Vec<Located>) {
+        let (d, m, n_w) = (grid.dim(), problem.n_controls(), problem.n_disturbances());
+        let (shape, axes) = (grid.shape(), grid.axes());
+        let (la, lo) = (&layouts[a], &layouts[d]);
+        let per_w = la.len * la.n_u(m);
+        // Coordinates not in the successor's dependencies that the outcome depends on
+        // (and the control, if only the outcome depends on it) are searched for a
+        // combination that does not exit; all others are taken at node 0.
+        let free: Vec<usize> = lo
+            .axes
+            .iter()
+            .copied()
+            .filter(|b| !la.axes.contains(b))
+            .collect();
+        let free_n: usize = free.iter().map(|&b| shape[b]).product();
+        let u_free = lo.control && !la.control;
+        let mut ca = vec![f64::NAN; per_w * n_w];
+        let mut cp = vec![Located::default(); per_w * n_w];
+        ca.par_chunks_mut(per_w)
+            .zip(cp.par_chunks_mut(per_w))
+            .enumerate()
+            .for_each(|(w, (ca, cp))| {
+                let (mut idx, mut x, mut next) = (vec![0; d], vec![0.0; d], vec![0.0; d]);
+                let out_w = &outcome[w * lo.len * lo.n_u(m)..(w + 1) * lo.len * lo.n_u(m)];
+                for e in 0..per_w {
+                    let (off, u0) = (e % la.len, e / la.len);
+                    idx.fill(0);
+                    la.fill(off, &mut idx, &shape);
+                    let mut rep = None;
+                    'search: for f in 0..free_n {
+                        let mut r = f;
+                        for &b in free.iter().rev() {
+                            idx[b] = r % shape[b];
+                            r /= shape[b];
                         }
-                        // No state with these coordinates steps without exiting: the entry
-                        // is never used.
-                        let Some(u) = rep else { continue };
-                        node_x(&idx, &mut x);
-                        if let Transition::Next = problem.step(&x, u, w, &mut next) {
-                            let (c, tt) = axes[a].locate(next[a]);
-                            ca[e] = next[a];
-                            cp[e] = Located {
-                                t: tt,
-                                cell: c as u32,
-                            };
+                        let us = if u_free { 0..m } else { u0..u0 + 1 };
+                        for u in us {
+                            let uo = if lo.control { u } else { 0 };
+                            if out_w[uo * lo.len + lo.offset(&idx)] == 0 {
+                                rep = Some(u);
+                                break 'search;
+                            }
                         }
                     }
-                });
-            coord.push(ca);
-            pos.push(cp);
-        }
-        let mut node_off = vec![0u32; n * (d + 1)];
-        node_off
-            .par_chunks_mut(d + 1)
-            .enumerate()
-            .for_each(|(k, off)| {
-                let idx = grid.multi_index(k);
-                for (o, l) in off.iter_mut().zip(&layouts) {
-                    *o = l.offset(&idx) as u32;
+                    // No state with these coordinates steps without exiting: the entry
+                    // is never used.
+                    let Some(u) = rep else { continue };
+                    node_x(axes, &idx, &mut x);
+                    if let Transition::Next = problem.step(&x, u, w, &mut next) {
+                        let (c, tt) = axes[a].locate(next[a]);
+                        ca[e] = next[a];
+                        cp[e] = Located {
+                            t: tt,
+                            cell: c as u32,
+                        };
+                    }
                 }
             });
-        let step_calls = layouts.iter().map(|l| l.size(m, n_w)).sum();
-        Ok(Self {
-            d,
-            m,
-            n_w,
-            n,
-            layouts,
-            coord,
-            pos,
-            outcome,
-            reasons,
-            node_off,
-            step_calls,
-        })
+        (ca, cp)
     }
 
     /// How many times building the table called `step` (at most; entries that no state can
@@ -547,6 +567,13 @@ impl<P: Problem> Problem for Redeclared<'_, P> {
     }
     fn step_dependencies(&self) -> Option<StepDependencies> {
         self.dependencies.clone()
+    }
+}
+
+/// The coordinates `x` of the grid node with multi-index `idx`.
+fn node_x(axes: &[crate::grid::Axis], idx: &[usize], x: &mut [f64]) {
+    for (a, xa) in x.iter_mut().enumerate() {
+        *xa = axes[a].points()[idx[a]];
     }
 }
 

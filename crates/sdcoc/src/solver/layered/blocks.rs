@@ -4,7 +4,7 @@
 //! dearer ones.
 
 use super::plan::{FULL, GaussSeidelPlan, NONE};
-use super::view::Part;
+use super::view::{Part, View};
 
 /// Work buffers of the node-block pass.
 #[derive(Default)]
@@ -35,176 +35,22 @@ impl GaussSeidelPlan {
     ) -> f64 {
         let (nw, m) = (self.n_w, self.m);
         let mut residual: f64 = 0.0;
-        let BlockScratch {
-            b,
-            wk,
-            mat,
-            rhs,
-            pol,
-            vloc,
-        } = scratch;
-        b.resize(nw * m, 0.0);
-        wk.resize(nw * m, 0.0);
-        mat.resize(nw * nw, 0.0);
-        rhs.resize(nw, 0.0);
-        pol.resize(nw, 0);
-        vloc.resize(nw, 0.0);
+        scratch.b.resize(nw * m, 0.0);
+        scratch.wk.resize(nw * m, 0.0);
+        scratch.mat.resize(nw * nw, 0.0);
+        scratch.rhs.resize(nw, 0.0);
+        scratch.pol.resize(nw, 0);
+        scratch.vloc.resize(nw, 0.0);
         for &k in nodes {
             let k = k as usize;
             let base = k * nw;
             let local = (k - part.lo) * nw;
             let view = part.view();
-            // 1. Contributions of the other nodes, and the weight on node k.
-            let mut any_self = false;
-            for i in 0..nw {
-                if !self.state_ok[base + i] {
-                    continue;
-                }
-                for u in 0..m {
-                    let e = (base + i) * m + u;
-                    let r = self.reward[e];
-                    let mk = self.mask[e];
-                    let iu = i * m + u;
-                    if mk == NONE {
-                        b[iu] = r;
-                        wk[iu] = 0.0;
-                        continue;
-                    }
-                    let aw = self.axis_weights(e);
-                    let mut sum = 0.0;
-                    let mut self_w = 0.0;
-                    if mk == FULL {
-                        self.for_corners(&aw, |c, w| {
-                            if c == k {
-                                self_w = w;
-                            } else {
-                                sum += w * view.ev(c, i);
-                            }
-                        });
-                    } else {
-                        let list = &self.partial[(mk - 2) as usize];
-                        self.for_corners(&aw, |c, w| {
-                            if c == k {
-                                self_w = w;
-                            } else {
-                                let vc = view.v_row(c);
-                                let mut s = 0.0;
-                                for &(j, p) in list {
-                                    s += p * vc[j as usize];
-                                }
-                                sum += w * s;
-                            }
-                        });
-                    }
-                    b[iu] = r + delta * sum;
-                    wk[iu] = delta * self_w;
-                    any_self |= self_w > 0.0;
-                }
-            }
+            let any_self = self.node_terms(k, delta, &view, scratch);
+            let BlockScratch { b, vloc, .. } = &mut *scratch;
             vloc.copy_from_slice(view.v_row(k));
             if any_self {
-                // 2. Local policy iteration.
-                let q = |vl: &[f64], i: usize, u: usize| -> f64 {
-                    let iu = i * m + u;
-                    let a = wk[iu];
-                    if a == 0.0 {
-                        return b[iu];
-                    }
-                    let e = (base + i) * m + u;
-                    let mk = self.mask[e];
-                    let mut s = 0.0;
-                    if mk == FULL {
-                        for &(j, p) in &self.rows[i] {
-                            s += p * vl[j as usize];
-                        }
-                    } else {
-                        for &(j, p) in &self.partial[(mk - 2) as usize] {
-                            s += p * vl[j as usize];
-                        }
-                    }
-                    b[iu] + a * s
-                };
-                for i in 0..nw {
-                    if self.state_ok[base + i] {
-                        let mut best = (f64::NEG_INFINITY, 0);
-                        for u in 0..m {
-                            let x = q(vloc, i, u);
-                            if x > best.0 {
-                                best = (x, u);
-                            }
-                        }
-                        pol[i] = best.1;
-                    }
-                }
-                let mut solved = false;
-                for _ in 0..50 {
-                    // Build I - A_pol and b_pol.
-                    mat.fill(0.0);
-                    for i in 0..nw {
-                        mat[i * nw + i] = 1.0;
-                        if !self.state_ok[base + i] {
-                            rhs[i] = 0.0;
-                            continue;
-                        }
-                        let iu = i * m + pol[i];
-                        rhs[i] = b[iu];
-                        let a = wk[iu];
-                        if a == 0.0 {
-                            continue;
-                        }
-                        let mk = self.mask[(base + i) * m + pol[i]];
-                        let list: &[(u32, f64)] = if mk == FULL {
-                            &self.rows[i]
-                        } else {
-                            &self.partial[(mk - 2) as usize]
-                        };
-                        for &(j, p) in list {
-                            mat[i * nw + j as usize] -= a * p;
-                        }
-                    }
-                    if !solve_dominant(mat, rhs, nw) {
-                        break;
-                    }
-                    // rhs now holds the policy's local value; improve the policy.
-                    let mut changed = false;
-                    for i in 0..nw {
-                        if !self.state_ok[base + i] {
-                            continue;
-                        }
-                        let cur = q(rhs, i, pol[i]);
-                        let tol = 1e-13 * cur.abs().max(1.0);
-                        let mut best = (cur + tol, pol[i]);
-                        for u in 0..m {
-                            let x = q(rhs, i, u);
-                            if x > best.0 {
-                                best = (x, u);
-                            }
-                        }
-                        if best.1 != pol[i] {
-                            pol[i] = best.1;
-                            changed = true;
-                        }
-                    }
-                    vloc.copy_from_slice(rhs);
-                    if !changed {
-                        solved = true;
-                        break;
-                    }
-                }
-                if !solved {
-                    // Fallback: scalar self-loop removal, state by state.
-                    vloc.copy_from_slice(view.v_row(k));
-                    for i in 0..nw {
-                        if !self.state_ok[base + i] {
-                            continue;
-                        }
-                        let mut best = f64::NEG_INFINITY;
-                        for u in 0..m {
-                            best = best.max(self.q(k, i, u, delta, &view));
-                        }
-                        vloc[i] = best;
-                    }
-                }
+                self.solve_node(k, delta, &view, scratch);
             } else {
                 for i in 0..nw {
                     if self.state_ok[base + i] {
@@ -216,6 +62,7 @@ impl GaussSeidelPlan {
                     }
                 }
             }
+            let vloc = &scratch.vloc;
             for i in 0..nw {
                 let d = vloc[i] - part.v[local + i];
                 if d.is_nan() {
@@ -227,6 +74,194 @@ impl GaussSeidelPlan {
             self.resum_at(&[k as u32], part.v, part.ev, part.lo);
         }
         residual
+    }
+
+    /// Step 1 of a node block: for every `(w_i, u)` at node `k`, the backup's terms from the
+    /// other nodes (`b`) and the weight it puts back on node `k` (`wk`, times `delta`).
+    /// Returns whether any weight is on node `k`.
+    fn node_terms(&self, k: usize, delta: f64, view: &View<'_>, s: &mut BlockScratch) -> bool {
+        let (nw, m) = (self.n_w, self.m);
+        let base = k * nw;
+        let (b, wk) = (&mut s.b, &mut s.wk);
+        let mut any_self = false;
+        for i in 0..nw {
+            if !self.state_ok[base + i] {
+                continue;
+            }
+            for u in 0..m {
+                let e = (base + i) * m + u;
+                let r = self.reward[e];
+                let mk = self.mask[e];
+                let iu = i * m + u;
+                if mk == NONE {
+                    b[iu] = r;
+                    wk[iu] = 0.0;
+                    continue;
+                }
+                let aw = self.axis_weights(e);
+                let mut sum = 0.0;
+                let mut self_w = 0.0;
+                if mk == FULL {
+                    self.for_corners(&aw, |c, w| {
+                        if c == k {
+                            self_w = w;
+                        } else {
+                            sum += w * view.ev(c, i);
+                        }
+                    });
+                } else {
+                    let list = &self.partial[(mk - 2) as usize];
+                    self.for_corners(&aw, |c, w| {
+                        if c == k {
+                            self_w = w;
+                        } else {
+                            let vc = view.v_row(c);
+                            let mut s = 0.0;
+                            for &(j, p) in list {
+                                s += p * vc[j as usize];
+                            }
+                            sum += w * s;
+                        }
+                    });
+                }
+                b[iu] = r + delta * sum;
+                wk[iu] = delta * self_w;
+                any_self |= self_w > 0.0;
+            }
+        }
+        any_self
+    }
+
+    /// The local backup of `(w_i, u)` at the node with flat base `base` from the local
+    /// values `vl`, given the terms of [`Self::node_terms`].
+    fn local_q(&self, base: usize, b: &[f64], wk: &[f64], vl: &[f64], i: usize, u: usize) -> f64 {
+        let m = self.m;
+        let iu = i * m + u;
+        let a = wk[iu];
+        if a == 0.0 {
+            return b[iu];
+        }
+        let e = (base + i) * m + u;
+        let mk = self.mask[e];
+        let mut s = 0.0;
+        if mk == FULL {
+            for &(j, p) in &self.rows[i] {
+                s += p * vl[j as usize];
+            }
+        } else {
+            for &(j, p) in &self.partial[(mk - 2) as usize] {
+                s += p * vl[j as usize];
+            }
+        }
+        b[iu] + a * s
+    }
+
+    /// Step 2 of a node block: the local policy iteration from the greedy policy of the
+    /// current values `vloc`, leaving the node's new values in `vloc` (with the scalar
+    /// self-loop removal where the local matrix is not dominant or 50 steps do not settle).
+    fn solve_node(&self, k: usize, delta: f64, view: &View<'_>, s: &mut BlockScratch) {
+        let (nw, m) = (self.n_w, self.m);
+        let base = k * nw;
+        let BlockScratch {
+            b,
+            wk,
+            mat,
+            rhs,
+            pol,
+            vloc,
+        } = s;
+        let q = |vl: &[f64], i: usize, u: usize| self.local_q(base, b, wk, vl, i, u);
+        for i in 0..nw {
+            if self.state_ok[base + i] {
+                let mut best = (f64::NEG_INFINITY, 0);
+                for u in 0..m {
+                    let x = q(vloc, i, u);
+                    if x > best.0 {
+                        best = (x, u);
+                    }
+                }
+                pol[i] = best.1;
+            }
+        }
+        for _ in 0..50 {
+            self.local_system(base, b, wk, pol, mat, rhs);
+            if !solve_dominant(mat, rhs, nw) {
+                break;
+            }
+            // rhs now holds the policy's local value; improve the policy.
+            let mut changed = false;
+            for i in 0..nw {
+                if !self.state_ok[base + i] {
+                    continue;
+                }
+                let cur = q(rhs, i, pol[i]);
+                let tol = 1e-13 * cur.abs().max(1.0);
+                let mut best = (cur + tol, pol[i]);
+                for u in 0..m {
+                    let x = q(rhs, i, u);
+                    if x > best.0 {
+                        best = (x, u);
+                    }
+                }
+                if best.1 != pol[i] {
+                    pol[i] = best.1;
+                    changed = true;
+                }
+            }
+            vloc.copy_from_slice(rhs);
+            if !changed {
+                return;
+            }
+        }
+        // Fallback: scalar self-loop removal, state by state.
+        vloc.copy_from_slice(view.v_row(k));
+        for i in 0..nw {
+            if !self.state_ok[base + i] {
+                continue;
+            }
+            let mut best = f64::NEG_INFINITY;
+            for u in 0..m {
+                best = best.max(self.q(k, i, u, delta, view));
+            }
+            vloc[i] = best;
+        }
+    }
+
+    /// The local system `(I - A_pol) x = b_pol` of policy `pol` at the node with flat base
+    /// `base`, into `mat` and `rhs`.
+    fn local_system(
+        &self,
+        base: usize,
+        b: &[f64],
+        wk: &[f64],
+        pol: &[usize],
+        mat: &mut [f64],
+        rhs: &mut [f64],
+    ) {
+        let (nw, m) = (self.n_w, self.m);
+        mat.fill(0.0);
+        for i in 0..nw {
+            mat[i * nw + i] = 1.0;
+            if !self.state_ok[base + i] {
+                rhs[i] = 0.0;
+                continue;
+            }
+            let iu = i * m + pol[i];
+            rhs[i] = b[iu];
+            let a = wk[iu];
+            if a == 0.0 {
+                continue;
+            }
+            let mk = self.mask[(base + i) * m + pol[i]];
+            let list: &[(u32, f64)] = if mk == FULL {
+                &self.rows[i]
+            } else {
+                &self.partial[(mk - 2) as usize]
+            };
+            for &(j, p) in list {
+                mat[i * nw + j as usize] -= a * p;
+            }
+        }
     }
 }
 

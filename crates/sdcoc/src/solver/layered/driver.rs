@@ -91,6 +91,25 @@ pub(crate) struct BlockState {
 }
 
 impl BlockState {
+    /// Rounding floor of the stopping rule (see [`GaussSeidelPlan::rounding_floor`], which
+    /// `measure` computes): 0 (the rule is `epsilon`) until the block stalls (no pass with a
+    /// new smallest change `res` for `STALL_PASSES` passes), then the rounding noise of the
+    /// block's backups, re-measured at each stall. Blocks that converge normally never use
+    /// it.
+    fn track_floor(&mut self, res: f64, measure: impl FnOnce() -> f64) {
+        const STALL_PASSES: usize = 256;
+        if res < self.least_res {
+            self.least_res = res;
+            self.since_least = 0;
+        } else {
+            self.since_least += 1;
+            if self.since_least >= STALL_PASSES {
+                self.floor = measure();
+                self.since_least = 0;
+            }
+        }
+    }
+
     /// The state at the start of a block (`extrapolate`: the plan's setting).
     fn new(extrapolate: bool) -> Self {
         Self {
@@ -291,9 +310,6 @@ impl<F: FnMut(usize, f64)> Run<'_, '_, '_, F> {
         } = self.settings;
         let blk = &plan.blocks[bi];
         let b = &blk.order;
-        // The safeguard of the extrapolation and the rounding floor: see `BlockState` and
-        // `lyusternik`.
-        const STALL_PASSES: usize = 256;
         let mut st = resumed.map_or_else(|| BlockState::new(plan.extrapolate), |s| s.at);
         let mut dir = resumed.map_or(0, |s| s.dir);
         // Policy iteration: whether the next pass improves the policy, and the tolerance
@@ -337,12 +353,7 @@ impl<F: FnMut(usize, f64)> Run<'_, '_, '_, F> {
                 kind,
                 resum: dirty || dir == 0,
                 compile: uncompiled && kind != PassKind::Max,
-                anderson: match kind {
-                    PassKind::Improve => Some(Step::Start),
-                    PassKind::Evaluate if dir == 1 => Some(Step::Measure),
-                    _ => None,
-                }
-                .filter(|_| plan.extrapolate),
+                anderson: kind.anderson_step(dir).filter(|_| plan.extrapolate),
             };
             dirty = false;
             uncompiled &= kind == PassKind::Max;
@@ -357,20 +368,7 @@ impl<F: FnMut(usize, f64)> Run<'_, '_, '_, F> {
                 });
             }
             dir = 1 - dir;
-            // Rounding floor of the stopping rule (see [`GaussSeidelPlan::rounding_floor`]):
-            // `epsilon` until the layer stalls (no pass with a new smallest change for
-            // `STALL_PASSES` passes), then at least the rounding noise of the layer's
-            // backups, re-measured at each stall. Layers that converge normally never use it.
-            if res < st.least_res {
-                st.least_res = res;
-                st.since_least = 0;
-            } else {
-                st.since_least += 1;
-                if st.since_least >= STALL_PASSES {
-                    st.floor = plan.rounding_floor(blk, parts, delta);
-                    st.since_least = 0;
-                }
-            }
+            st.track_floor(res, || plan.rounding_floor(blk, parts, delta));
             let epsilon = epsilon.max(st.floor);
             if let Some(imp) = pi.as_deref_mut() {
                 if improving {
@@ -393,21 +391,7 @@ impl<F: FnMut(usize, f64)> Run<'_, '_, '_, F> {
                     continue;
                 }
                 if dir == 0 && plan.extrapolate {
-                    // After a forward + backward pair of the evaluation: Anderson mixing,
-                    // the vector work in the parts (which measured after the pass).
-                    let mut sums = parts.bufs[0].anderson.dots.clone();
-                    for buf in &parts.bufs[1..] {
-                        for (s, &x) in sums.iter_mut().zip(&buf.anderson.dots) {
-                            *s += x;
-                        }
-                    }
-                    let mix = imp.anderson.decide(&sums);
-                    self.on_parts(
-                        bi,
-                        Work::Anderson(Step::Mix(mix)),
-                        parts,
-                        self.residuals.len(),
-                    )?;
+                    self.anderson_mix(bi, parts, imp)?;
                     dirty = true;
                 }
                 continue;
@@ -420,6 +404,25 @@ impl<F: FnMut(usize, f64)> Run<'_, '_, '_, F> {
             dirty |= plan.lyusternik(b, parts, &mut st, &snap, &mut delta_v);
             gather(b, parts, &mut snap);
         }
+    }
+
+    /// After a forward + backward pair of an evaluation: Anderson mixing, the vector work in
+    /// the parts (which measured after the pass).
+    fn anderson_mix(&self, bi: usize, parts: &mut Parts, imp: &mut Improvement<'_>) -> Result<()> {
+        let mut sums = parts.bufs[0].anderson.dots.clone();
+        for buf in &parts.bufs[1..] {
+            for (s, &x) in sums.iter_mut().zip(&buf.anderson.dots) {
+                *s += x;
+            }
+        }
+        let mix = imp.anderson.decide(&sums);
+        self.on_parts(
+            bi,
+            Work::Anderson(Step::Mix(mix)),
+            parts,
+            self.residuals.len(),
+        )?;
+        Ok(())
     }
 
     /// The start of block `bi`: its initial guess, the ghost copies of the finished blocks

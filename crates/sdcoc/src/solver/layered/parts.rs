@@ -18,6 +18,19 @@ pub(super) enum PassKind {
     Evaluate,
 }
 
+impl PassKind {
+    /// The parts' share of an Anderson step after a pass of this kind in direction `dir`
+    /// (when the plan extrapolates): start after an improvement, measure after a backward
+    /// evaluation.
+    pub(super) fn anderson_step(self, dir: usize) -> Option<Step> {
+        match self {
+            PassKind::Improve => Some(Step::Start),
+            PassKind::Evaluate if dir == 1 => Some(Step::Measure),
+            _ => None,
+        }
+    }
+}
+
 /// What one pass does: direction (0 forward), discount, kind, and whether the parts first
 /// re-sum their expectations from the values (needed after the values were changed outside
 /// a pass; otherwise done before every forward pass, so that the rounding of the
