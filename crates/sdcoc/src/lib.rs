@@ -44,6 +44,23 @@ pub mod solution;
 pub mod solver;
 pub mod test_problems;
 
+/// The types a solve needs, for `use sdcoc::prelude::*`: the problem's side (the trait, its
+/// transition and exit reasons, the grid and the chain), the solve's ([`Instance`], [`Executor`],
+/// their settings and start, observers) and its results ([`solver::Report`], [`Solution`]).
+///
+/// [`Instance`]: solver::Instance
+/// [`Executor`]: solver::Executor
+pub mod prelude {
+    pub use crate::error::Error;
+    pub use crate::grid::{Axis, Grid, Interpolation};
+    pub use crate::markov::TransitionMatrix;
+    pub use crate::problem::{ExitReason, Problem, Transition};
+    pub use crate::solution::Solution;
+    pub use crate::solver::{
+        Config, Executor, Instance, IterationRecord, Method, Observer, Report, Start, Termination,
+    };
+}
+
 pub use error::{Error, Result};
 pub use grid::{Axis, Grid, Interpolation, Stencil};
 pub use markov::TransitionMatrix;

@@ -84,7 +84,11 @@ pub struct Config {
     /// Number of threads; `None` (default) uses rayon's global pool. Results do not depend
     /// on it.
     pub threads: Option<usize>,
-    /// Write a checkpoint every this many iterations; 0 (default) disables checkpoints.
+    /// Write a checkpoint every this many iterations (plain value iteration), or at the first
+    /// point after every this many passes where the layered methods' state is small (see
+    /// [`super::Start::Checkpoint`]; for policy iteration before an improvement pass, so
+    /// possibly later); 0 (default) disables checkpoints. Written atomically, after removing
+    /// the temporaries of `checkpoint_path` that a killed run left.
     pub checkpoint_every: usize,
     /// The checkpoint file (required when `checkpoint_every > 0`). Default none.
     pub checkpoint_path: Option<PathBuf>,

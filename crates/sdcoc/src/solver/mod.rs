@@ -24,6 +24,7 @@ pub mod bounds;
 pub(crate) mod check;
 mod checkpoint;
 pub(crate) mod config;
+mod executor;
 pub mod fast;
 pub(crate) mod layered;
 pub mod reference;
@@ -33,6 +34,7 @@ pub use bounds::Bounds;
 use check::validate;
 pub use checkpoint::CHECKPOINT_MAGIC;
 pub use config::{CheckedConfig, Config, Method, Precision, Termination};
+pub use executor::{Executor, Instance};
 pub use fast::{FastBellman, Stencils, Storage};
 pub use layered::{GaussSeidelPlan, gauss_seidel, policy_iteration};
 
@@ -311,7 +313,7 @@ impl ValueIteration {
         start: Start<'_>,
         observer: &mut O,
     ) -> Result<Solution> {
-        self.run_inner(problem, grid, chain, start, observer, false)
+        self.run_inner(problem, grid, chain, start, observer, false, true)
             .map(|r| r.solution)
     }
 
@@ -325,10 +327,13 @@ impl ValueIteration {
         start: Start<'_>,
         observer: &mut O,
     ) -> Result<Report> {
-        self.run_inner(problem, grid, chain, start, observer, true)
+        self.run_inner(problem, grid, chain, start, observer, true, true)
     }
 
-    fn run_inner<P: Problem, O: Observer>(
+    /// The solve behind every entry point (`check`: validate that problem, grid and chain
+    /// fit; [`Instance`] has done so once).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn run_inner<P: Problem, O: Observer>(
         &self,
         problem: &P,
         grid: &Grid,
@@ -336,10 +341,13 @@ impl ValueIteration {
         start: Start<'_>,
         observer: &mut O,
         want_bounds: bool,
+        check: bool,
     ) -> Result<Report> {
         let t0 = Instant::now();
         let pool = build_pool(self.cfg.config().threads)?;
-        validate(problem, grid, chain)?;
+        if check {
+            validate(problem, grid, chain)?;
+        }
         let cfg = self.cfg.config();
         let n_w = problem.n_disturbances();
         let size = grid.n_nodes() * n_w;
