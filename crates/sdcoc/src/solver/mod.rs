@@ -25,7 +25,7 @@ pub(crate) mod check;
 mod checkpoint;
 pub(crate) mod config;
 mod executor;
-pub mod fast;
+pub(crate) mod fast;
 pub(crate) mod layered;
 pub mod reference;
 pub mod separable;
