@@ -363,7 +363,7 @@ impl ValueIteration {
                 Begin::Value(v0)
             }
             Start::Checkpoint(path) => {
-                Begin::Resume(checkpoint::Run { cfg, grid, n_w }.load(path)?)
+                Begin::Resume(Box::new(checkpoint::Run { cfg, grid, n_w }.load(path)?))
             }
         };
         if let Some(path) = &cfg.checkpoint_path
@@ -392,7 +392,7 @@ impl ValueIteration {
 enum Begin<'a> {
     Zero,
     Value(&'a [f64]),
-    Resume(checkpoint::Saved),
+    Resume(Box<checkpoint::Saved>),
 }
 
 /// One solve's settings, grid, chain and pool.
