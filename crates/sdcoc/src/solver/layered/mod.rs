@@ -56,11 +56,12 @@
 //! **Files.** The plan data and its build (`plan.rs`), the visiting order and the layer
 //! split (`order.rs`), stencil weights (`stencil.rs`), the views of a part (`view.rs`), the
 //! backups (`backup.rs`), passes over a part (`pass.rs`), node blocks (`blocks.rs`), the parts'
-//! buffers (`parts.rs`), the helper thread (`helper.rs`), the layer driver (`driver.rs`),
-//! Anderson mixing (`anderson.rs`), compiled evaluation records (`evaluation.rs`), the
-//! rounding floor (`rounding.rs`), layout conversion (`layout.rs`), the Jacobi operator
-//! (`operators.rs`), and the two solvers over the driver ([`gauss_seidel`],
-//! [`policy_iteration`]). Measured costs are in docs/performance.md.
+//! buffers (`parts.rs`), the helper thread (`helper.rs`), the layer driver and the state its
+//! checkpoints hold (`driver.rs`), Anderson mixing (`anderson.rs`), compiled evaluation
+//! records (`evaluation.rs`), the rounding floor (`rounding.rs`), layout conversion and the
+//! check of a resumed state (`layout.rs`), the Jacobi operator (`operators.rs`), and the two
+//! solvers over the driver ([`gauss_seidel`], [`policy_iteration`]). Measured costs are in
+//! docs/performance.md.
 
 // Index loops address several parallel arrays (values, plan, policy) by the same index.
 #![allow(clippy::needless_range_loop)]
