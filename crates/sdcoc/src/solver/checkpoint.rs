@@ -289,7 +289,9 @@ fn check_axes(
         if !same {
             let show = |n: usize, lo: f64, hi: f64| format!("{n} points from {lo} to {hi}");
             return Err(differs(
-                &format!("grid axis {a} (or the same ends, other nodes)"),
+                &format!(
+                    "grid axis {a} (written on another grid, or the same ends with other nodes)"
+                ),
                 show(
                     points.len(),
                     points.first().copied().unwrap_or(f64::NAN),
