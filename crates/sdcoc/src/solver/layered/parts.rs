@@ -18,6 +18,19 @@ pub(super) enum PassKind {
     Evaluate,
 }
 
+impl PassKind {
+    /// The parts' share of an Anderson step after a pass of this kind in direction `dir`
+    /// (when the plan extrapolates): start after an improvement, measure after a backward
+    /// evaluation.
+    pub(super) fn anderson_step(self, dir: usize) -> Option<Step> {
+        match self {
+            PassKind::Improve => Some(Step::Start),
+            PassKind::Evaluate if dir == 1 => Some(Step::Measure),
+            _ => None,
+        }
+    }
+}
+
 /// What one pass does: direction (0 forward), discount, kind, and whether the parts first
 /// re-sum their expectations from the values (needed after the values were changed outside
 /// a pass; otherwise done before every forward pass, so that the rounding of the
@@ -181,6 +194,27 @@ impl Parts {
 
     /// Writes the values (and the policy, if given) back to node-major arrays.
     pub(super) fn write_back(self, v: &mut [f64], policy: Option<&mut [u32]>) {
+        self.copy_to(v, policy);
+    }
+
+    /// Copies the expectations to a node-major array.
+    pub(super) fn copy_ev_to(&self, ev: &mut [f64]) {
+        let nw = self.nw;
+        for b in &self.bufs {
+            ev[b.lo * nw..(b.lo + b.len) * nw].copy_from_slice(&b.ev);
+        }
+    }
+
+    /// Sets the expectations from a node-major array (a checkpoint's).
+    pub(super) fn set_ev(&mut self, ev: &[f64]) {
+        let nw = self.nw;
+        for b in &mut self.bufs {
+            b.ev.copy_from_slice(&ev[b.lo * nw..(b.lo + b.len) * nw]);
+        }
+    }
+
+    /// Copies the values (and the policy, if given) to node-major arrays.
+    pub(super) fn copy_to(&self, v: &mut [f64], policy: Option<&mut [u32]>) {
         let nw = self.nw;
         for b in &self.bufs {
             v[b.lo * nw..(b.lo + b.len) * nw].copy_from_slice(&b.v);
