@@ -179,6 +179,9 @@ fn a_start_outside_the_admissible_set_is_refused() {
         (vec!["--soc0", "0.1"], vec!["`SOC_0`", "0.1"]),
         (vec!["--mfr0", "12"], vec!["`M_FR,0 [g]`", "[2, 9] g"]),
         (vec!["--pfc0", "900"], vec!["`P_FC,0 [W]`", "[0, 795"]),
+        // negative numbers are read as numbers, then refused by the model's bounds
+        (vec!["--soc0", "-0.3"], vec!["`SOC_0`", "-0.3"]),
+        (vec!["--pfc0", "-10"], vec!["`P_FC,0 [W]`", "-10"]),
     ] {
         let out = dir.path().join("sim");
         let a = suav()
@@ -402,6 +405,29 @@ fn gpx_is_recognised_by_its_content() {
     // a CSV given as a GPX track: said so
     write(dir.path(), "t.gpx", "time_s,speed_mps\n0,15\n10,15\n");
     mission_refused(dir.path(), &["--gpx-track", "t.gpx"], &["is it a CSV"], "");
+}
+
+#[test]
+fn negative_solver_settings_are_numbers_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    for (flag, value, needle) in [
+        ("--delta", "-1", "`solver.delta`: -1"),
+        ("--epsilon", "-1e-6", "`solver.epsilon`: -0.000001"),
+    ] {
+        let a = suav()
+            .args(["solve", "--quiet", "--config"])
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/small.toml"))
+            .args([flag, value, "--out"])
+            .arg(dir.path().join("s"))
+            .assert()
+            .failure();
+        let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+        assert!(
+            !err.contains("unexpected argument"),
+            "{flag} {value}: {err}"
+        );
+        assert!(err.contains(needle), "{flag} {value}: {err}");
+    }
 }
 
 #[test]

@@ -21,13 +21,13 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub solution: PathBuf,
     /// Initial SOC (default 0.8, scenario I).
-    #[arg(long, default_value_t = 0.8)]
+    #[arg(long, default_value_t = 0.8, allow_negative_numbers = true)]
     pub soc0: f64,
     /// Initial hydrogen [g] (default: the configuration's, 6 g).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub mfr0: Option<f64>,
     /// Initial fuel cell power [W] (default: the configuration's, 0 W).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub pfc0: Option<f64>,
     /// Number of runs (default: the configuration's, 100).
     #[arg(long)]

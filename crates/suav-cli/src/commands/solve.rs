@@ -24,10 +24,10 @@ pub struct SolveArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Discount factor delta in (0, 1] (default: the configuration's, 0.95).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub delta: Option<f64>,
     /// Stop at max |V_n - V_{n-1}| <= epsilon (default: the configuration's, 1e-10).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub epsilon: Option<f64>,
     /// Solution method, for every delta: fast, reference, gauss_seidel or policy_iteration
     /// (default: the configuration's, fast for delta < 1 and policy_iteration for delta = 1).
