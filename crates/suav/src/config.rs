@@ -181,6 +181,7 @@ impl Config {
     /// Checks every value (see [`SuavParams::validate`] and [`MissionConfig::check`]).
     pub fn validate(&self) -> Result<()> {
         self.params.validate()?;
+        crate::components::fuel_cell::check_delivers_power(&self.params.fuel_cell)?;
         self.mission.check()?;
         self.grid.check(&self.params)?;
         self.solver.check()?;

@@ -139,6 +139,7 @@ impl HybridModel {
     /// Wraps validated parameters.
     pub fn new(params: SuavParams) -> crate::Result<Self> {
         params.validate()?;
+        crate::components::fuel_cell::check_delivers_power(&params.fuel_cell)?;
         Ok(Self { params })
     }
 

@@ -562,18 +562,6 @@ impl SuavParams {
                 ));
             }
         }
-        let pmax = crate::components::fuel_cell::max_load_power_w(f, 0.0);
-        if !(pmax.is_finite() && pmax > 0.0) {
-            return Err(invalid(
-                "params.fuel_cell.bias_power_w",
-                crate::error::show(f.bias_power_w),
-                &format!(
-                    "below the stack's gross maximum power n_FC (U_OC - kappa_aux)^2 / (4 R'_FC) \
-                     = {} W (eq. 26: with this bias the fuel cell delivers no power)",
-                    crate::error::show(pmax + f.bias_power_w)
-                ),
-            ));
-        }
         Ok(())
     }
 }

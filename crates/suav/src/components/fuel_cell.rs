@@ -128,6 +128,27 @@ pub fn max_load_power_w(fc: &FuelCell, gamma_deg: f64) -> f64 {
     n * e * e / (4.0 * cell_resistance_ohm(fc, gamma_deg)) - fc.bias_power_w
 }
 
+/// Refuses a stack that delivers no power: `P_FC,max(0)` of eq. (26) not above zero (a bias
+/// power `P_0` at or above the stack's gross maximum `n (U_OC - kappa)^2 / (4 R')`). Checked
+/// with the parameters ([`crate::HybridModel::new`], [`crate::Config::validate`]) after
+/// [`crate::params::SuavParams::validate`]; kept here, beside eq. (26), so that the
+/// parameters do not import the model.
+pub fn check_delivers_power(fc: &FuelCell) -> crate::Result<()> {
+    let pmax = max_load_power_w(fc, 0.0);
+    if !(pmax.is_finite() && pmax > 0.0) {
+        return Err(crate::Error::InvalidParameter {
+            name: "params.fuel_cell.bias_power_w".into(),
+            value: crate::error::show(fc.bias_power_w),
+            expected: format!(
+                "below the stack's gross maximum power n_FC (U_OC - kappa_aux)^2 / (4 R'_FC) \
+                 = {} W (eq. 26: with this bias the fuel cell delivers no power)",
+                crate::error::show(pmax + fc.bias_power_w)
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Stack current `I_FC` for a load `load_w` \[W\] at climb angle `gamma_deg`, eq. (20) \[A\]:
 /// the smaller root of eq. (19), the stable operating branch.
 ///

@@ -9,6 +9,7 @@
 //! line of every point, for the checks made after parsing (a point without an elevation or a
 //! time, a non-finite value).
 
+use super::sniff::{lead, looks_like_xml};
 use super::table::input_error;
 use crate::Result;
 use std::path::Path;
@@ -114,28 +115,6 @@ fn line_of(bytes: &[u8], offset: usize) -> usize {
         .iter()
         .filter(|&&b| b == b'\n')
         .count()
-}
-
-/// Whether `bytes` look like XML (a GPX file): after an optional UTF-8 byte-order mark and
-/// white space, `<?xml` or `<gpx`.
-pub(crate) fn looks_like_xml(bytes: &[u8]) -> bool {
-    let b = &bytes[lead(bytes)..];
-    let lower: Vec<u8> = b.iter().take(5).map(u8::to_ascii_lowercase).collect();
-    lower.starts_with(b"<?xml") || lower.starts_with(b"<gpx")
-}
-
-/// The length of what precedes the document: a UTF-8 byte-order mark and white space (which
-/// the XML reader refuses before the declaration; an editor or a concatenation leaves them).
-fn lead(bytes: &[u8]) -> usize {
-    let bom = if bytes.starts_with(b"\xEF\xBB\xBF") {
-        3
-    } else {
-        0
-    };
-    bom + bytes[bom..]
-        .iter()
-        .position(|c| !c.is_ascii_whitespace())
-        .unwrap_or(bytes.len() - bom)
 }
 
 /// A reader that counts the bytes taken from it.

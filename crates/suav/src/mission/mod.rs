@@ -34,6 +34,7 @@ pub mod flight;
 mod gpxfile;
 mod profile;
 mod record;
+mod sniff;
 mod source;
 mod table;
 mod trace;

@@ -38,7 +38,7 @@ impl ElevationProfile {
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("gpx"));
         let bytes = read_bytes(path)?;
-        if is_gpx || super::gpxfile::looks_like_xml(&bytes) {
+        if is_gpx || super::sniff::looks_like_xml(&bytes) {
             Self::from_gpx_bytes(&bytes, path)
         } else {
             let text = String::from_utf8(bytes)

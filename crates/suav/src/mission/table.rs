@@ -153,7 +153,7 @@ impl Table {
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
             .from_reader(text.as_bytes());
-        if super::gpxfile::looks_like_xml(text.as_bytes()) {
+        if super::sniff::looks_like_xml(text.as_bytes()) {
             return Err(input_error(
                 file,
                 Some(1),
