@@ -72,24 +72,16 @@ pub fn worst_expectation(
     if radius <= 0.0 || candidates.is_empty() {
         return row.iter().map(|&(j, p)| p * value(j)).sum();
     }
-    // The least-value candidate, first of equals.
-    let (low, low_v) =
-        candidates
-            .iter()
-            .map(|&j| (j, value(j)))
-            .fold(
-                (usize::MAX, f64::INFINITY),
-                |b, c| if c.1 < b.1 { c } else { b },
-            );
-    let p_low: f64 = row.iter().filter(|e| e.0 == low).map(|e| e.1).sum();
-    let mut shift = (0.5 * radius).min(1.0 - p_low).max(0.0);
-    // The others by decreasing value.
+    // Each candidate's value once (an interpolation each), with its nominal mass.
     scratch.clear();
-    scratch.extend(
-        row.iter()
-            .filter(|e| e.0 != low)
-            .map(|&(j, p)| (value(j), p)),
-    );
+    scratch.extend(candidates.iter().map(|&j| {
+        let p: f64 = row.iter().filter(|e| e.0 == j).map(|e| e.1).sum();
+        (value(j), p)
+    }));
+    // The least-value candidate, first of equals; the others by decreasing value.
+    let lowest = (0..scratch.len()).fold(0, |b, c| if scratch[c].0 < scratch[b].0 { c } else { b });
+    let (low_v, p_low) = scratch.swap_remove(lowest);
+    let mut shift = (0.5 * radius).min(1.0 - p_low).max(0.0);
     scratch.sort_by(|a, b| b.0.total_cmp(&a.0));
     let mut sum = (p_low + shift) * low_v;
     for &(v, p) in scratch.iter() {

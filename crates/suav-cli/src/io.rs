@@ -89,7 +89,6 @@ pub fn open_out(
             command: command.into(),
             force: force.force,
             inputs,
-            keep_earlier: false,
         },
     )
     .map_err(Into::into)

@@ -66,7 +66,6 @@ pub fn run(a: ReportArgs) -> Result<()> {
             command: "reproduce".into(),
             force: a.force.force,
             inputs: Vec::new(),
-            keep_earlier: false,
         },
     )?;
     for rel in earlier.files.keys() {

@@ -16,9 +16,6 @@ pub struct StageOptions {
     /// The run's input files and folders, each with what names it (`--config`): the run never
     /// writes over, or removes, one of them, nor writes into an input folder.
     pub inputs: Vec<(PathBuf, String)>,
-    /// Keep the files of the earlier run that this run does not write (an update of the
-    /// folder, as `suav report` redrawing a run's figures) instead of removing them.
-    pub keep_earlier: bool,
 }
 
 /// A run's writes into an output folder, staged until [`Staging::commit`].
@@ -177,7 +174,7 @@ impl Staging {
 
     /// Commits the run: checks every staged file may be written, removes the earlier
     /// manifest, renames the staged files into place, removes the earlier run's files this run
-    /// did not write (unless [`StageOptions::keep_earlier`]), and writes `manifest.json` last.
+    /// did not write (those it keeps go through [`Staging::keep`]), and writes `manifest.json` last.
     pub fn commit(
         mut self,
         fingerprint: Option<Fingerprint>,
@@ -205,9 +202,7 @@ impl Staging {
             }
             std::fs::rename(self.stage.join(rel), &to).map_err(io_err(&to))?;
         }
-        if !self.opts.keep_earlier
-            && let Some(earlier) = &self.earlier
-        {
+        if let Some(earlier) = &self.earlier {
             for rel in earlier.files.keys() {
                 if !manifest.files.contains_key(rel) {
                     let p = self.dir.join(rel);
