@@ -30,8 +30,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 pub fn load_config(path: Option<&Path>) -> Result<suav::Config> {
     match path {
         Some(p) => {
-            let (cfg, warnings) = suav::Config::from_file_noted(p)
-                .with_context(|| format!("loading configuration {}", p.display()))?;
+            let (cfg, warnings) =
+                suav::Config::from_file_noted(p).context("loading the configuration")?;
             warnings.iter().for_each(|w| eprintln!("warning: {w}"));
             Ok(cfg)
         }

@@ -416,6 +416,33 @@ fn another_mission_is_flown_only_on_purpose_and_recorded() {
     assert_eq!(doc["mission"]["same_chain"], false);
     assert!(doc["warnings"].to_string().contains("--other-mission"));
     assert!(doc["mission"]["fingerprint_sha256"].is_string());
+    // Monte Carlo in the other mission's chain (no --replay): refused without the flag,
+    // recorded with it, and in its own mission's folder the runs are the plain simulate's.
+    simulate(&sol, &d.join("mc_other"), &["--mission", o])
+        .failure()
+        .stderr(predicate::str::contains("--other-mission"));
+    assert!(!d.join("mc_other").exists());
+    simulate(
+        &sol,
+        &d.join("mc_other"),
+        &["--mission", o, "--other-mission"],
+    )
+    .success()
+    .stdout(predicate::str::contains("3 run(s)").and(predicate::str::contains("another mission")));
+    let doc = json(&d.join("mc_other/simulation.json"));
+    assert_eq!(doc["mission"]["other_mission"], true);
+    assert_eq!(doc["mission"]["same_chain"], false);
+    let own_s = own.to_str().unwrap();
+    simulate(&sol, &d.join("mc_own"), &["--mission", own_s]).success();
+    simulate(&sol, &d.join("mc_plain"), &[]).success();
+    assert_eq!(
+        std::fs::read_to_string(d.join("mc_own/runs.csv")).unwrap(),
+        std::fs::read_to_string(d.join("mc_plain/runs.csv")).unwrap()
+    );
+    assert_ne!(
+        std::fs::read_to_string(d.join("mc_other/runs.csv")).unwrap(),
+        std::fs::read_to_string(d.join("mc_plain/runs.csv")).unwrap()
+    );
 }
 
 #[test]
@@ -565,4 +592,65 @@ fn a_layered_solve_resumed_from_its_checkpoint_equals_an_uninterrupted_one() {
         assert_eq!(s["iterations"].as_u64(), Some(iterations), "{method}");
         assert_eq!(s["verified"], true, "{method}");
     }
+}
+
+/// The "nothing tells a user who pressed Ctrl-C that the run can be resumed": SIGINT
+/// during a checkpointed solve exits 130 with one line naming the checkpoint and `--resume`,
+/// leaves no output but the checkpoint (and its record), and the resume continues from it.
+#[test]
+fn ctrl_c_during_a_checkpointed_solve_says_it_can_be_resumed() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    // Value iteration at delta = 0.9999 to 1e-12 on the small grid, a checkpoint every
+    // iteration: hundreds of thousands of iterations, far longer than the test waits.
+    let cfg = small_with(
+        d,
+        "slow.toml",
+        &[
+            ("delta = 0.95", "delta = 0.9999"),
+            (
+                "epsilon = 1e-8",
+                "epsilon = 1e-12\ncheckpoint_every = 1\nmethod = \"fast\"",
+            ),
+        ],
+    );
+    let out = d.join("sol");
+    let bin = assert_cmd::cargo::cargo_bin("suav");
+    let mut child = std::process::Command::new(&bin)
+        .args(["solve", "--quiet", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let ck = out.join("checkpoint.sdcoc");
+    let t0 = std::time::Instant::now();
+    while !ck.is_file() {
+        assert!(t0.elapsed().as_secs() < 120, "no checkpoint after 120 s");
+        assert!(child.try_wait().unwrap().is_none(), "the solve ended early");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    // Some iterations more (a checkpoint each), so that the resume below starts past 3.
+    std::thread::sleep(std::time::Duration::from_millis(800));
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("can be resumed from") && err.contains("--resume"),
+        "{err}"
+    );
+    assert!(err.contains(&ck.display().to_string()), "{err}");
+    assert!(ck.is_file() && !out.join("solve.json").exists());
+    // The resume goes on from the checkpoint: capped at 3 iterations it stops at once with the
+    // checkpoint's count (a fresh solve would stop at 3), exit 3, not converged.
+    solve(&cfg, &out, &["--resume", "--max-iterations", "3"]).code(3);
+    let s = json(&out.join("solve.json"));
+    assert!(s["iterations"].as_u64().unwrap() > 3, "{s}");
 }

@@ -523,3 +523,56 @@ fn missions_outside_the_models_envelope_are_refused_or_warned() {
         .stdout(predicate::str::contains("no control flies them"))
         .stdout(predicate::str::contains("89.28 deg"));
 }
+
+/// The "OS errors are printed twice": a file that cannot be read is named once, with
+/// the operating system's reason once, for the configuration and for the mission's sources.
+#[test]
+fn an_unreadable_file_is_named_once_with_its_reason_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let missing = d.join("nowhere.toml");
+    let dir_as_file = d.join("a_folder.toml");
+    std::fs::create_dir_all(&dir_as_file).unwrap();
+    let speed_missing = d.join("no_speed.csv");
+    let cases: Vec<(Vec<std::ffi::OsString>, PathBuf)> = vec![
+        (
+            vec![
+                "power".into(),
+                "--speed-mps".into(),
+                "15".into(),
+                "--config".into(),
+                missing.clone().into(),
+            ],
+            missing.clone(),
+        ),
+        (
+            vec![
+                "solve".into(),
+                "--config".into(),
+                dir_as_file.clone().into(),
+                "--out".into(),
+                d.join("o1").into(),
+            ],
+            dir_as_file.clone(),
+        ),
+        (
+            vec![
+                "mission".into(),
+                "--speed".into(),
+                speed_missing.clone().into(),
+                "--out".into(),
+                d.join("o2").into(),
+            ],
+            speed_missing.clone(),
+        ),
+    ];
+    for (args, path) in cases {
+        let o = suav().args(&args).output().unwrap();
+        assert!(!o.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        let name = path.display().to_string();
+        assert_eq!(err.matches(&name).count(), 1, "{args:?}: {err}");
+        assert!(err.matches("os error").count() <= 1, "{args:?}: {err}");
+        assert!(!d.join("o1").exists() && !d.join("o2").exists());
+    }
+}

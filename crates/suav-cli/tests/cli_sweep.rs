@@ -275,3 +275,102 @@ fn a_slurm_job_array_gives_the_local_table_to_the_bit() {
     assert_eq!(numbers_of(&a), numbers_of(&b));
     assert_eq!(numbers_of(&a).len(), 9);
 }
+
+/// `suav sweep` with `args`, expected to fail with every one of `needles` in its stderr.
+fn refused(args: &[&std::ffi::OsStr], needles: &[&str]) {
+    let o = suav().arg("sweep").args(args).output().unwrap();
+    assert!(!o.status.success(), "{args:?} succeeded");
+    let err = String::from_utf8_lossy(&o.stderr);
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: {n:?} not in {err}");
+    }
+}
+
+#[test]
+fn sweep_folders_never_replace_the_users_files() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let sweep = sweep_file(d, SIZING_AXES, "");
+    let os = |p: &Path| p.as_os_str().to_owned();
+    // A folder holding a user's manifest.csv: refused and left as it was; --force plans.
+    let mine = d.join("mine");
+    std::fs::create_dir_all(&mine).unwrap();
+    std::fs::write(mine.join("manifest.csv"), "my own table").unwrap();
+    let plan_into = |out: &Path, force: bool| {
+        let mut a = vec![
+            os(Path::new("plan")),
+            os(&sweep),
+            os(Path::new("--out")),
+            os(out),
+        ];
+        if force {
+            a.push(os(Path::new("--force")));
+        }
+        a
+    };
+    let a = plan_into(&mine, false);
+    let a: Vec<&std::ffi::OsStr> = a.iter().map(|s| s.as_os_str()).collect();
+    refused(&a, &["manifest.csv", "--force"]);
+    assert_eq!(
+        std::fs::read_to_string(mine.join("manifest.csv")).unwrap(),
+        "my own table"
+    );
+    assert!(!mine.join("plan.json").exists());
+    let a = plan_into(&mine, true);
+    suav().arg("sweep").args(&a).assert().success();
+    assert!(mine.join("plan.json").exists() && mine.join("manifest.json").exists());
+    // The root of the file system, and the folder of the sweep file itself (the plan writes a
+    // sweep.toml there): refused, nothing written.
+    let a = plan_into(Path::new("/"), false);
+    let a: Vec<&std::ffi::OsStr> = a.iter().map(|s| s.as_os_str()).collect();
+    refused(&a, &["root of the file system"]);
+    assert!(!Path::new("/plan.json").exists());
+    let before = std::fs::read_to_string(&sweep).unwrap();
+    let a = plan_into(d, true);
+    let a: Vec<&std::ffi::OsStr> = a.iter().map(|s| s.as_os_str()).collect();
+    refused(&a, &["is an input of this run"]);
+    assert_eq!(std::fs::read_to_string(&sweep).unwrap(), before);
+    assert!(!d.join("plan.json").exists());
+    // Collect over a user's table.csv: refused; with --force written, then again without it
+    // (the tool's own file now); the plan's files stay listed in the manifest.
+    let out = d.join("s");
+    plan(&sweep, &out);
+    std::fs::write(out.join("table.csv"), "my notes").unwrap();
+    refused(
+        &[os(Path::new("collect")).as_os_str(), out.as_os_str()],
+        &["table.csv", "--force"],
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("table.csv")).unwrap(),
+        "my notes"
+    );
+    suav()
+        .args(["sweep", "collect", "--force"])
+        .arg(&out)
+        .assert()
+        .success();
+    let first = collect(&out);
+    assert!(first.starts_with("index,"), "{first}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    for f in [
+        "plan.json",
+        "manifest.csv",
+        "sweep.toml",
+        "table.csv",
+        "summary.md",
+    ] {
+        assert!(m["files"].get(f).is_some(), "{f} not in {m}");
+    }
+    // The sbatch script over a user's file of that name: refused.
+    std::fs::write(out.join("sweep.sbatch"), "#!/bin/sh\n# mine\n").unwrap();
+    refused(
+        &[os(Path::new("slurm")).as_os_str(), out.as_os_str()],
+        &["sweep.sbatch", "--force"],
+    );
+    assert!(
+        std::fs::read_to_string(out.join("sweep.sbatch"))
+            .unwrap()
+            .contains("# mine")
+    );
+}

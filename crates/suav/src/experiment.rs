@@ -272,15 +272,37 @@ pub fn closed_loop(
     sim: &SimulationConfig,
     record_trajectories: bool,
 ) -> Result<ClosedLoop> {
-    use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
     sim.check()?;
     let policy = sdcoc::policy::Policy::from_solution(problem, solution)?;
-    let init = InitialDisturbance::Distribution(initial.to_vec());
-    let mc = simulate(
+    fly_chain(
         problem,
         &policy,
+        &solution.chain,
+        initial,
+        x0,
+        sim,
+        record_trajectories,
+    )
+}
+
+/// `sim.runs` runs of `controller` on `physics` with `w` drawn from `chain` (`w_0` from
+/// `initial`), one ChaCha stream each.
+fn fly_chain<C: sdcoc::montecarlo::Controller + ?Sized>(
+    physics: &SuavProblem,
+    controller: &C,
+    chain: &TransitionMatrix,
+    initial: &[f64],
+    x0: [f64; 3],
+    sim: &SimulationConfig,
+    record_trajectories: bool,
+) -> Result<ClosedLoop> {
+    use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
+    let init = InitialDisturbance::Distribution(initial.to_vec());
+    let mc = simulate(
+        physics,
+        controller,
         Disturbance::Chain {
-            chain: &solution.chain,
+            chain,
             initial: &init,
         },
         &x0,
@@ -291,7 +313,73 @@ pub fn closed_loop(
             record_trajectories,
         },
     )?;
-    Ok(summarize(problem, mc))
+    Ok(summarize(physics, mc))
+}
+
+/// Another chain than the solution's, to fly its policy in on purpose (a robustness study:
+/// `suav simulate --mission DIR --other-mission`): the physics over its occupied cells, their
+/// transitions and occupancy, and for each of its disturbance states the solution's state the
+/// policy sees (the cell of the solution's chain its representative falls in, as for a replayed
+/// sample: [`states_of_samples`]).
+#[derive(Debug, Clone)]
+pub struct FlownChain {
+    /// The flown chain's occupied cells.
+    pub cells: Vec<usize>,
+    /// Its transitions over them.
+    pub transitions: TransitionMatrix,
+    /// The physics: the solution's model over the flown chain's representatives.
+    pub physics: SuavProblem,
+    /// Its `w_0` distribution (the occupancy of its cells).
+    pub initial: Vec<f64>,
+    /// For each flown disturbance state, the solution's disturbance state.
+    pub states: Vec<usize>,
+}
+
+impl FlownChain {
+    /// The chain `flown` as seen by the policy of a solution computed on `chain` (whose
+    /// occupied cells are `cells`), with the model of `cfg`.
+    pub fn new(
+        cfg: &Config,
+        chain: &EstimatedChain,
+        cells: &[usize],
+        flown: &EstimatedChain,
+    ) -> Result<Self> {
+        let (flown_cells, transitions, physics) = problem_of(cfg, flown)?;
+        let initial = initial_distribution(flown, &flown_cells);
+        let states = states_of_samples(chain, cells, physics.operating_points());
+        Ok(Self {
+            cells: flown_cells,
+            transitions,
+            physics,
+            initial,
+            states,
+        })
+    }
+}
+
+/// [`closed_loop`] with the disturbance drawn from another chain than the solution's
+/// ([`FlownChain`]): the physics use the flown cell's representative, the policy the
+/// solution's state it maps to. Same streams as [`closed_loop`] for the same seed.
+pub fn closed_loop_in(
+    problem: &SuavProblem,
+    solution: &sdcoc::Solution,
+    flown: &FlownChain,
+    x0: [f64; 3],
+    sim: &SimulationConfig,
+    record_trajectories: bool,
+) -> Result<ClosedLoop> {
+    sim.check()?;
+    let policy = sdcoc::policy::Policy::from_solution(problem, solution)?;
+    let controller = |x: &[f64], w: usize, _t: usize| policy.control(x, flown.states[w]);
+    fly_chain(
+        &flown.physics,
+        &controller,
+        &flown.transitions,
+        &flown.initial,
+        x0,
+        sim,
+        record_trajectories,
+    )
 }
 
 /// The mission's samples repeated whole until they cover `max_steps` steps (at least once):
@@ -501,5 +589,56 @@ mod tests {
         }
         assert_eq!(s.grid.n_nodes(), 4 * 3 * 5);
         assert_relative_eq!(s.grid.axes()[2].max(), 795.0, epsilon = 1e-9);
+    }
+
+    #[test]
+    fn a_policy_flown_in_its_own_chain_as_another_is_the_closed_loop() {
+        let (s, sol) = crate::export::tests::solved();
+        let sim = SimulationConfig {
+            runs: 8,
+            max_steps: 3000,
+            ..Default::default()
+        };
+        let x0 = [0.8, 6.0, 0.0];
+        let own = closed_loop(&s.problem, &sol, x0, &s.initial_distribution(), &sim, true).unwrap();
+        let flown = FlownChain::new(&Config::default(), &s.chain, &s.cells, &s.chain).unwrap();
+        assert_eq!(flown.states, (0..s.cells.len()).collect::<Vec<_>>());
+        let same = closed_loop_in(&s.problem, &sol, &flown, x0, &sim, true).unwrap();
+        assert_eq!(same.exit_s, own.exit_s);
+        assert_eq!(same.first_run, own.first_run);
+    }
+
+    #[test]
+    fn a_policy_flown_in_another_chain_sees_the_cells_its_samples_fall_in() {
+        let (s, sol) = crate::export::tests::solved();
+        // The same mission counted on other cells (3 x 3 instead of 4 x 2), and a steeper
+        // mission: the flown chain's states map to the solution's.
+        for (power_bins, gamma_bins, scale) in [(3, 3, 1.0), (6, 2, 1.3)] {
+            let mut cfg = Config::default();
+            cfg.mission.repetitions = 1;
+            cfg.mission.chain.power_bins = power_bins;
+            cfg.mission.chain.gamma_bins = gamma_bins;
+            let mut mission = s.mission.clone();
+            for p in &mut mission.motor_power_w {
+                *p *= scale;
+            }
+            let other = Setup::from_mission(&cfg, mission).unwrap();
+            let flown = FlownChain::new(&cfg, &s.chain, &s.cells, &other.chain).unwrap();
+            assert_eq!(flown.states.len(), other.cells.len());
+            let expected = states_of_samples(&s.chain, &s.cells, flown.physics.operating_points());
+            assert_eq!(flown.states, expected);
+            assert!(flown.states.iter().all(|&i| i < s.cells.len()));
+            let sim = SimulationConfig {
+                runs: 5,
+                max_steps: 3000,
+                seed: 9,
+                ..Default::default()
+            };
+            let a = closed_loop_in(&s.problem, &sol, &flown, [0.8, 6.0, 0.0], &sim, false).unwrap();
+            let b = closed_loop_in(&s.problem, &sol, &flown, [0.8, 6.0, 0.0], &sim, false).unwrap();
+            assert_eq!(a.exit_s, b.exit_s);
+            assert_eq!(a.exit_s.len(), 5);
+            assert!(a.exit_s.iter().all(|&t| t > 0.0));
+        }
     }
 }

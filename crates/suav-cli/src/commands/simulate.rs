@@ -43,9 +43,11 @@ pub struct SimulateArgs {
     /// computed with (default: the solution folder's own configuration).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Replay the mission of this folder (written by `suav mission`) instead of the
-    /// solution's own; refused unless its chain is the solution's, or --other-mission is given.
-    #[arg(long, value_name = "DIR", requires = "replay")]
+    /// Fly in the mission of this folder (written by `suav mission`) instead of the solution's
+    /// own: its samples with --replay, else w drawn from its chain (the policy sees the cell of
+    /// its own chain each drawn representative falls in); refused unless its chain is the
+    /// solution's, or --other-mission is given.
+    #[arg(long, value_name = "DIR")]
     pub mission: Option<PathBuf>,
     /// Fly the policy in the mission of --mission although its chain is not the one the
     /// solution was computed for (a robustness study); recorded in simulation.json.
@@ -72,9 +74,12 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         Some(dir) => dir.join("mission.csv"),
         None => a.solution.join("mission.csv"),
     };
-    let other_mission = match &a.mission {
-        Some(dir) => Some(check_mission(&l, &a.solution, dir, a.other_mission)?),
-        None => None,
+    let (other_mission, other_chain) = match &a.mission {
+        Some(dir) => {
+            let (m, chain) = check_mission(&l, &a.solution, dir, a.other_mission)?;
+            (Some(m), Some(chain))
+        }
+        None => (None, None),
     };
     if let Some(r) = a.runs {
         l.cfg.simulation.runs = r;
@@ -104,6 +109,9 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         let seq = experiment::repeated_samples(&samples, l.cfg.simulation.max_steps);
         let states = experiment::states_of_samples(&l.chain, &l.cells, &seq);
         experiment::replay(&l.problem, &l.solution, x0, &seq, &states)?
+    } else if let Some(chain) = &other_chain {
+        let flown = experiment::FlownChain::new(&l.cfg, &l.chain, &l.cells, chain)?;
+        experiment::closed_loop_in(&l.problem, &l.solution, &flown, x0, &l.cfg.simulation, true)?
     } else {
         experiment::closed_loop(&l.problem, &l.solution, x0, &init, &l.cfg.simulation, true)?
     };
@@ -228,7 +236,8 @@ fn check_config(l: &Loaded, dir: &Path, c: &suav::Config, path: &Path) -> Result
             dir.display(),
             if parts.contains(&"chain") {
                 " (the chain comes from the mission: to fly the policy in another one, build it \
-                 with `suav mission` and pass --replay --mission DIR --other-mission)"
+                 with `suav mission` and pass --mission DIR --other-mission, with --replay to fly its \
+                 samples)"
             } else {
                 ""
             }
@@ -239,8 +248,13 @@ fn check_config(l: &Loaded, dir: &Path, c: &suav::Config, path: &Path) -> Result
 
 /// Checks the mission folder of `--mission` against the solution: its chain must be the one
 /// the solution was computed for, unless `other` (`--other-mission`); returns what
-/// `simulation.json` records about it.
-fn check_mission(l: &Loaded, dir: &Path, mdir: &Path, other: bool) -> Result<serde_json::Value> {
+/// `simulation.json` records about it, and the chain.
+fn check_mission(
+    l: &Loaded,
+    dir: &Path,
+    mdir: &Path,
+    other: bool,
+) -> Result<(serde_json::Value, sdcoc::markov::EstimatedChain)> {
     let (_, mission, chain) = read_mission_dir(mdir)?;
     let (_, transitions) = suav::experiment::occupied_subchain(&chain)
         .with_context(|| format!("{}: its chain", mdir.display()))?;
@@ -263,12 +277,13 @@ fn check_mission(l: &Loaded, dir: &Path, mdir: &Path, other: bool) -> Result<ser
             dir.display()
         );
     }
-    Ok(json!({
+    let record = json!({
         "folder": mdir.display().to_string(),
         "fingerprint_sha256": mission.fingerprint(),
         "same_chain": same,
         "other_mission": other,
-    }))
+    });
+    Ok((record, chain))
 }
 
 /// How a simulation was flown, besides its numbers (recorded in `simulation.json`).

@@ -53,6 +53,9 @@ pub struct PlanArgs {
     /// The sweep folder (created).
     #[arg(long)]
     pub out: PathBuf,
+    /// Overwriting files of the sweep folder that suav did not write.
+    #[command(flatten)]
+    pub force: crate::io::ForceArg,
 }
 
 /// Arguments of `suav sweep run`.
@@ -100,6 +103,9 @@ pub struct SlurmArgs {
     /// Submit the script with sbatch.
     #[arg(long)]
     pub submit: bool,
+    /// Overwriting a `sweep.sbatch` of the sweep folder that suav did not write.
+    #[command(flatten)]
+    pub force: crate::io::ForceArg,
     /// With --submit: wait until every task has ended (sbatch --wait).
     #[arg(long, requires = "submit")]
     pub wait: bool,
@@ -120,6 +126,9 @@ pub struct CollectArgs {
     /// Write the table and the summary only.
     #[arg(long)]
     pub no_figures: bool,
+    /// Overwriting files of the sweep folder that suav did not write.
+    #[command(flatten)]
+    pub force: crate::io::ForceArg,
 }
 
 /// Parses `K/N`.
@@ -169,8 +178,13 @@ fn plan(a: PlanArgs) -> Result<()> {
         .with_context(|| format!("reading the sweep file {}", a.sweep.display()))?;
     let spec = SweepSpec::from_toml_str(&text, &a.sweep.display().to_string())?;
     let plan = Plan::new(spec, &a.sweep).context("planning the sweep")?;
-    plan.write(&a.out, &text)
-        .with_context(|| format!("writing the plan into {}", a.out.display()))?;
+    plan.write(
+        &a.out,
+        &text,
+        a.force.force,
+        vec![(a.sweep.clone(), "the sweep file".to_string())],
+    )
+    .with_context(|| format!("writing the plan into {}", a.out.display()))?;
     eprintln!(
         "planned {} points ({} axes, {:?} design), every configuration valid; wrote {}",
         plan.points.len(),
@@ -326,10 +340,12 @@ fn slurm(a: SlurmArgs) -> Result<()> {
             job_name: "suav-sweep".into(),
         },
     );
+    let st = suav::sweep::update(&a.dir, a.force.force, &["sweep.sbatch"])?;
+    crate::io::write_atomic(&st.path().join("sweep.sbatch"), script.as_bytes())?;
+    crate::io::commit(st)?;
     std::fs::create_dir_all(dir.join("logs"))
         .with_context(|| format!("creating {}", dir.join("logs").display()))?;
     let path = dir.join("sweep.sbatch");
-    crate::io::write_atomic(&path, script.as_bytes())?;
     eprintln!("wrote {} ({tasks} array tasks)", path.display());
     if a.submit {
         let mut cmd = std::process::Command::new("sbatch");
@@ -385,12 +401,13 @@ fn status(dir: &Path) -> Result<()> {
 }
 
 fn collect(a: CollectArgs) -> Result<()> {
-    let c = suav::sweep::collect::collect(&a.dir)
+    let (c, st) = suav::sweep::collect::collect(&a.dir, a.force.force)
         .with_context(|| format!("collecting {}", a.dir.display()))?;
     if !a.no_figures {
-        crate::figures::sweep::render_sweep(&a.dir, &c.plan, &c.table, &c.status)
+        crate::figures::sweep::render_sweep(st.path(), &c.plan, &c.table, &c.status)
             .context("drawing the sweep's figure")?;
     }
+    crate::io::commit(st)?;
     print!("{}", c.summary);
     eprintln!(
         "wrote {}, table.json and summary.md",

@@ -406,7 +406,7 @@ pub(crate) fn lines<T>(items: &[T], per_line: usize, f: impl Fn(&T) -> String) -
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::experiment::Setup;
 

@@ -472,24 +472,40 @@ pub struct Collected {
     pub summary: String,
 }
 
-/// Collects the sweep in `dir` and writes `table.csv`, `table.json` and `summary.md` into it.
-pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
+/// The files `collect` writes into the sweep folder (besides `figures/`, which its caller
+/// draws into the staging folder).
+pub const COLLECTED_FILES: [&str; 3] = ["table.csv", "table.json", "summary.md"];
+
+/// Collects the sweep in `dir`: reads its plan and points, and stages `table.csv`,
+/// `table.json` and `summary.md` in the folder's [`Staging`](crate::output::Staging), which
+/// keeps the plan's files and is returned uncommitted: the caller adds what it draws (the
+/// figures, under `figures/` of [`Staging::path`](crate::output::Staging::path)) and commits.
+/// Files of the folder that no earlier run of the tool wrote (a user's `table.csv`) are
+/// refused unless `force`.
+pub fn collect(dir: &Path, force: bool) -> Result<(Collected, crate::output::Staging), SweepError> {
     let plan = Plan::read(dir)?;
     let status = status(dir)?;
     let results = results(dir, &plan);
     let table = table(&plan, &results);
     let summary = summary_markdown(&plan, &table, &status);
-    crate::output::write_file_atomic(&dir.join("table.csv"), &table.csv()?)?;
+    let mut own: Vec<&str> = COLLECTED_FILES.to_vec();
+    own.push("figures/");
+    let st = super::update(dir, force, &own)?;
+    let stage = st.path();
+    crate::output::write_file_atomic(&stage.join("table.csv"), &table.csv()?)?;
     let json = serde_json::to_vec_pretty(&table.json()).map_err(|e| SweepError::Folder {
         dir: dir.to_path_buf(),
         message: format!("serialising table.json: {e}"),
     })?;
-    crate::output::write_file_atomic(&dir.join("table.json"), &json)?;
-    crate::output::write_file_atomic(&dir.join("summary.md"), summary.as_bytes())?;
-    Ok(Collected {
-        plan,
-        status,
-        table,
-        summary,
-    })
+    crate::output::write_file_atomic(&stage.join("table.json"), &json)?;
+    crate::output::write_file_atomic(&stage.join("summary.md"), summary.as_bytes())?;
+    Ok((
+        Collected {
+            plan,
+            status,
+            table,
+            summary,
+        },
+        st,
+    ))
 }

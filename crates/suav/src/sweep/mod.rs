@@ -93,3 +93,43 @@ pub fn chain_text(e: &dyn std::error::Error) -> String {
     }
     s
 }
+
+/// Opens the sweep folder `dir` (planned) for a run that replaces some of its files, `own`
+/// (paths relative to `dir`; one ending in `/` stands for every file below it): the folder's
+/// [`Staging`](crate::output::Staging) with the earlier runs' other files kept (the plan, the
+/// collected table), and `own`'s plain files checked up front (one no earlier run of the tool
+/// wrote is refused unless `force`). The caller writes its files under
+/// [`Staging::path`](crate::output::Staging::path) and commits.
+pub fn update(
+    dir: &std::path::Path,
+    force: bool,
+    own: &[&str],
+) -> Result<crate::output::Staging, SweepError> {
+    let st = crate::output::Staging::begin(
+        dir,
+        crate::output::StageOptions {
+            command: plan::SWEEP_COMMAND.into(),
+            force,
+            inputs: Vec::new(),
+        },
+    )?;
+    let files: Vec<&str> = own.iter().copied().filter(|r| !r.ends_with('/')).collect();
+    st.check(&files)?;
+    let earlier: Vec<String> = st
+        .earlier()
+        .map(|m| m.files.keys().cloned().collect())
+        .unwrap_or_default();
+    for rel in earlier {
+        let replaced = own.iter().any(|o| {
+            if o.ends_with('/') {
+                rel.starts_with(o)
+            } else {
+                rel == *o
+            }
+        });
+        if !replaced {
+            st.keep(&rel)?;
+        }
+    }
+    Ok(st)
+}

@@ -24,6 +24,10 @@ pub const MANIFEST_FILE: &str = "manifest.csv";
 /// The folder of the points' result files.
 pub const POINTS_DIR: &str = "points";
 
+/// The command recorded in a sweep folder's `manifest.json` by `plan` and `collect` (the
+/// points under `points/` are each written atomically by `run` and are not listed in it).
+pub const SWEEP_COMMAND: &str = "sweep";
+
 /// The most invalid points a planning error lists.
 const LISTED: usize = 10;
 
@@ -281,13 +285,19 @@ impl Plan {
     }
 
     /// Writes the plan into `dir` (created): `plan.json`, `manifest.csv`, `sweep.toml` (the
-    /// file's text) and an empty `points/`. A folder that already holds another plan is
-    /// refused (its results would be mixed); the same plan again is accepted as it is.
-    pub fn write(&self, dir: &Path, spec_text: &str) -> Result<(), SweepError> {
-        let io = |path: &Path| {
-            let path = path.to_path_buf();
-            move |source| SweepError::Io { path, source }
-        };
+    /// file's text) and an empty `points/`, staged and committed with the folder's
+    /// `manifest.json` ([`crate::output::Staging`], command [`SWEEP_COMMAND`]): the file
+    /// system's root, a folder holding one of `inputs` (the sweep file) among the files the plan
+    /// writes, and files no earlier run of the tool wrote are refused (the last unless
+    /// `force`). A folder that already holds another plan is refused (its results would be
+    /// mixed); the same plan again is accepted as it is.
+    pub fn write(
+        &self,
+        dir: &Path,
+        spec_text: &str,
+        force: bool,
+        inputs: Vec<(PathBuf, String)>,
+    ) -> Result<(), SweepError> {
         if dir.join(PLAN_FILE).exists() {
             let old = Self::read(dir)?;
             if old.points == self.points && old.spec == self.spec {
@@ -300,15 +310,28 @@ impl Plan {
                     .into(),
             });
         }
-        std::fs::create_dir_all(dir.join(POINTS_DIR)).map_err(io(dir))?;
-        crate::output::write_file_atomic(&dir.join("sweep.toml"), spec_text.as_bytes())?;
-        crate::output::write_file_atomic(&dir.join(MANIFEST_FILE), &self.manifest_csv()?)?;
+        let st = crate::output::Staging::begin(
+            dir,
+            crate::output::StageOptions {
+                command: SWEEP_COMMAND.into(),
+                force,
+                inputs,
+            },
+        )?;
+        st.check(&["sweep.toml", MANIFEST_FILE, PLAN_FILE])?;
+        let stage = st.path();
+        crate::output::write_file_atomic(&stage.join("sweep.toml"), spec_text.as_bytes())?;
+        crate::output::write_file_atomic(&stage.join(MANIFEST_FILE), &self.manifest_csv()?)?;
         let json = serde_json::to_vec_pretty(self).map_err(|e| SweepError::Folder {
             dir: dir.to_path_buf(),
             message: format!("serialising the plan: {e}"),
         })?;
-        // The plan last: a folder with plan.json is complete.
-        crate::output::write_file_atomic(&dir.join(PLAN_FILE), &json)?;
+        crate::output::write_file_atomic(&stage.join(PLAN_FILE), &json)?;
+        st.commit(None, Vec::new())?;
+        std::fs::create_dir_all(dir.join(POINTS_DIR)).map_err(|source| SweepError::Io {
+            path: dir.join(POINTS_DIR),
+            source,
+        })?;
         Ok(())
     }
 
