@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # The Python package's checks (called from .ci/run): a virtual environment of its own with
-# maturin, numpy, pytest and scipy from PyPI; the extension built into it by `maturin develop`
-# in the workspace's target folder (CARGO_TARGET_DIR, dev profile: what `cargo build` compiled
-# there is not compiled again); then the pytest suite, against the `suav` binary that
-# `cargo test --workspace` built in the same folder.
+# numpy, pytest and scipy from PyPI; the package installed into it by the README's command,
+# `pip install ./crates/suav-py` (pip fetches maturin into an isolated build environment),
+# building in the workspace's target folder (CARGO_TARGET_DIR) in the dev profile
+# (MATURIN_PEP517_ARGS): of what `cargo test --workspace` compiled there only pyo3, numpy and
+# suav-py are compiled again (pyo3's build configuration follows the interpreter); then the
+# pytest suite, against the `suav` binary that `cargo test --workspace` built in the same folder.
 #
 # Environment: CARGO_TARGET_DIR (default: the repository's target/), SUAV_PY_VENV (default:
 # $CARGO_TARGET_DIR/suav-py-venv), PYTHON (default: python3).
@@ -21,7 +23,7 @@ fi
 if [ ! -x "$VENV/bin/python" ]; then
   "$PYTHON" -m venv "$VENV"
 fi
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.9,<2" numpy pytest scipy
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check numpy pytest scipy
 
 # The CLI the tests compare against: the binary `cargo test` built, else built now.
 if [ ! -x "$CARGO_TARGET_DIR/debug/suav" ]; then
@@ -29,14 +31,9 @@ if [ ! -x "$CARGO_TARGET_DIR/debug/suav" ]; then
 fi
 export SUAV_BIN="$CARGO_TARGET_DIR/debug/suav"
 
-(
-  # maturin installs into the active environment.
-  export VIRTUAL_ENV="$VENV"
-  export PATH="$VENV/bin:$PATH"
-  # The dev profile (dependencies optimised, [profile.dev.package."*"]); `--profile test`
-  # cannot be used: maturin builds through `cargo rustc`, which makes it a test harness.
-  maturin develop -q -m crates/suav-py/Cargo.toml
-)
+# The README's install command; the dev profile here (a user's install builds the release).
+MATURIN_PEP517_ARGS="--profile dev" "$VENV/bin/python" -m pip install -q \
+  --disable-pip-version-check --force-reinstall --no-deps ./crates/suav-py
 
 set +e
 "$VENV/bin/python" -m pytest -q -p no:cacheprovider crates/suav-py/tests

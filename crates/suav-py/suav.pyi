@@ -212,6 +212,13 @@ def compare(
     """Every strategy on the same disturbance sequences, with the clairvoyant bound."""
 
 def reproduce(
-    config: Optional[Config] = None, *, deltas: Sequence[float] = (0.95, 1.0), quick: bool = False
+    config: Optional[Config] = None,
+    *,
+    deltas: Sequence[float] = (0.95, 1.0),
+    quick: bool = False,
+    table2: bool = False,
 ) -> Dict[str, Any]:
-    """The paper's scenarios: ``{"scenarios": [...], "solutions": {delta: Solution}}``."""
+    """The paper's scenarios: ``{"scenarios": [...], "solutions": {delta: Solution}}``; with
+    ``table2``, also ``"table2"``: the rows of the paper's Table 2 (level flight, each discount
+    factor solved from V_0 = 0 and flown from SOC_0 = 0.21, 0.2 and 0.8), as ``suav reproduce``
+    computes them."""

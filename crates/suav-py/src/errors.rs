@@ -83,3 +83,27 @@ impl<T> IntoPy<T> for Result<T, sdcoc::Error> {
         self.map_err(from_sdcoc)
     }
 }
+
+/// An error of a library call that runs Python code on the way (a solve that can be stopped by
+/// Ctrl-C inside [`suav::protocol::table2`]): the library's error, or the Python exception.
+pub enum LibOrPy {
+    /// The library's error.
+    Lib(suav::Error),
+    /// A Python exception (`KeyboardInterrupt`).
+    Py(PyErr),
+}
+
+impl From<suav::Error> for LibOrPy {
+    fn from(e: suav::Error) -> Self {
+        Self::Lib(e)
+    }
+}
+
+impl From<LibOrPy> for PyErr {
+    fn from(e: LibOrPy) -> Self {
+        match e {
+            LibOrPy::Lib(e) => to_py(e),
+            LibOrPy::Py(e) => e,
+        }
+    }
+}

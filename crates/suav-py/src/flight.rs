@@ -286,16 +286,20 @@ pub fn compare<'py>(
 
 /// The paper's protocol (the scenario part of `suav reproduce`): for each discount factor of
 /// `deltas`, solves the configuration's problem and flies the policy from scenarios I, II,
-/// II+ and III. `quick` uses the coarse grid and 20 runs of `suav reproduce --quick`. Returns
-/// a dict with `scenarios` (the entries of `summary.json`) and `solutions` (the solves, by
-/// delta). Ctrl-C stops a solve (`KeyboardInterrupt`).
+/// II+ and III. `quick` uses the coarse grid and 20 runs of `suav reproduce --quick`. With
+/// `table2`, also the paper's Table 2 (level flight, the discount factors of
+/// `suav::protocol::TABLE2_DELTAS`, each solve from V_0 = 0, flown from SOC_0 = 0.21, 0.2 and
+/// 0.8), as `suav reproduce` computes it. Returns a dict with `scenarios` (the entries of
+/// `summary.json`), `solutions` (the solves, by delta) and, with `table2`, `table2` (its rows).
+/// Ctrl-C stops a solve (`KeyboardInterrupt`).
 #[pyfunction]
-#[pyo3(signature = (config = None, *, deltas = vec![0.95, 1.0], quick = false))]
+#[pyo3(signature = (config = None, *, deltas = vec![0.95, 1.0], quick = false, table2 = false))]
 pub fn reproduce<'py>(
     py: Python<'py>,
     config: Option<PyRef<'py, PyConfig>>,
     deltas: Vec<f64>,
     quick: bool,
+    table2: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut cfg = config
         .map(|c| c.inner.clone())
@@ -333,5 +337,21 @@ pub fn reproduce<'py>(
     let out = PyDict::new(py);
     out.set_item("scenarios", entries)?;
     out.set_item("solutions", solutions)?;
+    if table2 {
+        let c0 = suav::protocol::table2_config(&cfg);
+        let setup0 = py.detach(|| experiment::Setup::build(&c0)).py()?;
+        let rows = suav::protocol::table2(
+            &c0,
+            &setup0,
+            |c| {
+                solve_setup(py, c, &setup0, None)
+                    .map(|r| r.solution)
+                    .map_err(crate::errors::LibOrPy::Py)
+            },
+            &mut suav::protocol::Silent,
+        )
+        .map_err(PyErr::from)?;
+        out.set_item("table2", to_py_value(py, &rows)?)?;
+    }
     Ok(out)
 }

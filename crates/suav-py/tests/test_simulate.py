@@ -92,3 +92,26 @@ def test_compare_and_reproduce(small_config, py_solution):
     # Scenario I of the reproduction is `simulate` from SOC 0.8 with the configuration's runs.
     sim = suav.simulate(py_solution, 0.8)
     assert out["scenarios"][0]["mean_exit_s"] == sim.mean_exit_s
+
+
+def test_reproduce_table2_is_the_cli_solve_and_simulate_in_level_flight(small_config, tmp_path):
+    out = suav.reproduce(small_config, deltas=[], table2=True)
+    rows = out["table2"]
+    assert [r["delta"] for r in rows] == [0.99, 0.97, 0.95, 0.93, 0.91, 1.0]
+    for r in rows:
+        assert r["converged"] and r["iterations"] > 0
+        # SOC_0 = 0.2 as printed sits on the bound: no control flies it beyond its first second.
+        assert r["mean_exit_soc0_0_2_as_printed_s"] == 1.0
+        assert r["mean_exit_soc0_0_8_s"] > r["mean_exit_soc0_0_2_s"] > 1.0
+    # The row of delta = 0.95 is the CLI's solve of the level-flight configuration, flown from
+    # SOC_0 = 0.8 with the configuration's runs and seed.
+    level = small_config.copy()
+    level.set("mission.gamma_zero", True)
+    path = tmp_path / "level.toml"
+    level.save(path)
+    run_cli("solve", "--config", path, "--delta", 0.95, "--quiet", "--out", tmp_path / "sol")
+    run_cli("simulate", "--solution", tmp_path / "sol", "--soc0", 0.8, "--out", tmp_path / "sim")
+    doc = json.loads((tmp_path / "sim" / "simulation.json").read_text())
+    row = next(r for r in rows if r["delta"] == 0.95)
+    assert row["mean_exit_soc0_0_8_s"] == doc["mean_exit_s"]
+    assert row["iterations"] == json.loads((tmp_path / "sol" / "solve.json").read_text())["iterations"]
