@@ -404,4 +404,42 @@ mod tests {
         assert!(Selection::Shard { k: 3, n: 3 }.indices(5).is_err());
         assert!(Selection::Index(5).indices(5).is_err());
     }
+
+    #[test]
+    fn points_with_the_same_mission_share_its_chain() {
+        let mut base = Config::default();
+        base.mission.repetitions = 1;
+        let mut cache = MissionCache::default();
+        let (first, reused) = cache.get(&base).unwrap();
+        assert!(!reused);
+        // Another grid or solver setting: the same mission and chain, not built again.
+        let mut other_solve = base.clone();
+        other_solve.solver.delta = 0.9;
+        other_solve.grid.soc = crate::grid::AxisSpec::uniform(0.2, 0.8, 5);
+        let (again, reused) = cache.get(&other_solve).unwrap();
+        assert!(reused && Arc::ptr_eq(&first, &again));
+        // Another airframe mass or chain setting: built again, and equal to a fresh build.
+        let mut heavier = base.clone();
+        heavier.params.airframe.mass_kg *= 1.1;
+        let mut bins = base.clone();
+        bins.mission.chain.power_bins += 1;
+        for cfg in [heavier, bins] {
+            let (e, reused) = cache.get(&cfg).unwrap();
+            assert!(!reused && !Arc::ptr_eq(&first, &e));
+            let m = Mission::from_config(&cfg.params, &cfg.mission).unwrap();
+            assert_eq!(e.0.motor_power_w, m.motor_power_w);
+            assert_eq!(
+                e.1.cells().len(),
+                m.chain(&cfg.mission.chain).unwrap().cells().len()
+            );
+        }
+        assert_eq!(cache.entries.len(), 3);
+        // At most MISSION_CACHE entries are kept.
+        for k in 0..MISSION_CACHE {
+            let mut c = base.clone();
+            c.mission.chain.power_bins = 3 + k;
+            cache.get(&c).unwrap();
+        }
+        assert!(cache.entries.len() <= MISSION_CACHE);
+    }
 }
