@@ -45,6 +45,67 @@
 
 #![no_std]
 
+pub mod lookahead;
+pub mod uav;
+
+pub use lookahead::{ChainRows, Lookahead, OneStep, QuantizedValue};
+
+/// What maps measured operating variables to a disturbance state: the chain's bin edges per
+/// measured axis and the disturbance state of each cell (see [`Table::edges`] and
+/// [`Table::cell_to_w`]). Both export modes implement it, so [`CellFilter`] serves both.
+pub trait CellMap {
+    /// The bin edges per measured axis, strictly increasing.
+    fn edges(&self) -> &[&[f32]];
+    /// The disturbance state of each cell, row-major.
+    fn cell_to_w(&self) -> &[u16];
+
+    /// The disturbance state of the measurement `meas` (one per edge axis, each clamped to
+    /// its axis' outer edges), without hysteresis.
+    fn cell(&self, meas: &[f32]) -> Result<usize, Error> {
+        let edges = self.edges();
+        if meas.len() != edges.len() || meas.len() > MAX_MEAS {
+            return Err(Error::BadArgument);
+        }
+        if meas.iter().any(|v| !v.is_finite()) {
+            return Err(Error::NotANumber);
+        }
+        let mut bins = [0u16; MAX_MEAS];
+        for (a, (e, &m)) in edges.iter().zip(meas).enumerate() {
+            let k = bin_clamped(e, m).ok_or(Error::BadTable)?;
+            bins[a] = u16::try_from(k).map_err(|_| Error::BadTable)?;
+        }
+        self.w_of_bins(&bins[..meas.len()])
+    }
+
+    /// The disturbance state of the cell with these bins (one per edge axis).
+    fn w_of_bins(&self, bins: &[u16]) -> Result<usize, Error> {
+        let mut flat = 0usize;
+        for (e, &b) in self.edges().iter().zip(bins) {
+            let n = e.len().saturating_sub(1);
+            if usize::from(b) >= n {
+                return Err(Error::BadArgument);
+            }
+            flat = flat
+                .checked_mul(n)
+                .and_then(|f| f.checked_add(usize::from(b)))
+                .ok_or(Error::BadTable)?;
+        }
+        self.cell_to_w()
+            .get(flat)
+            .map(|&w| usize::from(w))
+            .ok_or(Error::BadTable)
+    }
+}
+
+impl CellMap for Table<'_> {
+    fn edges(&self) -> &[&[f32]] {
+        self.edges
+    }
+    fn cell_to_w(&self) -> &[u16] {
+        self.cell_to_w
+    }
+}
+
 /// The most state coordinates a table may have.
 pub const MAX_DIM: usize = 6;
 /// The most measured (disturbance) axes a table may have.
@@ -269,39 +330,14 @@ impl<'a> Table<'a> {
     }
 
     /// The disturbance state of measured operating variables `meas` (one per edge axis),
-    /// each clamped to its axis' outer edges.
+    /// each clamped to its axis' outer edges ([`CellMap::cell`]).
     pub fn cell(&self, meas: &[f32]) -> Result<usize, Error> {
-        if meas.len() != self.edges.len() || meas.len() > MAX_MEAS {
-            return Err(Error::BadArgument);
-        }
-        if meas.iter().any(|v| !v.is_finite()) {
-            return Err(Error::NotANumber);
-        }
-        let mut bins = [0u16; MAX_MEAS];
-        for (a, (e, &m)) in self.edges.iter().zip(meas).enumerate() {
-            let k = bin_clamped(e, m).ok_or(Error::BadTable)?;
-            bins[a] = u16::try_from(k).map_err(|_| Error::BadTable)?;
-        }
-        self.w_of_bins(&bins[..meas.len()])
+        CellMap::cell(self, meas)
     }
 
     /// The disturbance state of the cell with these bins (one per edge axis).
     pub fn w_of_bins(&self, bins: &[u16]) -> Result<usize, Error> {
-        let mut flat = 0usize;
-        for (e, &b) in self.edges.iter().zip(bins) {
-            let n = e.len().saturating_sub(1);
-            if usize::from(b) >= n {
-                return Err(Error::BadArgument);
-            }
-            flat = flat
-                .checked_mul(n)
-                .and_then(|f| f.checked_add(usize::from(b)))
-                .ok_or(Error::BadTable)?;
-        }
-        self.cell_to_w
-            .get(flat)
-            .map(|&w| usize::from(w))
-            .ok_or(Error::BadTable)
+        CellMap::w_of_bins(self, bins)
     }
 
     /// Whether `x` is in the admissible box of disturbance state `w`: `Ok` if so,
@@ -437,13 +473,14 @@ impl CellFilter {
 
     /// The disturbance state of the measurement `meas`, with the hysteresis `margin` (one per
     /// measured axis, each `>= 0`; a negative or NaN margin counts as 0).
-    pub fn update(
+    pub fn update<T: CellMap + ?Sized>(
         &mut self,
-        table: &Table<'_>,
+        table: &T,
         meas: &[f32],
         margin: &[f32],
     ) -> Result<usize, Error> {
-        let n = table.edges.len();
+        let edges = table.edges();
+        let n = edges.len();
         if meas.len() != n || margin.len() != n || n > MAX_MEAS {
             return Err(Error::BadArgument);
         }
@@ -452,7 +489,7 @@ impl CellFilter {
         }
         let mut bins = [0u16; MAX_MEAS];
         for a in 0..n {
-            let e = table.edges[a];
+            let e = edges[a];
             let m = meas[a];
             let h = if margin[a] > 0.0 { margin[a] } else { 0.0 };
             let prev = usize::from(self.bins[a]);

@@ -95,9 +95,42 @@ fn export_and_policy() {
         .assert()
         .success();
     assert!(out2.join("fc_split.c").is_file() && !out2.join("fc_split.rs").exists());
+    // The lookahead mode, flown on the same sequences.
+    let out3 = tmp.path().join("lookahead");
+    suav()
+        .args([
+            "export",
+            "--mode",
+            "lookahead",
+            "--format",
+            "rust",
+            "--fly",
+            "--runs",
+            "4",
+        ])
+        .args(["--noise-soc", "0.001", "--solution"])
+        .arg(&sol)
+        .arg("--out")
+        .arg(&out3)
+        .assert()
+        .success();
+    let v: Value =
+        serde_json::from_slice(&std::fs::read(out3.join("export.json")).unwrap()).unwrap();
+    assert_eq!(v["mode"], "lookahead");
+    assert!(v["q_difference_bound"].as_f64().unwrap() > 0.0);
+    let c: Value =
+        serde_json::from_slice(&std::fs::read(out3.join("closed_loop.json")).unwrap()).unwrap();
+    assert_eq!(c["flights"].as_array().unwrap().len(), 3);
     // Refusals name the argument.
     suav()
-        .args(["export", "--mode", "lookahead", "--solution"])
+        .args([
+            "export",
+            "--mode",
+            "lookahead",
+            "--format",
+            "c",
+            "--solution",
+        ])
         .arg(&sol)
         .arg("--out")
         .arg(tmp.path().join("x"))

@@ -5,8 +5,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+mod export_support;
+
 use sdcoc_onboard::{CellFilter, Error, Packing, Rule};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -88,17 +88,7 @@ fn generated_c_decides_as_the_rust_evaluator() {
         eprintln!("skipped: no C compiler (cc, or $CC) found");
         return;
     };
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let cfg = suav::Config::from_file(&root.join("configs/small.toml")).unwrap();
-    let setup = suav::experiment::Setup::build(&cfg).unwrap();
-    let sol = sdcoc::ValueIteration::new(cfg.solver.to_sdcoc().check().unwrap())
-        .run(
-            &setup.problem,
-            &setup.grid,
-            &setup.transitions,
-            &mut sdcoc::solver::NoObserver,
-        )
-        .unwrap();
+    let (setup, sol) = export_support::small_solve();
     let tmp = tempfile::tempdir().unwrap();
     for (packing, rule) in [
         (Packing::Base3, Rule::Nearest),
@@ -123,42 +113,15 @@ fn generated_c_decides_as_the_rust_evaluator() {
         let t = view.table();
         // Random states in and near G, w cycling over every occupied cell; measurements in
         // random chain cells (and a little outside the chain's range), a few non-finite.
-        let mut rng = ChaCha8Rng::seed_from_u64(18);
         let nw = e.w_cell.len();
         let edges = &e.edges;
+        let states = suav::export::random_states(&e.g_lo, &e.g_hi, edges, STATES, 18);
         let mut records = Vec::with_capacity(STATES * 22);
-        let mut inputs = Vec::with_capacity(STATES);
-        for k in 0..STATES {
-            let w = k % nw;
-            let mut x = [0f32; 3];
-            for (a, xa) in x.iter_mut().enumerate() {
-                let (lo, hi) = (e.g_lo[3 * w + a], e.g_hi[3 * w + a]);
-                let pad = 0.03 * (hi - lo);
-                *xa = match rng.random_range(0..20) {
-                    0 => lo,
-                    1 => hi,
-                    _ => rng.random_range(lo - pad..hi + pad),
-                };
-            }
-            if rng.random_range(0..500) == 0 {
-                x[rng.random_range(0..3)] = if rng.random() {
-                    f32::NAN
-                } else {
-                    f32::INFINITY
-                };
-            }
-            let mut m = [0f32; 2];
-            for (a, ed) in edges.iter().enumerate() {
-                let n = ed.len();
-                let (lo, hi) = (ed[0], ed[n - 1]);
-                let pad = 0.05 * (hi - lo);
-                m[a] = rng.random_range(lo - pad..hi + pad);
-            }
-            for v in x.iter().chain(&m) {
+        for s in &states {
+            for v in s.x.iter().chain(&s.meas) {
                 records.extend_from_slice(&v.to_le_bytes());
             }
-            records.extend_from_slice(&(w as u16).to_le_bytes());
-            inputs.push((x, m, w));
+            records.extend_from_slice(&(s.w as u16).to_le_bytes());
         }
         std::fs::write(dir.join("in.bin"), &records).unwrap();
         for opt in ["-O0", "-O2"] {
@@ -180,7 +143,8 @@ fn generated_c_decides_as_the_rust_evaluator() {
                     Err(e) => (e.code(), 0),
                 }
             };
-            for (k, (x, m, w)) in inputs.iter().enumerate() {
+            for (k, s) in states.iter().enumerate() {
+                let (x, m, w) = (&s.x, &s.meas, &s.w);
                 let d = f
                     .update(&t, &m[..edges.len()], &e.margin)
                     .inspect(|&cw| cells_hit[cw] = true)
@@ -226,17 +190,7 @@ fn generated_rust_compiles_no_std() {
         eprintln!("skipped: no rustc found");
         return;
     }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let cfg = suav::Config::from_file(&root.join("configs/small.toml")).unwrap();
-    let setup = suav::experiment::Setup::build(&cfg).unwrap();
-    let sol = sdcoc::ValueIteration::new(cfg.solver.to_sdcoc().check().unwrap())
-        .run(
-            &setup.problem,
-            &setup.grid,
-            &setup.transitions,
-            &mut sdcoc::solver::NoObserver,
-        )
-        .unwrap();
+    let (setup, sol) = export_support::small_solve();
     let e = PolicyExport::build(
         &setup.problem,
         &sol,
@@ -256,7 +210,50 @@ fn generated_rust_compiles_no_std() {
          pub fn margin() -> f32 { policy::MARGIN[0] + f32::from(policy::CONTROL_VALUE[0]) }\n",
     )
     .unwrap();
+    std::fs::write(
+        d.join("look.rs"),
+        suav::export::lookahead::rust_source(
+            &suav::export::lookahead::LookaheadExport::build(
+                &setup.problem,
+                &sol,
+                &setup.chain,
+                &setup.cells,
+                None,
+            )
+            .unwrap(),
+            "test",
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("user2.rs"),
+        "#![no_std]\nmod look { include!(\"look.rs\"); }\n\
+         pub fn decide(x: &[f32; 3], m: &[f32; 2]) -> Result<u8, sdcoc_onboard::Error> {\n\
+         look::LOOKAHEAD.decide(x, m)\n}\n\
+         pub fn margin() -> f32 { look::MARGIN[0] + f32::from(look::CONTROL_VALUE[0]) }\n",
+    )
+    .unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let lib = root.join("crates/sdcoc-onboard/src/lib.rs");
+    // sdcoc-onboard's one dependency, libm, as cargo built it beside this test.
+    let deps = std::env::current_exe()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let libm = std::fs::read_dir(&deps)
+        .unwrap()
+        .filter_map(|f| f.ok().map(|f| f.path()))
+        .find(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("liblibm-") && n.ends_with(".rlib"))
+        })
+        .expect("libm's rlib beside the test executable");
+    let mut libm_arg = std::ffi::OsString::from("libm=");
+    libm_arg.push(&libm);
+    let mut dep_arg = std::ffi::OsString::from("dependency=");
+    dep_arg.push(&deps);
     let run = |args: &[&std::ffi::OsStr]| {
         let o = Command::new(&rustc)
             .args(args)
@@ -272,6 +269,8 @@ fn generated_rust_compiles_no_std() {
         "rlib".as_ref(),
         "--crate-name".as_ref(),
         "sdcoc_onboard".as_ref(),
+        "--extern".as_ref(),
+        libm_arg.as_os_str(),
         lib.as_os_str(),
         "-o".as_ref(),
         "libsdcoc_onboard.rlib".as_ref(),
@@ -286,7 +285,24 @@ fn generated_rust_compiles_no_std() {
         "user.rs".as_ref(),
         "--extern".as_ref(),
         "sdcoc_onboard=libsdcoc_onboard.rlib".as_ref(),
+        "-L".as_ref(),
+        dep_arg.as_os_str(),
         "-o".as_ref(),
         "libuser.rlib".as_ref(),
+    ]);
+    run(&[
+        "--edition".as_ref(),
+        "2024".as_ref(),
+        "--crate-type".as_ref(),
+        "rlib".as_ref(),
+        "-D".as_ref(),
+        "warnings".as_ref(),
+        "user2.rs".as_ref(),
+        "--extern".as_ref(),
+        "sdcoc_onboard=libsdcoc_onboard.rlib".as_ref(),
+        "-L".as_ref(),
+        dep_arg.as_os_str(),
+        "-o".as_ref(),
+        "libuser2.rlib".as_ref(),
     ]);
 }

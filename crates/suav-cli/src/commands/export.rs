@@ -8,8 +8,9 @@ use crate::io::write_atomic;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use serde_json::json;
-use std::path::PathBuf;
-use suav::export::flight::{SensorNoise, same_sequences};
+use std::path::{Path, PathBuf};
+use suav::export::flight::{Exported, SensorNoise, same_sequences};
+use suav::export::lookahead::LookaheadExport;
 use suav::export::{ExportOptions, Format, Packing, PolicyExport, Rule};
 
 /// `--format`: what to write. A new format is a new value here and a variant of
@@ -38,12 +39,14 @@ impl FormatArg {
     }
 }
 
-/// `--mode`: what the export holds. Only the table is implemented; the lookahead mode (value
-/// table and one-step model onboard) is not.
+/// `--mode`: what the export holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ModeArg {
     /// The control at every grid node and occupied cell.
     Table,
+    /// The quantized value, the chain's rows and the one-step model: the lookahead onboard
+    /// (Rust output only).
+    Lookahead,
 }
 
 /// `--packing`.
@@ -110,14 +113,34 @@ pub struct ExportArgs {
     /// Sensor noise of --fly: standard deviation of the measured climb angle [deg].
     #[arg(long, default_value_t = 0.0, requires = "fly")]
     pub noise_climb_deg: f64,
+    /// Sensor noise of --fly: standard deviation of the measured state of charge [-].
+    #[arg(long, default_value_t = 0.0, requires = "fly")]
+    pub noise_soc: f64,
+    /// Sensor noise of --fly: standard deviation of the measured hydrogen mass [g].
+    #[arg(long, default_value_t = 0.0, requires = "fly")]
+    pub noise_mfr_g: f64,
     /// Overwriting files of the output folder that suav did not write.
     #[command(flatten)]
     pub force: crate::io::ForceArg,
 }
 
+/// The export built, of either mode.
+enum Built {
+    Table(Box<PolicyExport>),
+    Lookahead(Box<LookaheadExport>),
+}
+
+impl Built {
+    fn exported(&self) -> Exported<'_> {
+        match self {
+            Self::Table(e) => Exported::Table(e),
+            Self::Lookahead(e) => Exported::Lookahead(e),
+        }
+    }
+}
+
 /// Runs `suav export`.
 pub fn run(a: ExportArgs) -> Result<()> {
-    let ModeArg::Table = a.mode;
     let p = &a.prefix;
     if p.is_empty()
         || p.starts_with(|c: char| c.is_ascii_digit())
@@ -139,9 +162,22 @@ pub fn run(a: ExportArgs) -> Result<()> {
         margin: a.margin.clone(),
         fill_tied: !a.keep_ties,
     };
-    let export = PolicyExport::build(&l.problem, &l.solution, &l.chain, &l.cells, &opts)
-        .context("building the export")?;
-    let (differ, compared) = export.differences_from_solution(&l.solution);
+    let built = match a.mode {
+        ModeArg::Table => Built::Table(Box::new(
+            PolicyExport::build(&l.problem, &l.solution, &l.chain, &l.cells, &opts)
+                .context("building the export")?,
+        )),
+        ModeArg::Lookahead => Built::Lookahead(Box::new(
+            LookaheadExport::build(
+                &l.problem,
+                &l.solution,
+                &l.chain,
+                &l.cells,
+                a.margin.as_deref(),
+            )
+            .context("building the lookahead export")?,
+        )),
+    };
     let provenance = format!(
         "From the solution folder {} (delta {}, {} grid nodes, {} disturbance states).",
         a.solution.display(),
@@ -155,26 +191,94 @@ pub fn run(a: ExportArgs) -> Result<()> {
         a.force,
         vec![(a.solution.clone(), "--solution".to_string())],
     )?;
+    let files = write_formats(&a, &built, &provenance, st.path())?;
+    if a.fly {
+        if let Some(r) = a.runs {
+            l.cfg.simulation.runs = r;
+        }
+        fly(&a, &l, &built, st.path())?;
+    }
+    let mut meta = match &built {
+        Built::Table(e) => table_meta(e, &l, &opts),
+        Built::Lookahead(e) => lookahead_meta(e),
+    };
+    let states = match &built {
+        Built::Table(e) => suav::export::random_states(&e.g_lo, &e.g_hi, &e.edges, 4096, 18),
+        Built::Lookahead(e) => {
+            suav::export::random_states(&e.cells.g_lo, &e.cells.g_hi, &e.cells.edges, 4096, 18)
+        }
+    };
+    let ns = match &built {
+        Built::Table(e) => {
+            let v = e.view();
+            let t = v.table();
+            suav::export::time_per_decision_ns(&states, 20, |s| {
+                t.decide(&s.x, &s.meas[..e.edges.len()])
+            })
+        }
+        Built::Lookahead(e) => {
+            let v = e.view();
+            let t = v.lookahead();
+            let n = e.cells.edges.len();
+            suav::export::time_per_decision_ns(&states, 5, |s| t.decide(&s.x, &s.meas[..n]))
+        }
+    };
+    meta["decision_ns_this_build"] = json!(ns);
+    meta["formats"] = json!(a.format.formats());
+    meta["files"] = json!(files);
+    meta["solution"] = json!(a.solution.display().to_string());
+    meta["unverified"] = json!(unverified);
+    write_atomic(
+        &st.path().join("export.json"),
+        serde_json::to_string_pretty(&meta)?.as_bytes(),
+    )?;
+    crate::io::commit(st)?;
+    println!(
+        "exported {}: {}; {ns:.0} ns per decision (this build, {} random states); wrote {}",
+        meta["mode"].as_str().unwrap_or("?"),
+        meta["summary"].as_str().unwrap_or(""),
+        states.len(),
+        files.join(", ")
+    );
+    Ok(())
+}
+
+/// Writes the files of `--format`; returns their names.
+fn write_formats(
+    a: &ExportArgs,
+    built: &Built,
+    provenance: &str,
+    dir: &Path,
+) -> Result<Vec<String>> {
+    let p = &a.prefix;
     let mut files = Vec::new();
     for f in a.format.formats() {
-        match f {
-            Format::C => {
-                let c = suav::export::c::sources(&export, p, &provenance);
-                write_atomic(&st.path().join(&c.header_name), c.header.as_bytes())?;
-                write_atomic(&st.path().join(&c.source_name), c.source.as_bytes())?;
+        match (f, built) {
+            (Format::C, Built::Table(export)) => {
+                let c = suav::export::c::sources(export, p, provenance);
+                write_atomic(&dir.join(&c.header_name), c.header.as_bytes())?;
+                write_atomic(&dir.join(&c.source_name), c.source.as_bytes())?;
                 files.push(c.header_name);
                 files.push(c.source_name);
             }
-            Format::Rust => {
+            (Format::C, Built::Lookahead(_)) => {
+                bail!(
+                    "--mode lookahead --format c: the C output of the lookahead mode is not built; use --format rust"
+                )
+            }
+            (Format::Rust, b) => {
                 let name = format!("{p}.rs");
-                let s = suav::export::rust::source(&export, &provenance);
-                write_atomic(&st.path().join(&name), s.as_bytes())?;
+                let s = match b {
+                    Built::Table(e) => suav::export::rust::source(e, provenance),
+                    Built::Lookahead(e) => suav::export::lookahead::rust_source(e, provenance),
+                };
+                write_atomic(&dir.join(&name), s.as_bytes())?;
                 files.push(name);
             }
-            Format::Mat => {
+            (Format::Mat, _) => {
                 let run = suav::solution_dir::load_run(&a.solution)
                     .with_context(|| format!("reading {}", a.solution.display()))?;
-                let path = st.path().join("solution.mat");
+                let path = dir.join("solution.mat");
                 suav::matfile::write_mat(&path, &run.setup, &run.report)
                     .context("writing solution.mat")?;
                 files.push("solution.mat".to_string());
@@ -182,74 +286,91 @@ pub fn run(a: ExportArgs) -> Result<()> {
             _ => bail!("format {f:?} has no writer"),
         }
     }
-    let sizes = export.sizes();
-    let mut flights = Vec::new();
-    if a.fly {
-        if let Some(r) = a.runs {
-            l.cfg.simulation.runs = r;
-        }
-        let noise = SensorNoise {
-            sigma_p_m_w: a.noise_pm_w,
-            sigma_gamma_deg: a.noise_climb_deg,
-            noise_seed: l.cfg.simulation.seed,
-        };
-        let init = suav::experiment::initial_distribution(&l.chain, &l.cells);
-        for sc in suav::protocol::SCENARIOS.iter().filter(|s| s.flyable) {
-            let x0 = [sc.soc0, l.cfg.simulation.m_fr0_g, l.cfg.simulation.p_fc0_w];
-            for rule in [Rule::Nearest, Rule::Vote] {
-                let e = export.with_rule(rule);
-                let r = same_sequences(
-                    &l.problem,
-                    &l.solution,
-                    &e,
-                    x0,
-                    &init,
-                    &l.cfg.simulation,
-                    noise,
+    Ok(files)
+}
+
+/// `--fly`: the paper's flyable scenarios flown by the export (both rules in table mode) and
+/// by the in-memory policy on the same sequences; writes closed_loop.json.
+fn fly(a: &ExportArgs, l: &crate::folder::Loaded, built: &Built, dir: &Path) -> Result<()> {
+    let noise = SensorNoise {
+        sigma_p_m_w: a.noise_pm_w,
+        sigma_gamma_deg: a.noise_climb_deg,
+        sigma_soc: a.noise_soc,
+        sigma_m_fr_g: a.noise_mfr_g,
+        noise_seed: l.cfg.simulation.seed,
+    };
+    let init = suav::experiment::initial_distribution(&l.chain, &l.cells);
+    let variants: Vec<(String, Built)> = match built {
+        Built::Table(e) => [Rule::Nearest, Rule::Vote]
+            .into_iter()
+            .map(|r| {
+                (
+                    format!("{r:?}").to_lowercase(),
+                    Built::Table(Box::new(e.with_rule(r))),
                 )
-                .with_context(|| format!("flying scenario {}", sc.name))?;
-                println!(
-                    "scenario {:4} rule {:8}: in-memory {:8.1} s, exported {:8.1} s ({:+.3}%), \
-                     {} of {} steps differ, {} error returns",
-                    sc.name,
-                    format!("{rule:?}").to_lowercase(),
-                    r.in_memory_mean_s,
-                    r.exported_mean_s,
-                    100.0 * r.relative_loss,
-                    r.differing_steps,
-                    r.steps,
-                    r.error_returns
-                );
-                flights.push(json!({
-                    "scenario": sc.name,
-                    "x0": x0,
-                    "rule": format!("{rule:?}").to_lowercase(),
-                    "runs": l.cfg.simulation.runs,
-                    "seed": l.cfg.simulation.seed,
-                    "noise": noise,
-                    "in_memory_mean_s": r.in_memory_mean_s,
-                    "exported_mean_s": r.exported_mean_s,
-                    "relative_loss": r.relative_loss,
-                    "differing_steps": r.differing_steps,
-                    "steps": r.steps,
-                    "error_returns": r.error_returns,
-                    "in_memory_s": r.in_memory_s,
-                    "exported_s": r.exported_s,
-                }));
-            }
+            })
+            .collect(),
+        Built::Lookahead(e) => vec![("lookahead".to_string(), Built::Lookahead(e.clone()))],
+    };
+    let mut flights = Vec::new();
+    for sc in suav::protocol::SCENARIOS.iter().filter(|s| s.flyable) {
+        let x0 = [sc.soc0, l.cfg.simulation.m_fr0_g, l.cfg.simulation.p_fc0_w];
+        for (rule, b) in &variants {
+            let r = same_sequences(
+                &l.problem,
+                &l.solution,
+                b.exported(),
+                x0,
+                &init,
+                &l.cfg.simulation,
+                noise,
+            )
+            .with_context(|| format!("flying scenario {}", sc.name))?;
+            println!(
+                "scenario {:4} {:9}: in-memory {:8.1} s, exported {:8.1} s ({:+.3}%), \
+                 {} of {} steps differ, {} error returns",
+                sc.name,
+                rule,
+                r.in_memory_mean_s,
+                r.exported_mean_s,
+                100.0 * r.relative_loss,
+                r.differing_steps,
+                r.steps,
+                r.error_returns
+            );
+            let mut f = serde_json::to_value(&r)?;
+            f["scenario"] = json!(sc.name);
+            f["x0"] = json!(x0);
+            f["rule"] = json!(rule);
+            f["runs"] = json!(l.cfg.simulation.runs);
+            f["seed"] = json!(l.cfg.simulation.seed);
+            f["noise"] = json!(noise);
+            flights.push(f);
         }
-        let text = serde_json::to_string_pretty(&json!({
-            "margin": export.margin,
-            "flights": flights,
-        }))?;
-        write_atomic(&st.path().join("closed_loop.json"), text.as_bytes())?;
     }
-    let meta = json!({
+    let margin = built.exported().margin().to_vec();
+    let text = serde_json::to_string_pretty(&json!({ "margin": margin, "flights": flights }))?;
+    write_atomic(&dir.join("closed_loop.json"), text.as_bytes())?;
+    Ok(())
+}
+
+/// export.json's table-mode fields.
+fn table_meta(
+    export: &PolicyExport,
+    l: &crate::folder::Loaded,
+    opts: &ExportOptions,
+) -> serde_json::Value {
+    let (differ, compared) = export.differences_from_solution(&l.solution);
+    let sizes = export.sizes();
+    json!({
         "mode": "table",
-        "formats": a.format.formats(),
-        "files": files,
-        "solution": a.solution.display().to_string(),
-        "unverified": unverified,
+        "summary": format!(
+            "{} grid nodes x {} disturbance states: controls {} bytes, other tables {} bytes \
+             ({:.0} bytes per 10,000 nodes); {differ} of {compared} admissible untied nodes \
+             differ from the solution's policy table",
+            sizes.nodes, sizes.disturbances, sizes.controls_bytes, sizes.other_bytes,
+            sizes.bytes_per_10k_nodes
+        ),
         "packing": format!("{:?}", export.packing).to_lowercase(),
         "rule": format!("{:?}", export.rule).to_lowercase(),
         "axes": export.axis_names,
@@ -260,24 +381,26 @@ pub fn run(a: ExportArgs) -> Result<()> {
         "tied_nodes": export.tied.iter().filter(|&&t| t).count(),
         "nodes_differing_from_the_solution_policy": differ,
         "admissible_untied_nodes_compared": compared,
-    });
-    write_atomic(
-        &st.path().join("export.json"),
-        serde_json::to_string_pretty(&meta)?.as_bytes(),
-    )?;
-    crate::io::commit(st)?;
-    println!(
-        "exported {} grid nodes x {} disturbance states: controls {} bytes, other tables {} \
-         bytes ({:.0} bytes per 10,000 nodes); {} of {} admissible untied nodes differ \
-         from the solution's policy table; wrote {}",
-        sizes.nodes,
-        sizes.disturbances,
-        sizes.controls_bytes,
-        sizes.other_bytes,
-        sizes.bytes_per_10k_nodes,
-        differ,
-        compared,
-        files.join(", ")
-    );
-    Ok(())
+    })
+}
+
+/// export.json's lookahead-mode fields.
+fn lookahead_meta(e: &LookaheadExport) -> serde_json::Value {
+    let z = e.sizes();
+    json!({
+        "mode": "lookahead",
+        "summary": format!(
+            "{} grid nodes x {} disturbance states: {} of {} values stored ({} bytes), chain \
+             {} bytes, other {} bytes, {} bytes in all; Q-difference bound {:.3e}",
+            z.nodes, z.disturbances, z.values_stored, z.nodes * z.disturbances, z.value_bytes,
+            z.chain_bytes, z.other_bytes, z.total_bytes, e.bound()
+        ),
+        "axes": e.axis_names,
+        "chain_axes": e.cells.edge_names,
+        "margin": e.cells.margin,
+        "sizes": z,
+        "value_offset": e.offset,
+        "value_scale": e.scale,
+        "q_difference_bound": e.bound(),
+    })
 }

@@ -10,11 +10,15 @@
 //! `sigma_gamma_deg` per step (its own ChaCha stream per run, seed `noise_seed`) is what the
 //! exported controller sees; it maps it to a cell through the export's hysteresis
 //! ([`sdcoc_onboard::CellFilter`]). The physics use the true disturbance state. The state
-//! `(SOC, M_FR, P_FC)` is taken as measured exactly (rounded to `f32`). On an error return
-//! (a state outside `G` in single precision) the controller holds (`u = 0`), the documented
-//! fallback.
+//! measurements get Gaussian noise too, of standard deviations `sigma_soc` and `sigma_m_fr_g`
+//! on `SOC` and the hydrogen mass (`P_FC` is the controller's own command, known exactly);
+//! the state is then rounded to `f32`. On an error return (a measured state outside `G`) the
+//! controller holds (`u = 0`), the documented fallback.
+//!
+//! Both export modes fly ([`Exported`]): the table and the lookahead.
 
 use super::PolicyExport;
+use super::lookahead::LookaheadExport;
 use crate::problem::SuavProblem;
 use crate::settings::{SimulationConfig, bad};
 use crate::{Error, Result};
@@ -34,8 +38,39 @@ pub struct SensorNoise {
     pub sigma_p_m_w: f64,
     /// Standard deviation of the measured climb angle \[deg\].
     pub sigma_gamma_deg: f64,
+    /// Standard deviation of the measured state of charge \[-\].
+    pub sigma_soc: f64,
+    /// Standard deviation of the measured hydrogen mass \[g\].
+    pub sigma_m_fr_g: f64,
     /// Seed of the noise streams (stream `r` for run `r`).
     pub noise_seed: u64,
+}
+
+/// An exported controller, of either mode.
+#[derive(Debug, Clone, Copy)]
+pub enum Exported<'a> {
+    /// The table mode.
+    Table(&'a PolicyExport),
+    /// The lookahead mode.
+    Lookahead(&'a LookaheadExport),
+}
+
+impl Exported<'_> {
+    /// The number of disturbance states.
+    pub fn n_w(&self) -> usize {
+        match self {
+            Self::Table(e) => e.w_cell.len(),
+            Self::Lookahead(e) => e.w_cell.len(),
+        }
+    }
+
+    /// The hysteresis margins.
+    pub fn margin(&self) -> &[f32] {
+        match self {
+            Self::Table(e) => &e.margin,
+            Self::Lookahead(e) => &e.cells.margin,
+        }
+    }
 }
 
 impl SensorNoise {
@@ -43,6 +78,8 @@ impl SensorNoise {
     pub const NONE: Self = Self {
         sigma_p_m_w: 0.0,
         sigma_gamma_deg: 0.0,
+        sigma_soc: 0.0,
+        sigma_m_fr_g: 0.0,
         noise_seed: 0,
     };
 }
@@ -76,7 +113,7 @@ pub struct SameSequences {
 pub fn same_sequences(
     problem: &SuavProblem,
     solution: &Solution,
-    export: &PolicyExport,
+    export: Exported<'_>,
     x0: [f64; 3],
     initial: &[f64],
     sim: &SimulationConfig,
@@ -86,24 +123,31 @@ pub fn same_sequences(
     for (name, v) in [
         ("sensor noise sigma_p_m_w", noise.sigma_p_m_w),
         ("sensor noise sigma_gamma_deg", noise.sigma_gamma_deg),
+        ("sensor noise sigma_soc", noise.sigma_soc),
+        ("sensor noise sigma_m_fr_g", noise.sigma_m_fr_g),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(bad(name, v, "a finite number >= 0"));
         }
     }
     let nw = problem.n_disturbances();
-    if export.w_cell.len() != nw || initial.len() != nw {
+    if export.n_w() != nw || initial.len() != nw {
         return Err(bad(
             "export disturbance states",
-            export.w_cell.len(),
+            export.n_w(),
             &format!("the problem's {nw} (and an initial distribution over them)"),
         ));
     }
     let policy = Policy::from_solution(problem, solution)?;
     let init = InitialDisturbance::Distribution(initial.to_vec());
-    let view = export.view();
-    let table = view.table();
-    let n_meas = export.edges.len();
+    let (tv, lv) = match export {
+        Exported::Table(e) => (Some(e.view()), None),
+        Exported::Lookahead(e) => (None, Some(e.view())),
+    };
+    let table = tv.as_ref().map(|v| v.table());
+    let look = lv.as_ref().map(|v| v.lookahead());
+    let margin = export.margin();
+    let n_meas = margin.len();
     let dt = problem.model().params.limits.time_step_s;
     let runs: Vec<(usize, usize, usize, usize, usize)> = (0..sim.runs)
         .into_par_iter()
@@ -140,11 +184,19 @@ pub fn same_sequences(
                 let pm = o.p_m_w + gauss(noise.sigma_p_m_w);
                 let g = o.gamma_deg + gauss(noise.sigma_gamma_deg);
                 let meas = [pm as f32, g as f32];
-                let xf = [x[0] as f32, x[1] as f32, x[2] as f32];
-                let u = filter
-                    .update(&table, &meas[..n_meas], &export.margin)
-                    .and_then(|cw| table.control(&xf, cw))
-                    .map(usize::from);
+                let soc = x[0] + gauss(noise.sigma_soc);
+                let m_fr = x[1] + gauss(noise.sigma_m_fr_g);
+                let xf = [soc as f32, m_fr as f32, x[2] as f32];
+                let u = match (&table, &look) {
+                    (Some(t), _) => filter
+                        .update(t, &meas[..n_meas], margin)
+                        .and_then(|cw| t.control(&xf, cw)),
+                    (None, Some(l)) => filter
+                        .update(l, &meas[..n_meas], margin)
+                        .and_then(|cw| l.control(&xf, cw)),
+                    (None, None) => Err(sdcoc_onboard::Error::BadTable),
+                }
+                .map(usize::from);
                 steps += 1;
                 let u = match u {
                     Ok(u) => u,
@@ -209,7 +261,16 @@ mod tests {
         let x0 = [0.8, 6.0, 0.0];
         let init = s.initial_distribution();
         let cl = crate::experiment::closed_loop(&s.problem, &sol, x0, &init, &sim, false).unwrap();
-        let r = same_sequences(&s.problem, &sol, &e, x0, &init, &sim, SensorNoise::NONE).unwrap();
+        let r = same_sequences(
+            &s.problem,
+            &sol,
+            Exported::Table(&e),
+            x0,
+            &init,
+            &sim,
+            SensorNoise::NONE,
+        )
+        .unwrap();
         // The in-memory flights are the closed loop's, run for run.
         assert_eq!(r.in_memory_s, cl.exit_s);
         let dt = s.problem.model().params.limits.time_step_s;
@@ -221,16 +282,31 @@ mod tests {
         let noisy = SensorNoise {
             sigma_p_m_w: 20.0,
             sigma_gamma_deg: 2.0,
+            sigma_soc: 0.002,
+            sigma_m_fr_g: 0.01,
             noise_seed: 3,
         };
-        let n1 = same_sequences(&s.problem, &sol, &e, x0, &init, &sim, noisy).unwrap();
-        let n2 = same_sequences(&s.problem, &sol, &e, x0, &init, &sim, noisy).unwrap();
+        let fly = |ex: Exported<'_>, n: SensorNoise| {
+            same_sequences(&s.problem, &sol, ex, x0, &init, &sim, n).unwrap()
+        };
+        assert_eq!(
+            fly(Exported::Table(&e), noisy),
+            fly(Exported::Table(&e), noisy)
+        );
+        // The lookahead export flies as the in-memory policy (up to its near ties).
+        let l = LookaheadExport::build(&s.problem, &sol, &s.chain, &s.cells, None).unwrap();
+        let rl = fly(Exported::Lookahead(&l), SensorNoise::NONE);
+        assert!(rl.relative_loss.abs() < 0.02, "{}", rl.relative_loss);
+        let (n1, n2) = (
+            fly(Exported::Lookahead(&l), noisy),
+            fly(Exported::Lookahead(&l), noisy),
+        );
         assert_eq!(n1, n2);
         assert!(
             same_sequences(
                 &s.problem,
                 &sol,
-                &e,
+                Exported::Table(&e),
                 x0,
                 &init,
                 &sim,

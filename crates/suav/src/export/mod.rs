@@ -25,6 +25,7 @@
 pub mod c;
 pub mod decision;
 pub mod flight;
+pub mod lookahead;
 pub mod rust;
 
 use crate::Result;
@@ -176,8 +177,6 @@ impl PolicyExport {
         cells: &[usize],
         opts: &ExportOptions,
     ) -> Result<Self> {
-        let grid = &solution.grid;
-        let nw = problem.n_disturbances();
         let n_controls = problem.n_controls();
         let max_c = match opts.packing {
             Packing::TwoBit => 4,
@@ -190,106 +189,26 @@ impl PolicyExport {
                 &format!("a packing that holds {n_controls} controls"),
             ));
         }
-        if cells.len() != nw || nw > usize::from(u16::MAX) || solution.chain.n_states() != nw {
-            return Err(bad(
-                "export disturbance states",
-                cells.len(),
-                &format!(
-                    "one chain cell per disturbance state of the problem ({nw}, the solution's chain {})",
-                    solution.chain.n_states()
-                ),
-            ));
-        }
-        let policy = Policy::from_solution(problem, solution)?;
-        let nn = grid.n_nodes();
-        let eps = solution.config.policy_epsilon;
-        let per_w: Vec<(Vec<u8>, Vec<bool>)> = (0..nw)
-            .into_par_iter()
-            .map(|w| {
-                let mut x = vec![0.0; grid.dim()];
-                let mut q = vec![0.0; n_controls];
-                let mut codes = Vec::with_capacity(nn);
-                let mut tied = Vec::with_capacity(nn);
-                for k in 0..nn {
-                    grid.node_into(k, &mut x);
-                    policy.q_values(&x, w, &mut q);
-                    codes.push(choose(&q, problem.neutral_control(), eps) as u8);
-                    let hi = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                    let lo = q.iter().copied().fold(f64::INFINITY, f64::min);
-                    tied.push(hi - lo <= eps);
-                }
-                if opts.fill_tied {
-                    fill_tied(grid, &mut codes, &tied);
-                }
-                (codes, tied)
-            })
-            .collect();
-        let codes: Vec<u8> = per_w.iter().flat_map(|(c, _)| c.iter().copied()).collect();
-        let tied: Vec<bool> = per_w.iter().flat_map(|(_, t)| t.iter().copied()).collect();
+        check_states(problem, solution, cells)?;
+        let (codes, tied) = controls(problem, solution, opts.fill_tied)?;
         let mut packed = vec![0u8; Table::packed_len(opts.packing, codes.len())];
         pack_into(opts.packing, &codes, &mut packed)
             .map_err(|e| bad("export packing", format!("{e:?}"), "controls that fit"))?;
-        let cg = chain.grid();
-        let edges: Vec<Vec<f32>> = cg
-            .axes()
-            .iter()
-            .map(|a| a.edges().iter().map(|&e| e as f32).collect())
-            .collect();
-        let centres: Vec<crate::hybrid::Operating> = (0..cg.n_cells())
-            .map(|c| {
-                let m = cg.centre(c);
-                crate::hybrid::Operating {
-                    p_m_w: m[0],
-                    gamma_deg: m.get(1).copied().unwrap_or(0.0),
-                }
-            })
-            .collect();
-        let cell_to_w = crate::experiment::states_of_samples(chain, cells, &centres)
-            .into_iter()
-            .map(|w| w as u16)
-            .collect();
-        let l = &problem.model().params.limits;
-        let mut g_lo = Vec::with_capacity(3 * nw);
-        let mut g_hi = Vec::with_capacity(3 * nw);
-        for w in 0..nw {
-            let fc_max = problem.model().fc_max_w(problem.operating(w).gamma_deg);
-            g_lo.extend([l.soc_min as f32, l.fuel_min_g as f32, 0.0]);
-            g_hi.extend([l.soc_max as f32, l.fuel_max_g as f32, fc_max as f32]);
-        }
-        let margin = match &opts.margin {
-            Some(m) if m.len() == edges.len() && m.iter().all(|v| v.is_finite() && *v >= 0.0) => {
-                m.clone()
-            }
-            Some(m) => {
-                return Err(bad(
-                    "export margin",
-                    format!("{m:?}"),
-                    &format!("{} finite numbers >= 0 (one per chain axis)", edges.len()),
-                ));
-            }
-            None => edges
-                .iter()
-                .map(|e| {
-                    0.25 * e
-                        .windows(2)
-                        .map(|w| w[1] - w[0])
-                        .fold(f32::INFINITY, f32::min)
-                })
-                .collect(),
-        };
+        let cm = CellMap::build(problem, chain, cells, opts.margin.as_deref())?;
         let out = Self {
             axis_names: vec!["soc".into(), "m_fr_g".into(), "p_fc_w".into()],
-            axes: grid
+            axes: solution
+                .grid
                 .axes()
                 .iter()
                 .map(|a| a.points().iter().map(|&p| p as f32).collect())
                 .collect(),
-            edge_names: cg.axes().iter().map(|a| a.name().to_string()).collect(),
-            edges,
-            cell_to_w,
+            edge_names: cm.edge_names,
+            edges: cm.edges,
+            cell_to_w: cm.cell_to_w,
             w_cell: cells.to_vec(),
-            g_lo,
-            g_hi,
+            g_lo: cm.g_lo,
+            g_hi: cm.g_hi,
             codes,
             tied,
             packed,
@@ -298,7 +217,7 @@ impl PolicyExport {
             n_controls: n_controls as u8,
             neutral: problem.neutral_control() as u8,
             control_values: crate::problem::CONTROLS.to_vec(),
-            margin,
+            margin: cm.margin,
         };
         out.view()
             .table()
@@ -361,6 +280,152 @@ impl PolicyExport {
     }
 }
 
+/// Refuses a `cells` list that is not one chain cell per disturbance state of `problem` and of
+/// the solution's chain (at most `u16::MAX` of them, the exported index type).
+pub(crate) fn check_states(
+    problem: &SuavProblem,
+    solution: &Solution,
+    cells: &[usize],
+) -> Result<()> {
+    let nw = problem.n_disturbances();
+    if cells.len() != nw || nw > usize::from(u16::MAX) || solution.chain.n_states() != nw {
+        return Err(bad(
+            "export disturbance states",
+            cells.len(),
+            &format!(
+                "one chain cell per disturbance state of the problem ({nw}, the solution's chain {})",
+                solution.chain.n_states()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The lookahead's control at every `(w, node)` (`w * n_nodes + node`) and whether all
+/// controls tie there; tied nodes filled by [`fill_tied`] if `fill`.
+fn controls(
+    problem: &SuavProblem,
+    solution: &Solution,
+    fill: bool,
+) -> Result<(Vec<u8>, Vec<bool>)> {
+    let grid = &solution.grid;
+    let policy = Policy::from_solution(problem, solution)?;
+    let (nn, n_controls) = (grid.n_nodes(), problem.n_controls());
+    let eps = solution.config.policy_epsilon;
+    let per_w: Vec<(Vec<u8>, Vec<bool>)> = (0..problem.n_disturbances())
+        .into_par_iter()
+        .map(|w| {
+            let mut x = vec![0.0; grid.dim()];
+            let mut q = vec![0.0; n_controls];
+            let mut codes = Vec::with_capacity(nn);
+            let mut tied = Vec::with_capacity(nn);
+            for k in 0..nn {
+                grid.node_into(k, &mut x);
+                policy.q_values(&x, w, &mut q);
+                codes.push(choose(&q, problem.neutral_control(), eps) as u8);
+                let hi = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let lo = q.iter().copied().fold(f64::INFINITY, f64::min);
+                tied.push(hi - lo <= eps);
+            }
+            if fill {
+                fill_tied(grid, &mut codes, &tied);
+            }
+            (codes, tied)
+        })
+        .collect();
+    let codes = per_w.iter().flat_map(|(c, _)| c.iter().copied()).collect();
+    let tied = per_w.iter().flat_map(|(_, t)| t.iter().copied()).collect();
+    Ok((codes, tied))
+}
+
+/// What both export modes carry to map measurements to a disturbance state and to check `G`:
+/// the chain's bin edges, each cell's disturbance state, the hysteresis margins and the box of
+/// `G` per disturbance state (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellMap {
+    /// The chain axes' names, with units.
+    pub edge_names: Vec<String>,
+    /// The chain axes' bin edges.
+    pub edges: Vec<Vec<f32>>,
+    /// The disturbance state of each chain cell.
+    pub cell_to_w: Vec<u16>,
+    /// The hysteresis margins, one per chain axis.
+    pub margin: Vec<f32>,
+    /// The lower corner of `G` per disturbance state, `[w][coordinate]`.
+    pub g_lo: Vec<f32>,
+    /// The upper corner of `G` per disturbance state.
+    pub g_hi: Vec<f32>,
+}
+
+impl CellMap {
+    /// The cell map of `chain` whose disturbance state `i` is cell `cells[i]`, with the
+    /// hysteresis `margin` (default a quarter of each axis' narrowest bin).
+    pub fn build(
+        problem: &SuavProblem,
+        chain: &EstimatedChain,
+        cells: &[usize],
+        margin: Option<&[f32]>,
+    ) -> Result<Self> {
+        let cg = chain.grid();
+        let edges: Vec<Vec<f32>> = cg
+            .axes()
+            .iter()
+            .map(|a| a.edges().iter().map(|&e| e as f32).collect())
+            .collect();
+        let centres: Vec<crate::hybrid::Operating> = (0..cg.n_cells())
+            .map(|c| {
+                let m = cg.centre(c);
+                crate::hybrid::Operating {
+                    p_m_w: m[0],
+                    gamma_deg: m.get(1).copied().unwrap_or(0.0),
+                }
+            })
+            .collect();
+        let cell_to_w = crate::experiment::states_of_samples(chain, cells, &centres)
+            .into_iter()
+            .map(|w| w as u16)
+            .collect();
+        let l = &problem.model().params.limits;
+        let nw = problem.n_disturbances();
+        let mut g_lo = Vec::with_capacity(3 * nw);
+        let mut g_hi = Vec::with_capacity(3 * nw);
+        for w in 0..nw {
+            let fc_max = problem.model().fc_max_w(problem.operating(w).gamma_deg);
+            g_lo.extend([l.soc_min as f32, l.fuel_min_g as f32, 0.0]);
+            g_hi.extend([l.soc_max as f32, l.fuel_max_g as f32, fc_max as f32]);
+        }
+        let margin = match margin {
+            Some(m) if m.len() == edges.len() && m.iter().all(|v| v.is_finite() && *v >= 0.0) => {
+                m.to_vec()
+            }
+            Some(m) => {
+                return Err(bad(
+                    "export margin",
+                    format!("{m:?}"),
+                    &format!("{} finite numbers >= 0 (one per chain axis)", edges.len()),
+                ));
+            }
+            None => edges
+                .iter()
+                .map(|e| {
+                    0.25 * e
+                        .windows(2)
+                        .map(|w| w[1] - w[0])
+                        .fold(f32::INFINITY, f32::min)
+                })
+                .collect(),
+        };
+        Ok(Self {
+            edge_names: cg.axes().iter().map(|a| a.name().to_string()).collect(),
+            edges,
+            cell_to_w,
+            margin,
+            g_lo,
+            g_hi,
+        })
+    }
+}
+
 /// Gives each tied node the control of the nearest untied node (a breadth-first search over
 /// the grid's neighbours, one step along one axis; the first reached wins, so the result is
 /// deterministic). Leaves `codes` alone if every node is tied.
@@ -387,14 +452,172 @@ fn fill_tied(grid: &sdcoc::Grid, codes: &mut [u8], tied: &[bool]) {
     }
 }
 
-/// An `f32` as a literal both C and Rust parse to the same value: the shortest decimal that
-/// round-trips, in scientific notation.
-pub(crate) fn f32_literal(v: f32) -> String {
-    format!("{v:e}")
+/// A state for checking an exported controller against another evaluator: the state `x`, a
+/// measurement `meas` of the operating variables (the unused trailing entries 0 for a chain of
+/// one axis) and a disturbance state `w`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CheckState {
+    /// `(SOC, M_FR [g], P_FC [W])`.
+    pub x: [f32; 3],
+    /// The measured operating variables, one per chain axis.
+    pub meas: [f32; 2],
+    /// A disturbance state (`k mod n_w` for the `k`-th state: every state is visited).
+    pub w: usize,
 }
 
+/// `n` random states in and near `G` (boxes `g_lo`, `g_hi`, `[w][coordinate]`), seeded: per
+/// coordinate the bound itself with probability 1/20 each, otherwise uniform on the box widened
+/// by 3% of its width on both sides; 1 in 500 states gets a NaN or an infinite coordinate. The
+/// measurements are uniform over the chain's range (`edges`) widened by 5% on both sides.
+pub fn random_states(
+    g_lo: &[f32],
+    g_hi: &[f32],
+    edges: &[Vec<f32>],
+    n: usize,
+    seed: u64,
+) -> Vec<CheckState> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let nw = g_lo.len() / 3;
+    (0..n)
+        .map(|k| {
+            let w = k % nw.max(1);
+            let mut x = [0f32; 3];
+            for (a, xa) in x.iter_mut().enumerate() {
+                let (lo, hi) = (g_lo[3 * w + a], g_hi[3 * w + a]);
+                let pad = 0.03 * (hi - lo);
+                *xa = match rng.random_range(0..20) {
+                    0 => lo,
+                    1 => hi,
+                    _ => rng.random_range(lo - pad..hi + pad),
+                };
+            }
+            if rng.random_range(0..500) == 0 {
+                x[rng.random_range(0..3)] = if rng.random() {
+                    f32::NAN
+                } else {
+                    f32::INFINITY
+                };
+            }
+            let mut meas = [0f32; 2];
+            for (m, ed) in meas.iter_mut().zip(edges) {
+                let (lo, hi) = (ed[0], ed[ed.len() - 1]);
+                let pad = 0.05 * (hi - lo);
+                *m = rng.random_range(lo - pad..hi + pad);
+            }
+            CheckState { x, meas, w }
+        })
+        .collect()
+}
+
+/// The mean wall-clock time of one call of `decide` \[ns\] over `states` (each called once,
+/// in order, `rounds` times): a measurement for reports, never asserted.
+pub fn time_per_decision_ns(
+    states: &[CheckState],
+    rounds: usize,
+    mut decide: impl FnMut(&CheckState) -> std::result::Result<u8, sdcoc_onboard::Error>,
+) -> f64 {
+    let t = std::time::Instant::now();
+    for _ in 0..rounds {
+        for s in states {
+            std::hint::black_box(decide(std::hint::black_box(s))).ok();
+        }
+    }
+    t.elapsed().as_nanos() as f64 / (rounds * states.len()).max(1) as f64
+}
+
+/// How the C and the Rust outputs write the same numbers: one formatter for both, differing
+/// only in the literals' suffixes. A float is the shortest decimal that round-trips, in
+/// scientific notation, which C and Rust parse to the same value.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Literals {
+    /// The suffix of an `f32` literal.
+    f32_suffix: &'static str,
+    /// The suffix of an `f64` literal.
+    f64_suffix: &'static str,
+    /// The suffix of an unsigned integer literal.
+    uint_suffix: &'static str,
+}
+
+impl Literals {
+    /// C99.
+    pub(crate) const C: Self = Self {
+        f32_suffix: "f",
+        f64_suffix: "",
+        uint_suffix: "u",
+    };
+    /// Rust.
+    pub(crate) const RUST: Self = Self {
+        f32_suffix: "f32",
+        f64_suffix: "f64",
+        uint_suffix: "",
+    };
+
+    /// One `f32`.
+    pub(crate) fn float(&self, v: f32) -> String {
+        format!("{v:e}{}", self.f32_suffix)
+    }
+
+    /// One `f64`.
+    pub(crate) fn double(&self, v: f64) -> String {
+        format!("{v:e}{}", self.f64_suffix)
+    }
+
+    /// `f32`s, six per line.
+    pub(crate) fn floats(&self, v: &[f32]) -> String {
+        lines(v, 6, |x| self.float(*x))
+    }
+
+    /// `f64`s, four per line.
+    pub(crate) fn doubles(&self, v: &[f64]) -> String {
+        lines(v, 4, |x| self.double(*x))
+    }
+
+    /// Unsigned integers, sixteen per line.
+    pub(crate) fn ints<T: std::fmt::Display>(&self, v: &[T]) -> String {
+        lines(v, 16, |x| format!("{x}{}", self.uint_suffix))
+    }
+
+    /// Items on one line, comma-separated (integers without suffix, floats with).
+    pub(crate) fn list<T: Literal>(&self, v: &[T]) -> String {
+        v.iter()
+            .map(|x| x.literal(self))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// A number [`Literals::list`] writes.
+pub(crate) trait Literal {
+    /// The literal.
+    fn literal(&self, l: &Literals) -> String;
+}
+
+impl Literal for f32 {
+    fn literal(&self, l: &Literals) -> String {
+        l.float(*self)
+    }
+}
+
+impl Literal for f64 {
+    fn literal(&self, l: &Literals) -> String {
+        l.double(*self)
+    }
+}
+
+macro_rules! int_literal {
+    ($($t:ty),*) => {$(
+        impl Literal for $t {
+            fn literal(&self, _: &Literals) -> String {
+                self.to_string()
+            }
+        }
+    )*};
+}
+int_literal!(i8, u8, u16, u32, usize);
+
 /// Comma-separated items, `per_line` per line, each line indented by four spaces.
-pub(crate) fn lines<T>(items: &[T], per_line: usize, f: impl Fn(&T) -> String) -> String {
+fn lines<T>(items: &[T], per_line: usize, f: impl Fn(&T) -> String) -> String {
     items
         .chunks(per_line.max(1))
         .map(|c| {
