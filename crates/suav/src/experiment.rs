@@ -272,13 +272,35 @@ pub fn closed_loop(
     sim: &SimulationConfig,
     record_trajectories: bool,
 ) -> Result<ClosedLoop> {
+    let policy = sdcoc::policy::Policy::from_solution(problem, solution)?;
+    closed_loop_with(
+        problem,
+        solution,
+        &policy,
+        x0,
+        initial,
+        sim,
+        record_trajectories,
+    )
+}
+
+/// [`closed_loop`] flown by another controller (for example an exported one,
+/// [`crate::export::flight::ExportedController`]) on the same sequences.
+pub fn closed_loop_with(
+    problem: &SuavProblem,
+    solution: &sdcoc::Solution,
+    controller: &impl sdcoc::montecarlo::Controller,
+    x0: [f64; 3],
+    initial: &[f64],
+    sim: &SimulationConfig,
+    record_trajectories: bool,
+) -> Result<ClosedLoop> {
     use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
     sim.check()?;
-    let policy = sdcoc::policy::Policy::from_solution(problem, solution)?;
     let init = InitialDisturbance::Distribution(initial.to_vec());
     let mc = simulate(
         problem,
-        &policy,
+        controller,
         Disturbance::Chain {
             chain: &solution.chain,
             initial: &init,

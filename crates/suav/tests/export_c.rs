@@ -8,7 +8,7 @@
 mod export_support;
 
 use sdcoc_onboard::{CellFilter, Error, Packing, Rule};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use suav::export::{ExportOptions, PolicyExport};
 
@@ -54,37 +54,9 @@ int main(int argc, char **argv) {
 }
 "#;
 
-fn compiler() -> Option<String> {
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-    Command::new(&cc)
-        .arg("--version")
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|_| cc)
-}
-
-fn compile(cc: &str, dir: &Path, opt: &str) -> PathBuf {
-    let exe = dir.join(format!("harness{opt}"));
-    let out = Command::new(cc)
-        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", opt])
-        .arg(dir.join("suav_policy.c"))
-        .arg(dir.join("harness.c"))
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "cc failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    exe
-}
-
 #[test]
 fn generated_c_decides_as_the_rust_evaluator() {
-    let Some(cc) = compiler() else {
+    let Some(cc) = export_support::compiler() else {
         eprintln!("skipped: no C compiler (cc, or $CC) found");
         return;
     };
@@ -125,7 +97,7 @@ fn generated_c_decides_as_the_rust_evaluator() {
         }
         std::fs::write(dir.join("in.bin"), &records).unwrap();
         for opt in ["-O0", "-O2"] {
-            let exe = compile(&cc, &dir, opt);
+            let exe = export_support::compile(&cc, &dir, opt);
             let status = Command::new(&exe)
                 .arg(dir.join("in.bin"))
                 .arg(dir.join("out.bin"))

@@ -63,3 +63,123 @@ fn lookahead_decides_as_the_in_memory_policy() {
     assert!(same + tied > STATES / 2 && outside > 1000 && nan > 50);
     assert!(near * 10 < STATES, "{near} near ties");
 }
+
+const C_STATES: usize = 100_000;
+
+const HARNESS: &str = r#"
+#include "suav_policy.h"
+#include <stdio.h>
+#include <string.h>
+
+/* Reads records (5 floats, then a uint16 w) from argv[1]; writes per record the return code
+ * and control of control(x, w) and of decide (one filter over the whole sequence), then the
+ * three Q-values of q_values(x, w) (zeros on an error), to argv[2]. */
+int main(int argc, char **argv) {
+    FILE *in, *out;
+    unsigned char rec[22];
+    suav_policy_filter_t f;
+    if (argc != 3) { return 2; }
+    in = fopen(argv[1], "rb");
+    out = fopen(argv[2], "wb");
+    if (in == NULL || out == NULL) { return 2; }
+    suav_policy_filter_init(&f);
+    while (fread(rec, 1, sizeof rec, in) == sizeof rec) {
+        float v[5];
+        uint16_t w;
+        int8_t u = 0;
+        uint8_t c = 0;
+        double q[3] = { 0.0, 0.0, 0.0 };
+        signed char res[4];
+        int r1, r2;
+        memcpy(v, rec, sizeof v);
+        memcpy(&w, rec + 20, 2);
+        r1 = suav_policy_control(v, w, &c);
+        r2 = suav_policy_decide(&f, v, v + 3, &u);
+        if (suav_policy_q_values(v, w, q) != 0) { q[0] = q[1] = q[2] = 0.0; }
+        res[0] = (signed char)r1;
+        res[1] = (signed char)(r1 == 0 ? c : 0);
+        res[2] = (signed char)r2;
+        res[3] = (signed char)(r2 == 0 ? u : 0);
+        fwrite(res, 1, 4, out);
+        fwrite(q, sizeof q[0], 3, out);
+    }
+    fclose(in);
+    fclose(out);
+    return 0;
+}
+"#;
+
+/// The generated C of the lookahead mode returns the Rust evaluator's codes, controls and
+/// Q-values, bit for bit, on random states; skipped, with a message, without a C compiler.
+#[test]
+fn generated_c_lookahead_is_the_rust_evaluator() {
+    let Some(cc) = export_support::compiler() else {
+        eprintln!("skipped: no C compiler (cc, or $CC) found");
+        return;
+    };
+    let (setup, sol) = export_support::small_solve();
+    let e = LookaheadExport::build(&setup.problem, &sol, &setup.chain, &setup.cells, None).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let c = suav::export::lookahead::c_sources(&e, "suav_policy", "test");
+    std::fs::write(dir.join(&c.header_name), &c.header).unwrap();
+    std::fs::write(dir.join(&c.source_name), &c.source).unwrap();
+    std::fs::write(dir.join("harness.c"), HARNESS).unwrap();
+    let cm = &e.cells;
+    let states = suav::export::random_states(&cm.g_lo, &cm.g_hi, &cm.edges, C_STATES, 19);
+    let mut records = Vec::with_capacity(C_STATES * 22);
+    for s in &states {
+        for v in s.x.iter().chain(&s.meas) {
+            records.extend_from_slice(&v.to_le_bytes());
+        }
+        records.extend_from_slice(&(s.w as u16).to_le_bytes());
+    }
+    std::fs::write(dir.join("in.bin"), &records).unwrap();
+    let exe = export_support::compile(&cc, dir, "-O2");
+    let status = std::process::Command::new(&exe)
+        .arg(dir.join("in.bin"))
+        .arg(dir.join("out.bin"))
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let got = std::fs::read(dir.join("out.bin")).unwrap();
+    assert_eq!(got.len(), 28 * C_STATES);
+    let view = e.view();
+    let l = view.lookahead();
+    let n_meas = cm.edges.len();
+    let mut f = sdcoc_onboard::CellFilter::new();
+    let code = |r: Result<u8, Error>, value: &dyn Fn(u8) -> i8| match r {
+        Ok(c) => (0, value(c)),
+        Err(e) => (e.code(), 0),
+    };
+    let mut ok = 0;
+    for (k, s) in states.iter().enumerate() {
+        let g = &got[28 * k..28 * (k + 1)];
+        let want_c = code(l.control(&s.x, s.w), &|c| c as i8);
+        let d = f
+            .update(&l, &s.meas[..n_meas], &cm.margin)
+            .and_then(|w| l.control(&s.x, w));
+        let want_d = code(d, &|c| e.control_values[usize::from(c)]);
+        assert_eq!(
+            (g[0] as i8, g[1] as i8),
+            want_c,
+            "record {k}: control {s:?}"
+        );
+        assert_eq!((g[2] as i8, g[3] as i8), want_d, "record {k}: decide {s:?}");
+        if want_c.0 == 0 {
+            ok += 1;
+            let x: Vec<f64> = s.x.iter().map(|&v| f64::from(v)).collect();
+            let mut q = [0.0; 3];
+            l.q_values(&x, s.w, &mut q).unwrap();
+            for (u, qu) in q.iter().enumerate() {
+                let b: [u8; 8] = g[4 + 8 * u..12 + 8 * u].try_into().unwrap();
+                assert_eq!(
+                    f64::from_le_bytes(b).to_bits(),
+                    qu.to_bits(),
+                    "record {k} u {u}"
+                );
+            }
+        }
+    }
+    assert!(ok > C_STATES / 2, "{ok}");
+}

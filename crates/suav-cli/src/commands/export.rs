@@ -9,7 +9,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use serde_json::json;
 use std::path::{Path, PathBuf};
-use suav::export::flight::{Exported, SensorNoise, same_sequences};
+use suav::export::flight::{Exported, ExportedController, SensorNoise, same_sequences};
 use suav::export::lookahead::LookaheadExport;
 use suav::export::{ExportOptions, Format, Packing, PolicyExport, Rule};
 
@@ -44,9 +44,62 @@ impl FormatArg {
 pub enum ModeArg {
     /// The control at every grid node and occupied cell.
     Table,
-    /// The quantized value, the chain's rows and the one-step model: the lookahead onboard
-    /// (Rust output only).
+    /// The quantized value, the chain's rows and the one-step model: the lookahead onboard.
     Lookahead,
+}
+
+/// `suav simulate --policy`: the controller flown.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ValueEnum)]
+pub enum PolicyArg {
+    /// The in-memory lookahead on the solver's value.
+    #[default]
+    InMemory,
+    /// The table export (default settings: base 3, nearest node, tied nodes filled).
+    Table,
+    /// The table export with the vote rule.
+    TableVote,
+    /// The lookahead export (the quantized value and the onboard model).
+    Lookahead,
+}
+
+/// The closed loop of `suav simulate` flown by `policy` (the library's
+/// [`suav::experiment::closed_loop_with`] with an [`ExportedController`]).
+pub fn closed_loop(
+    policy: PolicyArg,
+    l: &crate::folder::Loaded,
+    x0: [f64; 3],
+    init: &[f64],
+    sim: &suav::settings::SimulationConfig,
+) -> Result<suav::experiment::ClosedLoop> {
+    let (p, s) = (&l.problem, &l.solution);
+    let table = |rule| {
+        let opts = ExportOptions {
+            rule,
+            ..Default::default()
+        };
+        PolicyExport::build(p, s, &l.chain, &l.cells, &opts).context("building the export")
+    };
+    Ok(match policy {
+        PolicyArg::InMemory => suav::experiment::closed_loop(p, s, x0, init, sim, true)?,
+        PolicyArg::Table | PolicyArg::TableVote => {
+            let rule = if policy == PolicyArg::Table {
+                Rule::Nearest
+            } else {
+                Rule::Vote
+            };
+            let e = table(rule)?;
+            let v = e.view();
+            let c = ExportedController::table(&v);
+            suav::experiment::closed_loop_with(p, s, &c, x0, init, sim, true)?
+        }
+        PolicyArg::Lookahead => {
+            let e = LookaheadExport::build(p, s, &l.chain, &l.cells, None)
+                .context("building the lookahead export")?;
+            let v = e.view();
+            let c = ExportedController::lookahead(&v);
+            suav::experiment::closed_loop_with(p, s, &c, x0, init, sim, true)?
+        }
+    })
 }
 
 /// `--packing`.
@@ -254,17 +307,15 @@ fn write_formats(
     let mut files = Vec::new();
     for f in a.format.formats() {
         match (f, built) {
-            (Format::C, Built::Table(export)) => {
-                let c = suav::export::c::sources(export, p, provenance);
+            (Format::C, b) => {
+                let c = match b {
+                    Built::Table(e) => suav::export::c::sources(e, p, provenance),
+                    Built::Lookahead(e) => suav::export::lookahead::c_sources(e, p, provenance),
+                };
                 write_atomic(&dir.join(&c.header_name), c.header.as_bytes())?;
                 write_atomic(&dir.join(&c.source_name), c.source.as_bytes())?;
                 files.push(c.header_name);
                 files.push(c.source_name);
-            }
-            (Format::C, Built::Lookahead(_)) => {
-                bail!(
-                    "--mode lookahead --format c: the C output of the lookahead mode is not built; use --format rust"
-                )
             }
             (Format::Rust, b) => {
                 let name = format!("{p}.rs");

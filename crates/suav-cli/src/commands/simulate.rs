@@ -54,6 +54,9 @@ pub struct SimulateArgs {
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
+    /// The controller flown (not with --replay): the in-memory lookahead or an export of it.
+    #[arg(long, value_enum, default_value_t, conflicts_with = "replay")]
+    pub policy: crate::commands::export::PolicyArg,
     /// Overwriting files of the output folder that suav did not write.
     #[command(flatten)]
     pub force: crate::io::ForceArg,
@@ -105,7 +108,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         let states = experiment::states_of_samples(&l.chain, &l.cells, &seq);
         experiment::replay(&l.problem, &l.solution, x0, &seq, &states)?
     } else {
-        experiment::closed_loop(&l.problem, &l.solution, x0, &init, &l.cfg.simulation, true)?
+        crate::commands::export::closed_loop(a.policy, &l, x0, &init, &l.cfg.simulation)?
     };
     let mut inputs = vec![(a.solution.clone(), "--solution".to_string())];
     inputs.extend(a.config.iter().map(|p| (p.clone(), "--config".to_string())));

@@ -84,6 +84,50 @@ impl SensorNoise {
     };
 }
 
+/// An exported evaluator as a [`sdcoc::montecarlo::Controller`], for
+/// [`crate::experiment::closed_loop_with`] (`suav simulate --policy table|lookahead`): it
+/// reads the true disturbance state (no cell mapping, no noise) and the state rounded to
+/// `f32`; on an error return it holds (`u = 0`, the documented fallback).
+pub struct ExportedController<'a> {
+    table: Option<sdcoc_onboard::Table<'a>>,
+    look: Option<sdcoc_onboard::Lookahead<'a, sdcoc_onboard::uav::HybridUav<'a>>>,
+    neutral: usize,
+}
+
+impl<'a> ExportedController<'a> {
+    /// The controller of a table view.
+    pub fn table(view: &'a super::TableView<'a>) -> Self {
+        let t = view.table();
+        Self {
+            neutral: usize::from(t.neutral),
+            table: Some(t),
+            look: None,
+        }
+    }
+
+    /// The controller of a lookahead view.
+    pub fn lookahead(view: &'a super::lookahead::LookaheadView<'a>) -> Self {
+        let l = view.lookahead();
+        Self {
+            neutral: usize::from(l.neutral),
+            table: None,
+            look: Some(l),
+        }
+    }
+}
+
+impl sdcoc::montecarlo::Controller for ExportedController<'_> {
+    fn control(&self, x: &[f64], w: usize, _t: usize) -> usize {
+        let xf = [x[0] as f32, x[1] as f32, x[2] as f32];
+        let u = match (&self.table, &self.look) {
+            (Some(t), _) => t.control(&xf, w),
+            (None, Some(l)) => l.control(&xf, w),
+            (None, None) => Err(sdcoc_onboard::Error::BadTable),
+        };
+        u.map_or(self.neutral, usize::from)
+    }
+}
+
 /// The exit times of both controllers on the same sequences.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SameSequences {
