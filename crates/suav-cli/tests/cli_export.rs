@@ -121,22 +121,23 @@ fn export_and_policy() {
     let c: Value =
         serde_json::from_slice(&std::fs::read(out3.join("closed_loop.json")).unwrap()).unwrap();
     assert_eq!(c["flights"].as_array().unwrap().len(), 3);
-    // Refusals name the argument.
+    assert!(out3.join("suav_policy.rs").is_file() && !out3.join("suav_policy.c").exists());
+    // The closed loop of `simulate` flown by an export.
     suav()
         .args([
-            "export",
-            "--mode",
+            "simulate",
+            "--policy",
             "lookahead",
-            "--format",
-            "c",
+            "--runs",
+            "2",
             "--solution",
         ])
         .arg(&sol)
         .arg("--out")
-        .arg(tmp.path().join("x"))
+        .arg(tmp.path().join("sim_lookahead"))
         .assert()
-        .failure()
-        .stderr(predicate::str::contains("--mode"));
+        .success();
+    // Refusals name the argument.
     suav()
         .args(["export", "--prefix", "9x", "--solution"])
         .arg(&sol)
