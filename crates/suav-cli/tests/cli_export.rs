@@ -95,15 +95,49 @@ fn export_and_policy() {
         .assert()
         .success();
     assert!(out2.join("fc_split.c").is_file() && !out2.join("fc_split.rs").exists());
-    // Refusals name the argument.
+    // The lookahead mode, flown on the same sequences.
+    let out3 = tmp.path().join("lookahead");
     suav()
-        .args(["export", "--mode", "lookahead", "--solution"])
+        .args([
+            "export",
+            "--mode",
+            "lookahead",
+            "--format",
+            "rust",
+            "--fly",
+            "--runs",
+            "4",
+        ])
+        .args(["--noise-soc", "0.001", "--solution"])
         .arg(&sol)
         .arg("--out")
-        .arg(tmp.path().join("x"))
+        .arg(&out3)
         .assert()
-        .failure()
-        .stderr(predicate::str::contains("--mode"));
+        .success();
+    let v: Value =
+        serde_json::from_slice(&std::fs::read(out3.join("export.json")).unwrap()).unwrap();
+    assert_eq!(v["mode"], "lookahead");
+    assert!(v["q_difference_bound"].as_f64().unwrap() > 0.0);
+    let c: Value =
+        serde_json::from_slice(&std::fs::read(out3.join("closed_loop.json")).unwrap()).unwrap();
+    assert_eq!(c["flights"].as_array().unwrap().len(), 3);
+    assert!(out3.join("suav_policy.rs").is_file() && !out3.join("suav_policy.c").exists());
+    // The closed loop of `simulate` flown by an export.
+    suav()
+        .args([
+            "simulate",
+            "--policy",
+            "lookahead",
+            "--runs",
+            "2",
+            "--solution",
+        ])
+        .arg(&sol)
+        .arg("--out")
+        .arg(tmp.path().join("sim_lookahead"))
+        .assert()
+        .success();
+    // Refusals name the argument.
     suav()
         .args(["export", "--prefix", "9x", "--solution"])
         .arg(&sol)

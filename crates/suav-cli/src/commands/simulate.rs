@@ -56,6 +56,9 @@ pub struct SimulateArgs {
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
+    /// The controller flown (not with --replay): the in-memory lookahead or an export of it.
+    #[arg(long, value_enum, default_value_t, conflicts_with = "replay")]
+    pub policy: crate::commands::export::PolicyArg,
     /// Overwriting files of the output folder that suav did not write.
     #[command(flatten)]
     pub force: crate::io::ForceArg,
@@ -104,6 +107,15 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     suav::settings::check_start_state(&l.cfg.params, x0)
         .context("the start state (--soc0, --mfr0, --pfc0)")?;
     let init = experiment::initial_distribution(&l.chain, &l.cells);
+    if (a.replay || other_chain.is_some())
+        && a.policy != crate::commands::export::PolicyArg::InMemory
+    {
+        bail!(
+            "--policy {:?}: an exported policy is flown in the solution's own chain only; \
+             --replay and --mission fly the in-memory policy (leave out --policy)",
+            a.policy
+        );
+    }
     let result = if a.replay {
         let samples = read_mission_samples(&mission_csv)?;
         let seq = experiment::repeated_samples(&samples, l.cfg.simulation.max_steps);
@@ -113,7 +125,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         let flown = experiment::FlownChain::new(&l.cfg, &l.chain, &l.cells, chain)?;
         experiment::closed_loop_in(&l.problem, &l.solution, &flown, x0, &l.cfg.simulation, true)?
     } else {
-        experiment::closed_loop(&l.problem, &l.solution, x0, &init, &l.cfg.simulation, true)?
+        crate::commands::export::closed_loop(a.policy, &l, x0, &init, &l.cfg.simulation)?
     };
     let mut inputs = vec![(a.solution.clone(), "--solution".to_string())];
     inputs.extend(a.config.iter().map(|p| (p.clone(), "--config".to_string())));
