@@ -20,6 +20,7 @@
 //!   transitions within it only: no transition from the end of one to the start of the next.
 
 use super::axis::{Axis, Binning, CellGrid};
+use super::prior::{Prior, PriorRows};
 use super::transition::TransitionMatrix;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -34,61 +35,6 @@ pub enum SequenceEnd {
     Stop,
     /// The sequence is flown in a loop: the last sample is followed by the first.
     Loop,
-}
-
-/// Pseudo-counts added to a row's counted transitions before normalising (a Dirichlet prior
-/// smoothed over neighbouring cells): row `i` of a cell with `M_i > 0` transitions becomes
-/// `p_ij = (M_ij + a_i / |N_i|) / (M_i + a_i)` over the cells `N_i` within `reach` bins of
-/// cell `i` along every axis (itself included), with `a_i = max(pseudo_count, min_count -
-/// M_i)`: every row gets at least `pseudo_count` of prior mass, and a row counted from fewer
-/// than `min_count` transitions is topped up to `min_count`. A cell with no transition that
-/// the prior reaches (a cell of the envelope the data never held, next to one it did) gets
-/// the row that leads back, uniformly, to the cells within `reach` that hold transitions: the
-/// chain may visit what it has not seen, for a step, and returns to what it has. The default
-/// adds nothing.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Prior {
-    /// The least pseudo-count per row \[transitions\]. Default 0.
-    pub pseudo_count: f64,
-    /// The least total count per row, prior included \[transitions\]. Default 0.
-    pub min_count: f64,
-    /// How far, in bins along each axis, the prior spreads \[-\]. Default 1.
-    pub reach: usize,
-}
-
-impl Default for Prior {
-    fn default() -> Self {
-        Self {
-            pseudo_count: 0.0,
-            min_count: 0.0,
-            reach: 1,
-        }
-    }
-}
-
-impl Prior {
-    /// Whether the prior adds nothing.
-    pub fn is_none(&self) -> bool {
-        self.pseudo_count <= 0.0 && self.min_count <= 0.0
-    }
-
-    /// Checks the values (finite, `>= 0`), naming the field.
-    pub fn check(&self) -> Result<()> {
-        for (name, v) in [
-            ("pseudo_count", self.pseudo_count),
-            ("min_count", self.min_count),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::InvalidParameter {
-                    name: format!("prior.{name}"),
-                    value: v.to_string(),
-                    reason: "expected a finite number >= 0".into(),
-                });
-            }
-        }
-        Ok(())
-    }
 }
 
 /// One cell of an estimated chain.
@@ -233,30 +179,6 @@ impl ChainEstimator {
         self.finish_with(&Prior::default())
     }
 
-    /// The cells within `reach` bins of `cell` along every axis, itself included, increasing.
-    fn neighbours(&self, cell: usize, reach: usize) -> Vec<usize> {
-        let centre = self.grid.multi_index(cell);
-        let sizes: Vec<usize> = self.grid.axes().iter().map(|a| a.n_bins()).collect();
-        let mut out = Vec::new();
-        let mut idx: Vec<usize> = centre.iter().map(|&c| c.saturating_sub(reach)).collect();
-        loop {
-            out.push(self.grid.flat_index(&idx));
-            let mut a = idx.len();
-            loop {
-                if a == 0 {
-                    out.sort_unstable();
-                    return out;
-                }
-                a -= 1;
-                if idx[a] < (centre[a] + reach).min(sizes[a] - 1) {
-                    idx[a] += 1;
-                    break;
-                }
-                idx[a] = centre[a].saturating_sub(reach);
-            }
-        }
-    }
-
     /// [`ChainEstimator::finish`] with pseudo-counts from `prior` (see [`Prior`]). The
     /// counted transitions [`EstimatedChain::row_transitions`] stay the data's own.
     pub fn finish_with(self, prior: &Prior) -> Result<EstimatedChain> {
@@ -272,40 +194,13 @@ impl ChainEstimator {
         let mut cells = Vec::with_capacity(n);
         let mut row_transitions = Vec::with_capacity(n);
         let totals: Vec<u64> = self.counts.iter().map(|c| c.values().sum()).collect();
-        // Cells that hold no transition but that some prior row reaches.
-        let mut reached = vec![false; n];
-        let weight = |m: u64| prior.pseudo_count.max(prior.min_count - m as f64);
-        if !prior.is_none() {
-            for i in (0..n).filter(|&i| totals[i] > 0 && weight(totals[i]) > 0.0) {
-                for j in self.neighbours(i, prior.reach) {
-                    if totals[j] == 0 {
-                        reached[j] = true;
-                    }
-                }
-            }
-        }
+        let smoothed = PriorRows::new(prior, &self.grid, &totals);
+        let reached = smoothed.reached();
         for i in 0..n {
             let m_i = totals[i];
             row_transitions.push(m_i);
-            let a_i = weight(m_i);
-            if m_i > 0 && !prior.is_none() && a_i > 0.0 {
-                let near = self.neighbours(i, prior.reach);
-                let each = a_i / near.len() as f64;
-                let total = m_i as f64 + a_i;
-                let mut row: BTreeMap<usize, f64> =
-                    near.iter().map(|&j| (j, each / total)).collect();
-                for (&j, &m) in &self.counts[i] {
-                    *row.entry(j).or_insert(0.0) += m as f64 / total;
-                }
-                rows.push(row.into_iter().collect());
-            } else if m_i == 0 && reached[i] {
-                let back: Vec<usize> = self
-                    .neighbours(i, prior.reach)
-                    .into_iter()
-                    .filter(|&j| totals[j] > 0)
-                    .collect();
-                let each = 1.0 / back.len() as f64;
-                rows.push(back.into_iter().map(|j| (j, each)).collect());
+            if let Some(row) = smoothed.row(i, &self.counts[i]) {
+                rows.push(row);
             } else if m_i == 0 {
                 self_loop_rows.push(i);
                 rows.push(vec![(i, 1.0)]);
@@ -339,7 +234,7 @@ impl ChainEstimator {
             .collect();
         let empty = cells
             .iter()
-            .zip(&reached)
+            .zip(reached)
             .filter(|(c, r)| c.count == 0 && !**r)
             .count();
         if empty > 0 {

@@ -11,12 +11,14 @@
 
 mod axis;
 mod estimate;
+mod prior;
 mod simulate;
 mod stationary;
 mod transition;
 
 pub use axis::{Axis, Binning, CellGrid};
-pub use estimate::{AxisFile, Cell, ChainEstimator, ChainFile, EstimatedChain, Prior, SequenceEnd};
+pub use estimate::{AxisFile, Cell, ChainEstimator, ChainFile, EstimatedChain, SequenceEnd};
+pub use prior::Prior;
 pub use simulate::simulate_path;
 pub use stationary::{Stationary, left_multiply, stationary_distribution};
 pub use transition::{ROW_SUM_TOLERANCE, TransitionMatrix};
