@@ -181,3 +181,9 @@ fn collect_unverified(root: &Path, dir: &Path, found: &mut Vec<String>) -> Resul
     }
     Ok(())
 }
+
+/// A number as JSON writes it (`1.0`, `0.21`, `null` for not a number), as the tables and
+/// figure titles show the numbers they take from the JSON documents.
+pub fn json_number(x: f64) -> String {
+    serde_json::to_string(&x).unwrap_or_else(|_| "null".to_string())
+}

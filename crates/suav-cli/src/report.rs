@@ -179,6 +179,11 @@ fn scalar(v: &Value) -> String {
 fn kv_table(v: &Value) -> String {
     let mut rows = Vec::new();
     flatten("", v, &mut rows);
+    kv_rows(rows)
+}
+
+/// A two-column key/value table of `(key, text)` rows.
+fn kv_rows(rows: Vec<(String, String)>) -> String {
     let mut html = String::from("<table class=\"kv\">\n");
     for (k, x) in rows {
         let _ = writeln!(
@@ -203,21 +208,26 @@ fn scenario_table(dir: &Path) -> Option<String> {
                 .join(&tag)
                 .join(&name)
                 .join("simulation.json");
-            let Ok(b) = std::fs::read(&p) else { continue };
-            let Ok(v) = serde_json::from_slice::<Value>(&b) else {
+            let Ok(sim) = suav::experiment::SimulationRecord::read(&p) else {
                 continue;
             };
-            let f = |x: &Value| x.as_f64().map_or("—".to_string(), |x| format!("{x:.1}"));
+            let f = |x: f64| {
+                if x.is_nan() {
+                    "—".to_string()
+                } else {
+                    format!("{x:.1}")
+                }
+            };
             let _ = writeln!(
                 rows,
                 "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>[{}, {}]</td></tr>",
                 escape(&tag),
                 escape(&name),
-                scalar(&v["x0"]["soc"]),
-                scalar(&v["runs"]),
-                f(&v["mean_exit_s"]),
-                f(&v["ci95_s"][0]),
-                f(&v["ci95_s"][1]),
+                crate::io::json_number(sim.x0.soc),
+                sim.runs,
+                f(sim.mean_exit_s),
+                f(sim.ci95_s[0]),
+                f(sim.ci95_s[1]),
             );
         }
     }
@@ -239,16 +249,52 @@ figure img{width:100%;height:auto;display:block}figcaption{font-size:.95em;margi
 .missing{color:#a00}code,pre{font-family:monospace;font-size:.9em}pre{background:#f6f6f6;padding:.6em;\
 overflow-x:auto}nav a{margin-right:.8em}";
 
+/// What the report takes from `summary.json`: the run's settings and provenance (every other
+/// number comes from `summary.md`, written from the same summary). A block that this version
+/// cannot read (a summary of another version) is left out, as a missing one is.
+#[derive(serde::Deserialize)]
+struct SummaryHead {
+    #[serde(default, deserialize_with = "lenient")]
+    settings: Option<suav::protocol::SummarySettings>,
+    #[serde(default, deserialize_with = "lenient")]
+    provenance: Option<suav::protocol::Provenance>,
+}
+
+/// `Some` block of `summary.json` if it reads as `T`, `None` otherwise.
+fn lenient<'de, D, T>(d: D) -> std::result::Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::de::DeserializeOwned,
+{
+    let block = <Value as serde::Deserialize>::deserialize(d)?;
+    Ok(serde_json::from_value(block).ok())
+}
+
+/// A two-column key/value table of a serializable value (an object).
+fn kv_table_of(v: &impl serde::Serialize) -> String {
+    kv_table(&serde_json::to_value(v).unwrap_or_default())
+}
+
 /// Writes `dir/report.html` from the run's files and the figures of
 /// [`render_all`](crate::figures::render_all).
 pub fn write_report(dir: &Path, figures: &[FigureInfo]) -> Result<()> {
-    let summary: Option<Value> = match std::fs::read(dir.join("summary.json")) {
+    let summary: Option<SummaryHead> = match std::fs::read(dir.join("summary.json")) {
         Ok(b) => Some(serde_json::from_slice(&b).context("parsing summary.json")?),
         Err(_) => None,
     };
-    let mut h = String::new();
-    let _ = write!(
-        h,
+    let summary = summary.as_ref();
+    let mut h = head();
+    settings_section(&mut h, dir, summary);
+    results_section(&mut h, dir);
+    figures_section(&mut h, dir, figures)?;
+    provenance_section(&mut h, dir, summary);
+    h.push_str("</body>\n</html>\n");
+    crate::io::write_atomic(&dir.join("report.html"), h.as_bytes())
+}
+
+/// The page's head, title, introduction and navigation.
+fn head() -> String {
+    format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
          <title>suav run report</title>\n<style>{STYLE}</style>\n</head>\n<body>\n\
          <h1>Stochastic drift counteraction optimal control of a fuel-cell sUAV: run report</h1>\n\
@@ -257,12 +303,15 @@ pub fn write_report(dir: &Path, figures: &[FigureInfo]) -> Result<()> {
          <nav><a href=\"#settings\">Settings</a><a href=\"#results\">Results</a>\
          <a href=\"#figures\">Figures</a><a href=\"#provenance\">Provenance</a></nav>\n",
         env!("CARGO_PKG_VERSION")
-    );
+    )
+}
 
+/// The settings of `summary.json` and the effective configuration of the main solution.
+fn settings_section(h: &mut String, dir: &Path, summary: Option<&SummaryHead>) {
     h.push_str("<h2 id=\"settings\">Settings</h2>\n");
-    match summary.as_ref().map(|s| &s["settings"]) {
-        Some(v) if !v.is_null() => h.push_str(&kv_table(v)),
-        _ => h.push_str("<p>summary.json has no settings; the effective configuration of the main solution follows.</p>\n"),
+    match summary.and_then(|s| s.settings.as_ref()) {
+        Some(v) => h.push_str(&kv_table_of(v)),
+        None => h.push_str("<p>summary.json has no settings; the effective configuration of the main solution follows.</p>\n"),
     }
     if let Ok(sol) = crate::figures::main_solution_dir(dir)
         && let Ok(cfg) = std::fs::read_to_string(sol.join("config.toml"))
@@ -275,7 +324,10 @@ pub fn write_report(dir: &Path, figures: &[FigureInfo]) -> Result<()> {
             escape(&cfg)
         );
     }
+}
 
+/// The tables of `summary.md`, or without it the scenario results of the simulation files.
+fn results_section(h: &mut String, dir: &Path) {
     h.push_str("<h2 id=\"results\">Results: this run beside the paper</h2>\n");
     match std::fs::read_to_string(dir.join("summary.md")) {
         Ok(md) => h.push_str(&markdown_to_html(&md)),
@@ -287,7 +339,10 @@ pub fn write_report(dir: &Path, figures: &[FigureInfo]) -> Result<()> {
             }
         }
     }
+}
 
+/// Every figure drawn, inlined, with its caption and files; then those not drawn, and why.
+fn figures_section(h: &mut String, dir: &Path, figures: &[FigureInfo]) -> Result<()> {
     h.push_str("<h2 id=\"figures\">Figures</h2>\n");
     let drawn: Vec<&FigureInfo> = figures.iter().filter(|f| f.missing.is_none()).collect();
     let _ = writeln!(
@@ -296,35 +351,7 @@ pub fn write_report(dir: &Path, figures: &[FigureInfo]) -> Result<()> {
         drawn.len()
     );
     for f in &drawn {
-        let Some(png) = f.png() else { continue };
-        let bytes =
-            std::fs::read(dir.join(png)).with_context(|| format!("reading {}", png.display()))?;
-        let b64 = base64::engine::general_purpose::STANDARD.encode(&bytes);
-        let paper = f
-            .paper_figure
-            .as_ref()
-            .map_or("beyond the paper".to_string(), |p| format!("paper {p}"));
-        let links: Vec<String> = f
-            .files
-            .iter()
-            .map(|p| {
-                let s = p.display().to_string();
-                format!(
-                    "<a href=\"{0}\">{1}</a>",
-                    escape(&s),
-                    escape(p.extension().map_or("", |e| e.to_str().unwrap_or("")))
-                )
-            })
-            .collect();
-        let _ = write!(
-            h,
-            "<figure id=\"{id}\">\n<img src=\"data:image/png;base64,{b64}\" alt=\"{id}\">\n\
-             <figcaption><b>{id}</b> ({paper}). {cap} Files: {links}.</figcaption>\n</figure>\n",
-            id = escape(&f.name),
-            paper = escape(&paper),
-            cap = escape(&f.caption),
-            links = links.join(", ")
-        );
+        figure(h, dir, f)?;
     }
     let missing: Vec<&FigureInfo> = figures.iter().filter(|f| f.missing.is_some()).collect();
     if !missing.is_empty() {
@@ -344,35 +371,87 @@ pub fn write_report(dir: &Path, figures: &[FigureInfo]) -> Result<()> {
         }
         h.push_str("</ul>\n");
     }
+    Ok(())
+}
 
+/// One figure: its PNG inlined as a data URL, its caption, paper figure and files.
+fn figure(h: &mut String, dir: &Path, f: &FigureInfo) -> Result<()> {
+    let Some(png) = f.png() else { return Ok(()) };
+    let bytes =
+        std::fs::read(dir.join(png)).with_context(|| format!("reading {}", png.display()))?;
+    let b64 = base64::engine::general_purpose::STANDARD.encode(&bytes);
+    let paper = f
+        .paper_figure
+        .as_ref()
+        .map_or("beyond the paper".to_string(), |p| format!("paper {p}"));
+    let links: Vec<String> = f
+        .files
+        .iter()
+        .map(|p| {
+            let s = p.display().to_string();
+            format!(
+                "<a href=\"{0}\">{1}</a>",
+                escape(&s),
+                escape(p.extension().map_or("", |e| e.to_str().unwrap_or("")))
+            )
+        })
+        .collect();
+    let _ = write!(
+        h,
+        "<figure id=\"{id}\">\n<img src=\"data:image/png;base64,{b64}\" alt=\"{id}\">\n\
+         <figcaption><b>{id}</b> ({paper}). {cap} Files: {links}.</figcaption>\n</figure>\n",
+        id = escape(&f.name),
+        paper = escape(&paper),
+        cap = escape(&f.caption),
+        links = links.join(", ")
+    );
+    Ok(())
+}
+
+/// What a solution folder's `solve.json` says of the solve, for a run without a summary.
+#[derive(serde::Serialize)]
+struct SolveProvenance {
+    delta: f64,
+    epsilon: f64,
+    final_residual: f64,
+    iterations: usize,
+    method: sdcoc::solver::Method,
+    seconds: f64,
+    termination: sdcoc::Termination,
+    tool: String,
+}
+
+/// The provenance of `summary.json`, or without it what the solution folders record.
+fn provenance_section(h: &mut String, dir: &Path, summary: Option<&SummaryHead>) {
     h.push_str("<h2 id=\"provenance\">Provenance</h2>\n");
     let _ = writeln!(
         h,
         "<p>Report written by suav {} (<code>suav report --from</code> rebuilds it from this folder without solving).</p>",
         env!("CARGO_PKG_VERSION")
     );
-    match summary.as_ref().map(|s| &s["provenance"]) {
-        Some(v) if !v.is_null() => h.push_str(&kv_table(v)),
-        _ => {
+    match summary.and_then(|s| s.provenance.as_ref()) {
+        Some(v) => h.push_str(&kv_table_of(v)),
+        None => {
             h.push_str("<p>summary.json has no provenance; from the solution folders:</p>\n");
             for d in ["solve_delta_0.95", "solve_delta_1"] {
-                if let Ok(b) = std::fs::read(dir.join(d).join("solve.json"))
-                    && let Ok(v) = serde_json::from_slice::<Value>(&b)
-                {
-                    let keep: serde_json::Map<String, Value> = [
-                        "tool",
-                        "delta",
-                        "epsilon",
-                        "method",
-                        "iterations",
-                        "final_residual",
-                        "seconds",
-                        "termination",
-                    ]
-                    .iter()
-                    .filter_map(|k| v.get(*k).map(|x| (format!("{d}.{k}"), x.clone())))
-                    .collect();
-                    h.push_str(&kv_table(&Value::Object(keep)));
+                if let Ok(doc) = suav::solution_dir::SolveDocument::read(&dir.join(d)) {
+                    let keep = SolveProvenance {
+                        delta: doc.delta,
+                        epsilon: doc.epsilon,
+                        final_residual: doc.final_residual,
+                        iterations: doc.iterations,
+                        method: doc.method,
+                        seconds: doc.seconds,
+                        termination: doc.termination,
+                        tool: doc.tool,
+                    };
+                    let mut rows = Vec::new();
+                    flatten(
+                        d,
+                        &serde_json::to_value(&keep).unwrap_or_default(),
+                        &mut rows,
+                    );
+                    h.push_str(&kv_rows(rows));
                 }
             }
         }
@@ -381,8 +460,6 @@ pub fn write_report(dir: &Path, figures: &[FigureInfo]) -> Result<()> {
                 <code>polarization.csv</code>, <code>solve_delta_*/</code> (mission.csv, convergence.csv, \
                 config.toml, chain.json, solution.sdcoc), <code>table2/delta_*/convergence.csv</code>, \
                 <code>scenarios/*/*/</code> (trajectory.csv, runs.csv, simulation.json, soc_bands.csv).</p>\n");
-    h.push_str("</body>\n</html>\n");
-    crate::io::write_atomic(&dir.join("report.html"), h.as_bytes())
 }
 
 #[cfg(test)]

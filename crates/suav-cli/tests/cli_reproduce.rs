@@ -173,3 +173,36 @@ fn undiscounted_policy_flies_at_least_as_long_as_its_prediction_says() {
     }
     assert!(scenario("I", 0.95)["predicted_exit_s"].is_null());
 }
+
+/// `summary.json`, `compare.json`, `solve.json` and `simulation.json` read back as the
+/// library's types, and those write them again to the same values: the files hold exactly
+/// what the types hold.
+#[test]
+fn the_documents_read_back_as_their_types() {
+    fn round_trip<T: serde::de::DeserializeOwned + serde::Serialize>(path: PathBuf) {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let typed: T = serde_json::from_str(&text)
+            .unwrap_or_else(|e| panic!("{} does not read as its type: {e}", path.display()));
+        let file: Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(
+            serde_json::to_value(&typed).unwrap(),
+            file,
+            "{}",
+            path.display()
+        );
+    }
+    let out = out();
+    round_trip::<suav::protocol::Summary>(out.join("summary.json"));
+    round_trip::<suav::compare::CompareDocument>(out.join("compare").join("compare.json"));
+    round_trip::<suav::compare::CompareDocument>(
+        out.join("default_grid")
+            .join("compare")
+            .join("compare.json"),
+    );
+    for dir in ["solve_delta_1", "solve_delta_0.95", "table2/delta_0.99"] {
+        round_trip::<suav::solution_dir::SolveDocument>(out.join(dir).join("solve.json"));
+    }
+    round_trip::<suav::experiment::SimulationRecord>(
+        out.join("scenarios/delta_1/I/simulation.json"),
+    );
+}

@@ -235,6 +235,38 @@ pub struct ScenarioComparison {
     pub runs: Vec<RunRecord>,
 }
 
+/// The settings a comparison ran with (the `settings` of `compare.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompareSettings {
+    /// Runs (disturbance sequences) per scenario.
+    pub runs: usize,
+    /// Seed of the runs' ChaCha streams.
+    pub seed: u64,
+    /// Step cap of a run.
+    pub max_steps: usize,
+    /// The mission's mean motor power, which sizes the constant-power and SOC-tracking
+    /// baselines \[W\].
+    pub mean_motor_power_w: f64,
+    /// The baselines' load cap: the lowest `P_FC,max` of the chain's climb angles
+    /// ([`ceiling_w`]) \[W\].
+    pub fc_ceiling_w: f64,
+    /// The `[compare]` settings.
+    pub compare: CompareConfig,
+    /// The state grid of the SDCOC policies.
+    pub grid: crate::grid::GridConfig,
+    /// Wall-clock time of the comparison \[s\].
+    pub seconds: f64,
+}
+
+/// A whole comparison: one entry per scenario and its settings (what `compare.json` holds).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompareDocument {
+    /// One comparison per scenario.
+    pub scenarios: Vec<ScenarioComparison>,
+    /// The settings it ran with.
+    pub settings: CompareSettings,
+}
+
 /// Every contender on the same `sim.runs` sequences per scenario, and the clairvoyant bound
 /// on each. `chain` and `initial` are the solver's transition matrix and `w_0` distribution
 /// over the problem's disturbance states; `grid_dp` optionally adds the grid estimate.

@@ -4,12 +4,18 @@
 //!
 //! Solving is left to the caller (a closure given a configuration), so that it can write its
 //! solution folders and show progress; what the runs find is told to an [`Observer`]. Nothing
-//! here prints.
+//! here prints. The summary of a reproduction ([`Summary`], `summary.json`) and of a
+//! comparison ([`CompareDocument`], `compare.json`) are typed here, serialized as they are
+//! and read back through the same types.
 
+use crate::accuracy::AccuracyReport;
+use crate::compare::{CompareDocument, CompareSettings, ScenarioComparison, StrategySummary};
 use crate::experiment::{self, ClosedLoop, Setup};
+use crate::grid::GridConfig;
 use crate::problem::SuavProblem;
+use crate::settings::{SimulationConfig, SolverConfig};
 use crate::{Config, Error};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// One of the paper's scenarios (Section 5.3): a start of the closed-loop flights.
@@ -101,7 +107,7 @@ pub fn quick(cfg: &mut Config) {
 }
 
 /// One row of the paper's Table 2.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PaperTable2Row {
     /// Discount factor.
     pub delta: f64,
@@ -116,7 +122,7 @@ pub struct PaperTable2Row {
 }
 
 /// The paper's numbers (Sections 5.2-5.3, Table 2).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PaperNumbers {
     /// Mean exit time per scenario [s].
     pub scenarios_exit_s: BTreeMap<String, f64>,
@@ -166,7 +172,7 @@ pub fn paper_numbers() -> PaperNumbers {
 }
 
 /// One scenario's entry of a reproduction's summary.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioEntry {
     /// I, II, II+ or III.
     pub name: String,
@@ -197,7 +203,7 @@ pub struct ScenarioEntry {
 }
 
 /// One row of Table 2 as reproduced.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Table2Row {
     /// Discount factor.
     pub delta: f64,
@@ -404,6 +410,276 @@ pub fn flyable_scenarios(cfg: &Config) -> Vec<crate::compare::Scenario> {
         .collect()
 }
 
+/// Every strategy of `suav compare` on the same sequences of the flyable scenarios
+/// ([`flyable_scenarios`]), with the clairvoyant bound: the SDCOC policies of `solutions`
+/// (with their discount factors, in the order of the table), then the four baselines sized by
+/// the mission's mean motor power; `grid_dp_runs` sequences also get the grid dynamic
+/// programme.
+pub fn comparison(
+    cfg: &Config,
+    setup: &Setup,
+    solutions: &[(f64, &sdcoc::Solution)],
+    grid_dp_runs: usize,
+) -> crate::Result<CompareDocument> {
+    let t0 = std::time::Instant::now();
+    let mean_pm = setup.mission.summary().mean_motor_power_w;
+    let contenders = crate::compare::contenders(&setup.problem, solutions, mean_pm, &cfg.compare)?;
+    let scenarios = crate::compare::compare(
+        &setup.problem,
+        &setup.transitions,
+        &setup.initial_distribution(),
+        &contenders,
+        &flyable_scenarios(cfg),
+        &cfg.simulation,
+        Some(crate::compare::GridDp {
+            grid: &setup.grid,
+            runs: grid_dp_runs,
+        }),
+    )?;
+    let settings = CompareSettings {
+        runs: cfg.simulation.runs,
+        seed: cfg.simulation.seed,
+        max_steps: cfg.simulation.max_steps,
+        mean_motor_power_w: mean_pm,
+        fc_ceiling_w: crate::strategies::ceiling_w(
+            setup.problem.model(),
+            setup.problem.operating_points(),
+        ),
+        compare: cfg.compare.clone(),
+        grid: cfg.grid.clone(),
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    Ok(CompareDocument {
+        scenarios,
+        settings,
+    })
+}
+
+/// One solve of a reproduction's summary (`solves` of `summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveEntry {
+    /// Discount factor.
+    pub delta: f64,
+    /// Iterations (passes over one fuel layer for Gauss-Seidel and policy iteration).
+    pub iterations: usize,
+    /// Solve time \[s\].
+    pub seconds: f64,
+    /// The last residual (the paper grid's solves).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_residual: Option<f64>,
+    /// Whether it converged.
+    pub converged: bool,
+    /// The solution method.
+    pub method: sdcoc::solver::Method,
+    /// The certified relative gap of the bounds, when there are bounds.
+    pub certified_rel_gap: Option<f64>,
+    /// Grid nodes (the default grid's solves).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nodes: Option<usize>,
+    /// Grid shape (the default grid's solves).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape: Option<Vec<usize>>,
+    /// Its solution folder, relative to the output folder.
+    pub dir: String,
+}
+
+impl SolveEntry {
+    /// The entry of a solve at `delta` of the paper part (with its last residual), in `dir`.
+    pub fn of(delta: f64, report: &sdcoc::solver::Report, dir: String) -> Self {
+        let sol = &report.solution;
+        Self {
+            delta,
+            iterations: sol.iterations,
+            seconds: sol.seconds,
+            final_residual: Some(sol.final_residual()),
+            converged: sol.termination == sdcoc::Termination::Converged,
+            method: sol.config.method,
+            certified_rel_gap: report.bounds.map(|b| b.rel_gap),
+            nodes: None,
+            shape: None,
+            dir,
+        }
+    }
+
+    /// The entry of a solve at `delta` on another grid than the paper's (with the grid's
+    /// nodes and shape instead of the last residual), in `dir`.
+    pub fn on_grid(delta: f64, report: &sdcoc::solver::Report, dir: String) -> Self {
+        let grid = &report.solution.grid;
+        Self {
+            final_residual: None,
+            nodes: Some(grid.n_nodes()),
+            shape: Some(grid.shape()),
+            ..Self::of(delta, report, dir)
+        }
+    }
+}
+
+/// The mission of a reproduction (`mission` of `summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissionEntry {
+    /// Mean motor power \[W\].
+    pub mean_motor_power_w: f64,
+    /// Highest motor power \[W\].
+    pub max_motor_power_w: f64,
+    /// Duration \[s\].
+    pub duration_s: f64,
+    /// Distance flown \[m\].
+    pub distance_m: f64,
+    /// Lowest and highest climb angle \[deg\].
+    pub gamma_range_deg: [f64; 2],
+    /// Cells of the chain.
+    pub chain_cells: usize,
+    /// Cells the mission visits.
+    pub occupied_cells: usize,
+    /// Mean motor power of the level-flight mission of Table 2 \[W\].
+    pub level_flight_mean_motor_power_w: f64,
+    /// The chain's warnings.
+    pub warnings: Vec<String>,
+    /// The mission's sources.
+    pub sources: Vec<String>,
+    /// SHA-256 of the mission's samples.
+    pub fingerprint_sha256: String,
+}
+
+impl MissionEntry {
+    /// The entry of `setup`'s mission, with the level-flight mission of `setup0` and the
+    /// chain's `warnings`.
+    pub fn of(setup: &Setup, setup0: &Setup, warnings: Vec<String>) -> Self {
+        let m = setup.mission.summary();
+        Self {
+            mean_motor_power_w: m.mean_motor_power_w,
+            max_motor_power_w: m.max_motor_power_w,
+            duration_s: m.duration_s,
+            distance_m: m.distance_m,
+            gamma_range_deg: [m.gamma_range_deg.0, m.gamma_range_deg.1],
+            chain_cells: setup.chain.cells().len(),
+            occupied_cells: setup.chain.occupied_cells(),
+            level_flight_mean_motor_power_w: setup0.mission.summary().mean_motor_power_w,
+            warnings,
+            sources: setup.mission.sources(),
+            fingerprint_sha256: setup.mission.fingerprint(),
+        }
+    }
+}
+
+/// One scenario of a comparison as a reproduction's summary holds it (without the runs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompareScenarioEntry {
+    /// The scenario.
+    pub name: String,
+    /// Its initial SOC.
+    pub soc0: f64,
+    /// Mean of the clairvoyant bound over the runs \[s\].
+    pub mean_clairvoyant_s: f64,
+    /// One row per strategy.
+    pub strategies: Vec<StrategySummary>,
+}
+
+impl From<&ScenarioComparison> for CompareScenarioEntry {
+    fn from(sc: &ScenarioComparison) -> Self {
+        Self {
+            name: sc.name.clone(),
+            soc0: sc.soc0,
+            mean_clairvoyant_s: sc.mean_clairvoyant_s,
+            strategies: sc.strategies.clone(),
+        }
+    }
+}
+
+/// A comparison as a reproduction's summary holds it (`compare` of `summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompareEntry {
+    /// Its settings.
+    pub settings: CompareSettings,
+    /// Per scenario, the bound and the strategies' summaries.
+    pub scenarios: Vec<CompareScenarioEntry>,
+    /// Its folder, relative to the output folder.
+    pub dir: String,
+}
+
+impl CompareEntry {
+    /// The entry of `doc`, written into `dir`.
+    pub fn of(doc: &CompareDocument, dir: &str) -> Self {
+        Self {
+            settings: doc.settings.clone(),
+            scenarios: doc.scenarios.iter().map(Into::into).collect(),
+            dir: dir.to_string(),
+        }
+    }
+}
+
+/// The default-grid part of a reproduction (`default_grid` of `summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DefaultGridSummary {
+    /// The default grid.
+    pub grid: GridConfig,
+    /// Its description.
+    pub description: String,
+    /// Its policies.
+    pub solves: Vec<SolveEntry>,
+    /// The comparison on it.
+    pub compare: CompareEntry,
+    /// The accuracy of the predicted flight time on both grids.
+    pub accuracy: AccuracyReport,
+    /// The accuracy study's folder, relative to the output folder.
+    pub accuracy_dir: String,
+}
+
+/// The settings of a reproduction (`settings` of `summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SummarySettings {
+    /// Whether it was a quick run ([`quick`]).
+    pub quick: bool,
+    /// The state grid of the paper part.
+    pub grid: GridConfig,
+    /// The solver settings.
+    pub solver: SolverConfig,
+    /// The simulation settings.
+    pub simulation: SimulationConfig,
+    /// How `w_0` is drawn.
+    pub w0_distribution: String,
+}
+
+/// Where a reproduction came from (`provenance` of `summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The tool and its version.
+    pub tool: String,
+    /// The configuration file, or the paper's setup.
+    pub config: String,
+    /// The seed of the runs.
+    pub seed: u64,
+    /// The speed trace.
+    pub speed_source: String,
+    /// The elevation profile.
+    pub elevation_source: String,
+    /// Wall-clock time of the run \[s\].
+    pub seconds: f64,
+}
+
+/// A reproduction's summary (`summary.json`): this run's numbers beside the paper's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// The tool's default grid, when the run's grid is not it.
+    pub default_grid: Option<DefaultGridSummary>,
+    /// The mission.
+    pub mission: MissionEntry,
+    /// The scenario policies.
+    pub solves: Vec<SolveEntry>,
+    /// The scenarios flown by each.
+    pub scenarios: Vec<ScenarioEntry>,
+    /// Table 2.
+    pub table2: Vec<Table2Row>,
+    /// The comparison of strategies.
+    pub compare: CompareEntry,
+    /// The paper's numbers.
+    pub paper: PaperNumbers,
+    /// The run's settings.
+    pub settings: SummarySettings,
+    /// Where it came from.
+    pub provenance: Provenance,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -414,6 +690,27 @@ mod tests {
         quick(&mut cfg);
         assert_eq!(cfg.simulation.runs, 20);
         assert_eq!(cfg.grid.soc.points, Some(7));
+    }
+
+    #[test]
+    fn a_solve_entry_keeps_the_residual_on_the_paper_grid_and_the_shape_on_another() {
+        use sdcoc::prelude::*;
+        let walk = sdcoc::test_problems::RandomWalk::new(6).unwrap();
+        let instance = Instance::new(walk, walk.grid(), walk.chain()).unwrap();
+        let report = Executor::new(&instance, Config::default())
+            .certified_bounds()
+            .run()
+            .unwrap();
+        let paper = serde_json::to_value(SolveEntry::of(0.95, &report, "d".into())).unwrap();
+        let other = serde_json::to_value(SolveEntry::on_grid(0.95, &report, "d".into())).unwrap();
+        assert!(paper.get("final_residual").is_some() && paper.get("nodes").is_none());
+        assert!(other.get("final_residual").is_none());
+        assert_eq!(
+            other["shape"],
+            serde_json::json!(report.solution.grid.shape())
+        );
+        let back: SolveEntry = serde_json::from_value(other.clone()).unwrap();
+        assert_eq!(serde_json::to_value(back).unwrap(), other);
     }
 
     #[test]

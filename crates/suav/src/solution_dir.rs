@@ -14,7 +14,7 @@ use crate::output::{Fingerprint, Manifest, StageOptions, Staging};
 use crate::problem::SuavProblem;
 use crate::{Config, Error, Result};
 use sdcoc::markov::EstimatedChain;
-use serde_json::json;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The tool and version that every document records (`suav 0.1.0`).
@@ -122,20 +122,177 @@ pub fn mission_files(
 }
 
 /// What every output records about its mission: the summary, the sources, the segments,
-/// the fingerprint of the samples ([`Mission::fingerprint`]) and the notes on a thin chain.
-pub fn mission_record(setup: &Setup) -> serde_json::Value {
-    let m = &setup.mission;
-    let mut v = serde_json::to_value(m.summary()).unwrap_or_default();
-    if let Some(o) = v.as_object_mut() {
-        o.insert("sources".into(), json!(m.sources()));
-        o.insert("segments".into(), json!(m.segments));
-        o.insert("fingerprint_sha256".into(), json!(m.fingerprint()));
-        o.insert(
-            "thin_chain_warnings".into(),
-            json!(crate::mission::thin_chain_warnings(m, &setup.chain, None)),
-        );
+/// the fingerprint of the samples ([`Mission::fingerprint`]) and the notes on a thin chain
+/// (`mission` of `solve.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissionRecord {
+    /// The mission's figures.
+    #[serde(flatten)]
+    pub summary: MissionSummary,
+    /// Its sources.
+    pub sources: Vec<String>,
+    /// Its missions, when several are pooled.
+    pub segments: Vec<crate::mission::Segment>,
+    /// SHA-256 of its samples.
+    pub fingerprint_sha256: String,
+    /// The notes on a thin chain.
+    pub thin_chain_warnings: Vec<String>,
+}
+
+impl MissionRecord {
+    /// The record of `setup`'s mission and chain.
+    pub fn of(setup: &Setup) -> Self {
+        let m = &setup.mission;
+        Self {
+            summary: m.summary(),
+            sources: m.sources(),
+            segments: m.segments.clone(),
+            fingerprint_sha256: m.fingerprint(),
+            thin_chain_warnings: crate::mission::thin_chain_warnings(m, &setup.chain, None),
+        }
     }
-    v
+}
+
+/// The bytes of a JSON document as the tool writes them: pretty, with every object's keys in
+/// sorted order (whatever the order of a struct's fields).
+pub fn json_bytes<T: Serialize>(doc: &T) -> serde_json::Result<Vec<u8>> {
+    serde_json::to_vec_pretty(&serde_json::to_value(doc)?)
+}
+
+/// The state grid as `solve.json` records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GridRecord {
+    /// SOC nodes.
+    pub soc_points: usize,
+    /// Hydrogen nodes.
+    pub fuel_points: usize,
+    /// Fuel cell load nodes.
+    pub p_fc_points: usize,
+    /// All nodes.
+    pub nodes: usize,
+    /// The highest fuel cell load of the grid \[W\].
+    pub p_fc_max_w: f64,
+    /// The SOC axis.
+    pub soc_nodes: Vec<f64>,
+    /// The hydrogen axis \[g\].
+    pub fuel_nodes_g: Vec<f64>,
+    /// The fuel cell load axis \[W\].
+    pub p_fc_nodes_w: Vec<f64>,
+}
+
+/// A number that a JSON document may hold as `null` (not a number, which JSON cannot write).
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// `solve.json`: the solve's settings, figures, verification and mission.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveDocument {
+    /// The tool that wrote it.
+    pub tool: String,
+    /// The folder's format ([`crate::SOLUTION_FOLDER_FORMAT`]).
+    pub folder_format: u32,
+    /// The state grid.
+    pub grid: GridRecord,
+    /// The solver's disturbance states.
+    pub disturbance_states: usize,
+    /// Cells of the chain.
+    pub chain_cells: usize,
+    /// The chain cells of the solver's disturbance states.
+    pub solver_cells: Vec<usize>,
+    /// Discount factor.
+    pub delta: f64,
+    /// Stopping tolerance asked for.
+    pub epsilon: f64,
+    /// The solution method.
+    pub method: sdcoc::solver::Method,
+    /// Storage precision of the value.
+    pub precision: sdcoc::solver::Precision,
+    /// The tolerance the solve stopped at.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub stop_tolerance: f64,
+    /// Iterations (or passes).
+    pub iterations: usize,
+    /// The last residual.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub final_residual: f64,
+    /// Solve time \[s\].
+    #[serde(deserialize_with = "nan_if_null")]
+    pub seconds: f64,
+    /// Why it stopped.
+    pub termination: sdcoc::Termination,
+    /// Whether it converged.
+    pub converged: bool,
+    /// Whether it converged with certified bounds.
+    pub verified: bool,
+    /// Why it is not verified; empty when it is.
+    pub unverified: Vec<String>,
+    /// The solution's fingerprint.
+    pub fingerprint: Fingerprint,
+    /// Bellman sweeps, in units of one full sweep.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub sweeps: f64,
+    /// The certified bounds.
+    pub bounds: Option<sdcoc::solver::Bounds>,
+    /// The mission.
+    pub mission: MissionRecord,
+}
+
+impl SolveDocument {
+    /// The document of `report`, solved on `setup`, with its fingerprint and why it is not
+    /// verified.
+    pub fn of(
+        setup: &Setup,
+        report: &sdcoc::solver::Report,
+        fingerprint: Fingerprint,
+        unverified: Vec<String>,
+    ) -> Self {
+        let sol = &report.solution;
+        let axes = sol.grid.axes();
+        Self {
+            tool: tool(),
+            folder_format: crate::SOLUTION_FOLDER_FORMAT,
+            grid: GridRecord {
+                soc_points: axes[0].len(),
+                fuel_points: axes[1].len(),
+                p_fc_points: axes[2].len(),
+                nodes: sol.grid.n_nodes(),
+                p_fc_max_w: axes[2].max(),
+                soc_nodes: axes[0].points().to_vec(),
+                fuel_nodes_g: axes[1].points().to_vec(),
+                p_fc_nodes_w: axes[2].points().to_vec(),
+            },
+            disturbance_states: setup.cells.len(),
+            chain_cells: setup.chain.cells().len(),
+            solver_cells: setup.cells.clone(),
+            delta: sol.config.delta,
+            epsilon: sol.config.epsilon,
+            method: sol.config.method,
+            precision: sol.config.precision,
+            stop_tolerance: report.stop_tolerance,
+            iterations: sol.iterations,
+            final_residual: sol.final_residual(),
+            seconds: sol.seconds,
+            termination: sol.termination,
+            converged: sol.termination == sdcoc::Termination::Converged,
+            verified: unverified.is_empty(),
+            unverified,
+            fingerprint,
+            sweeps: report.sweeps,
+            bounds: report.bounds,
+            mission: MissionRecord::of(setup),
+        }
+    }
+
+    /// Reads the `solve.json` of a solution folder.
+    pub fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join("solve.json");
+        let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
+            path: path.clone(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|e| input(&path, format!("not a solve.json: {e}")))
+    }
 }
 
 /// Why a solve's result is not verified: it did not converge, or its bounds are not
@@ -184,7 +341,7 @@ pub fn solution_documents(
         "# Effective configuration of this run ({}).\n{toml_text}",
         tool()
     );
-    let (csv_bytes, json_bytes, _) = mission_files(cfg, &setup.mission, &setup.chain)?;
+    let (csv_bytes, chain_json, _) = mission_files(cfg, &setup.mission, &setup.chain)?;
     let conv_name = Path::new("convergence.csv");
     let csv_err = |e: csv::Error| input(conv_name, format!("writing: {e}"));
     let mut conv = csv::Writer::from_writer(Vec::new());
@@ -203,47 +360,14 @@ pub fn solution_documents(
     let conv = conv
         .into_inner()
         .map_err(|e| input(conv_name, format!("finishing: {e}")))?;
-    let axes: Vec<_> = sol.grid.axes().iter().map(|a| a.len()).collect();
-    let doc = json!({
-        "tool": tool(),
-        "folder_format": crate::SOLUTION_FOLDER_FORMAT,
-        "grid": {
-            "soc_points": axes[0],
-            "fuel_points": axes[1],
-            "p_fc_points": axes[2],
-            "nodes": sol.grid.n_nodes(),
-            "p_fc_max_w": sol.grid.axes()[2].max(),
-            "soc_nodes": sol.grid.axes()[0].points(),
-            "fuel_nodes_g": sol.grid.axes()[1].points(),
-            "p_fc_nodes_w": sol.grid.axes()[2].points(),
-        },
-        "disturbance_states": setup.cells.len(),
-        "chain_cells": setup.chain.cells().len(),
-        "solver_cells": setup.cells,
-        "delta": sol.config.delta,
-        "epsilon": sol.config.epsilon,
-        "method": sol.config.method,
-        "precision": sol.config.precision,
-        "stop_tolerance": report.stop_tolerance,
-        "iterations": sol.iterations,
-        "final_residual": sol.final_residual(),
-        "seconds": sol.seconds,
-        "termination": sol.termination,
-        "converged": sol.termination == sdcoc::Termination::Converged,
-        "verified": unverified.is_empty(),
-        "unverified": unverified,
-        "fingerprint": fingerprint,
-        "sweeps": report.sweeps,
-        "bounds": report.bounds,
-        "mission": mission_record(setup),
-    });
-    let solve_json = serde_json::to_vec_pretty(&doc)
+    let doc = SolveDocument::of(setup, report, fingerprint.clone(), unverified.clone());
+    let solve_json = json_bytes(&doc)
         .map_err(|e| input(Path::new("solve.json"), format!("serialising: {e}")))?;
     Ok(SolutionDocuments {
         files: vec![
             ("config.toml", config_toml.into_bytes()),
             ("mission.csv", csv_bytes),
-            ("chain.json", json_bytes),
+            ("chain.json", chain_json),
             ("convergence.csv", conv),
             ("solve.json", solve_json),
         ],
@@ -405,16 +529,15 @@ pub struct LoadedRun {
 pub fn load_run(dir: &Path) -> Result<LoadedRun> {
     let l = load(dir)?;
     let mission = Mission::from_mission_csv(&dir.join("mission.csv"))?;
-    let doc: serde_json::Value = std::fs::read_to_string(dir.join("solve.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default();
+    let doc = SolveDocument::read(dir).ok();
     let report = sdcoc::solver::Report {
-        bounds: serde_json::from_value(doc["bounds"].clone()).unwrap_or(None),
-        sweeps: doc["sweeps"].as_f64().unwrap_or(f64::NAN),
-        solve_seconds: doc["seconds"].as_f64().unwrap_or(f64::NAN),
-        stop_tolerance: doc["stop_tolerance"]
-            .as_f64()
+        bounds: doc.as_ref().and_then(|d| d.bounds),
+        sweeps: doc.as_ref().map_or(f64::NAN, |d| d.sweeps),
+        solve_seconds: doc.as_ref().map_or(f64::NAN, |d| d.seconds),
+        stop_tolerance: doc
+            .as_ref()
+            .map(|d| d.stop_tolerance)
+            .filter(|t| !t.is_nan())
             .unwrap_or(l.solution.config.epsilon),
         solution: l.solution,
     };

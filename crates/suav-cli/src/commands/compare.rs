@@ -6,15 +6,15 @@
 //! `figures/compare_exit_times.*` into the output folder.
 
 use super::solve::{solve_setup, write_solution_dir};
-use crate::io::{load_config, write_atomic};
+use crate::io::{json_number, load_config, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
-use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use suav::compare::ScenarioComparison;
+use suav::compare::{CompareDocument, CompareSettings, GridDpSummary, StrategySummary};
 use suav::experiment::Setup;
-use suav::protocol::quick;
+use suav::protocol::{CompareEntry, quick};
+use suav::solution_dir::json_bytes;
 
 /// Arguments of `suav compare`.
 #[derive(Debug, Args)]
@@ -54,74 +54,70 @@ pub struct CompareArgs {
     pub force: crate::io::ForceArg,
 }
 
-pub use suav::protocol::flyable_scenarios as scenarios;
-
-/// What [`write_comparison`] wrote: the comparison, the `settings` object of compare.json,
-/// and the text of compare.md.
-pub struct Written {
-    /// One comparison per scenario.
-    pub scenarios: Vec<ScenarioComparison>,
-    /// The `settings` of compare.json.
-    pub settings: Value,
-    /// The text of compare.md.
-    pub markdown: String,
-}
-
-/// Runs every strategy on the scenarios and writes `compare.json` and `compare.md` into `dir`;
-/// `solutions` are the SDCOC policies' solutions with their discount factors, in the order
-/// of the table.
+/// Runs every strategy on the scenarios ([`suav::protocol::comparison`]) and writes
+/// `compare.json` and `compare.md` into `dir`; `solutions` are the SDCOC policies' solutions
+/// with their discount factors, in the order of the table. Returns the comparison and the
+/// text of compare.md.
 pub fn write_comparison(
     dir: &Path,
     cfg: &suav::Config,
     setup: &Setup,
     solutions: &[(f64, &sdcoc::Solution)],
     grid_dp_runs: usize,
-) -> Result<Written> {
-    let t0 = std::time::Instant::now();
-    let mean_pm = setup.mission.summary().mean_motor_power_w;
-    let contenders = suav::compare::contenders(&setup.problem, solutions, mean_pm, &cfg.compare)
-        .context("the SDCOC policies")?;
-    let result = suav::compare::compare(
-        &setup.problem,
-        &setup.transitions,
-        &setup.initial_distribution(),
-        &contenders,
-        &scenarios(cfg),
-        &cfg.simulation,
-        Some(suav::compare::GridDp {
-            grid: &setup.grid,
-            runs: grid_dp_runs,
-        }),
-    )
-    .context("comparing the strategies")?;
-    let doc = json!({
-        "scenarios": result,
-        "settings": {
-            "runs": cfg.simulation.runs,
-            "seed": cfg.simulation.seed,
-            "max_steps": cfg.simulation.max_steps,
-            "mean_motor_power_w": mean_pm,
-            "fc_ceiling_w": suav::strategies::ceiling_w(setup.problem.model(), setup.problem.operating_points()),
-            "compare": cfg.compare,
-            "grid": cfg.grid,
-            "seconds": t0.elapsed().as_secs_f64(),
-        },
-    });
+) -> Result<(CompareDocument, String)> {
+    let doc = suav::protocol::comparison(cfg, setup, solutions, grid_dp_runs)
+        .context("comparing the strategies")?;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    write_atomic(&dir.join("compare.json"), &serde_json::to_vec_pretty(&doc)?)?;
-    let md = markdown(&doc);
+    write_atomic(&dir.join("compare.json"), &json_bytes(&doc)?)?;
+    let md = markdown(&doc.settings, &Table::of_document(&doc));
     write_atomic(&dir.join("compare.md"), md.as_bytes())?;
-    Ok(Written {
-        scenarios: result,
-        settings: doc["settings"].clone(),
-        markdown: md,
-    })
+    Ok((doc, md))
+}
+
+/// One scenario's table of compare.md: the bound, the strategies and, when it was computed,
+/// the grid dynamic programme.
+pub struct Table<'a> {
+    name: &'a str,
+    soc0: f64,
+    mean_clairvoyant_s: f64,
+    grid_dp: Option<&'a GridDpSummary>,
+    strategies: &'a [StrategySummary],
+}
+
+impl<'a> Table<'a> {
+    /// The tables of a whole comparison (`compare.json`).
+    pub fn of_document(doc: &'a CompareDocument) -> Vec<Self> {
+        doc.scenarios
+            .iter()
+            .map(|sc| Table {
+                name: &sc.name,
+                soc0: sc.soc0,
+                mean_clairvoyant_s: sc.mean_clairvoyant_s,
+                grid_dp: sc.grid_dp.as_ref(),
+                strategies: &sc.strategies,
+            })
+            .collect()
+    }
+
+    /// The tables of a comparison as a reproduction's summary holds it (no grid programme).
+    pub fn of_entry(entry: &'a CompareEntry) -> Vec<Self> {
+        entry
+            .scenarios
+            .iter()
+            .map(|sc| Table {
+                name: &sc.name,
+                soc0: sc.soc0,
+                mean_clairvoyant_s: sc.mean_clairvoyant_s,
+                grid_dp: None,
+                strategies: &sc.strategies,
+            })
+            .collect()
+    }
 }
 
 /// `compare.md`: one table per scenario, and which causal strategy flew longest.
-pub fn markdown(doc: &Value) -> String {
+pub fn markdown(s: &CompareSettings, tables: &[Table<'_>]) -> String {
     let mut m = String::from("## Strategies compared on the same disturbance sequences\n\n");
-    let s = &doc["settings"];
     let _ = writeln!(
         m,
         "{} runs per scenario (seed {}, one ChaCha stream per run, every strategy on the same \
@@ -129,124 +125,140 @@ pub fn markdown(doc: &Value) -> String {
          P_FC,max of the chain's climb angles); constant power and the SOC-tracking feed-forward \
          use the mission's mean motor power, {:.1} W. The clairvoyant bound is an upper bound on \
          any control sequence that knows the whole sequence in advance (docs/compare.md).\n",
-        s["runs"],
-        s["seed"],
-        s["fc_ceiling_w"].as_f64().unwrap_or(f64::NAN),
-        s["mean_motor_power_w"].as_f64().unwrap_or(f64::NAN)
+        s.runs, s.seed, s.fc_ceiling_w, s.mean_motor_power_w
     );
-    let num = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
-    for sc in doc["scenarios"].as_array().into_iter().flatten() {
+    for t in tables {
         let _ = writeln!(
             m,
             "### Scenario {} (SOC_0 = {}): clairvoyant bound {:.0} s on average\n",
-            sc["name"].as_str().unwrap_or("?"),
-            sc["soc0"],
-            num(&sc["mean_clairvoyant_s"])
+            t.name,
+            json_number(t.soc0),
+            t.mean_clairvoyant_s
         );
-        m.push_str("| strategy | mean exit [s] | 95% interval [s] | wins | gap to clairvoyant [s] | u sign changes per h | SOC at exit | exit causes |\n");
-        m.push_str("|---|---|---|---|---|---|---|---|\n");
-        let rows = sc["strategies"].as_array().cloned().unwrap_or_default();
-        for r in &rows {
-            let causes: Vec<String> = r["exit_causes"]
-                .as_object()
-                .into_iter()
-                .flatten()
-                .map(|(k, v)| format!("{k} {v}"))
-                .collect();
-            let _ = writeln!(
-                m,
-                "| {} | {:.0} | [{:.0}, {:.0}] | {:.0}% | {:.0} | {:.1} | {:.3} | {} |",
-                r["name"].as_str().unwrap_or("?"),
-                num(&r["mean_exit_s"]),
-                num(&r["ci95_s"][0]),
-                num(&r["ci95_s"][1]),
-                100.0 * num(&r["win_share"]),
-                num(&r["mean_gap_to_clairvoyant_s"]),
-                num(&r["chatter_per_h"]),
-                num(&r["mean_soc_at_exit"]),
-                causes.join(", ")
-            );
+        strategy_rows(&mut m, t.strategies);
+        if let Some(g) = t.grid_dp {
+            grid_dp_lines(&mut m, g, t.strategies);
         }
-        if let Some(g) = sc["grid_dp"].as_object() {
-            let _ = writeln!(
-                m,
-                "\nGrid dynamic programme over time (an estimate, {} runs): mean {:.0} s, {:+.0} s from the \
-                 best strategy on average; below the best strategy's exit on {} runs, above the bound on {}.",
-                g["runs"],
-                num(&g["mean_s"]),
-                num(&g["mean_minus_best_strategy_s"]),
-                g["runs_below_best_strategy"],
-                g["runs_above_bound"]
-            );
-            let _ = writeln!(
-                m,
-                "Its clairvoyant control flown on the model: mean {:.0} s, longer than every causal strategy on {} runs. \
-                 On these runs the clairvoyant optimum lies between {:.0} s (the best flight known with foresight) \
-                 and {:.0} s (the bound).",
-                num(&g["flown_mean_s"]),
-                g["flown_runs_above_best_strategy"],
-                num(&g["clairvoyant_lower_mean_s"]),
-                num(&g["bound_mean_s"])
-            );
-            if let Some(i) = rows.iter().position(|r| r["name"] == "sdcoc_delta_1") {
-                let (lower, bound) = (num(&g["clairvoyant_lower_mean_s"]), num(&g["bound_mean_s"]));
-                let policy = num(&g["strategy_mean_s"][i]);
-                let _ = writeln!(
-                    m,
-                    "Gap of sdcoc_delta_1 to the bound on these runs: {:.0} s, of which at most {:.0} s is the bound's own slack \
-                     and at least {:.0} s the cost of not knowing the future.",
-                    bound - policy,
-                    bound - lower,
-                    lower - policy
-                );
-            }
-        }
-        let best = rows
-            .iter()
-            .max_by(|a, b| num(&a["mean_exit_s"]).total_cmp(&num(&b["mean_exit_s"])));
-        let sd1 = rows.iter().find(|r| r["name"] == "sdcoc_delta_1");
-        if let (Some(best), Some(sd1)) = (best, sd1) {
-            let name = best["name"].as_str().unwrap_or("?");
-            if name == "sdcoc_delta_1" {
-                m.push_str("\nThe SDCOC policy at delta = 1 has the highest mean exit time of the causal strategies.\n\n");
-            } else {
-                let overlap = num(&sd1["ci95_s"][1]) >= num(&best["ci95_s"][0]);
-                let _ = writeln!(
-                    m,
-                    "\n**The SDCOC policy at delta = 1 does not have the highest mean here:** {name} \
-                     flies {:.0} s longer on average ({:.0} s against {:.0} s; the 95% intervals {}). {}\n",
-                    num(&best["mean_exit_s"]) - num(&sd1["mean_exit_s"]),
-                    num(&best["mean_exit_s"]),
-                    num(&sd1["mean_exit_s"]),
-                    if overlap { "overlap" } else { "do not overlap" },
-                    why_not_first(s, sd1, best),
-                );
-            }
-        }
+        verdict(&mut m, s, t.strategies);
     }
     m
+}
+
+/// The table of one scenario's strategies.
+fn strategy_rows(m: &mut String, rows: &[StrategySummary]) {
+    m.push_str("| strategy | mean exit [s] | 95% interval [s] | wins | gap to clairvoyant [s] | u sign changes per h | SOC at exit | exit causes |\n");
+    m.push_str("|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let causes: Vec<String> = r
+            .exit_causes
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
+        let _ = writeln!(
+            m,
+            "| {} | {:.0} | [{:.0}, {:.0}] | {:.0}% | {:.0} | {:.1} | {:.3} | {} |",
+            r.name,
+            r.mean_exit_s,
+            r.ci95_s[0],
+            r.ci95_s[1],
+            100.0 * r.win_share,
+            r.mean_gap_to_clairvoyant_s,
+            r.chatter_per_h,
+            r.mean_soc_at_exit,
+            causes.join(", ")
+        );
+    }
+}
+
+/// What the grid dynamic programme says beside the strategies and the bound.
+fn grid_dp_lines(m: &mut String, g: &GridDpSummary, rows: &[StrategySummary]) {
+    let _ = writeln!(
+        m,
+        "\nGrid dynamic programme over time (an estimate, {} runs): mean {:.0} s, {:+.0} s from the \
+         best strategy on average; below the best strategy's exit on {} runs, above the bound on {}.",
+        g.runs,
+        g.mean_s,
+        g.mean_minus_best_strategy_s,
+        g.runs_below_best_strategy,
+        g.runs_above_bound
+    );
+    let _ = writeln!(
+        m,
+        "Its clairvoyant control flown on the model: mean {:.0} s, longer than every causal strategy on {} runs. \
+         On these runs the clairvoyant optimum lies between {:.0} s (the best flight known with foresight) \
+         and {:.0} s (the bound).",
+        g.flown_mean_s,
+        g.flown_runs_above_best_strategy,
+        g.clairvoyant_lower_mean_s,
+        g.bound_mean_s
+    );
+    if let Some(i) = rows.iter().position(|r| r.name == SDCOC_DELTA_1) {
+        let (lower, bound) = (g.clairvoyant_lower_mean_s, g.bound_mean_s);
+        let policy = g.strategy_mean_s.get(i).copied().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            m,
+            "Gap of sdcoc_delta_1 to the bound on these runs: {:.0} s, of which at most {:.0} s is the bound's own slack \
+             and at least {:.0} s the cost of not knowing the future.",
+            bound - policy,
+            bound - lower,
+            lower - policy
+        );
+    }
+}
+
+/// The name of the SDCOC policy at delta = 1.
+const SDCOC_DELTA_1: &str = "sdcoc_delta_1";
+
+/// Whether the SDCOC policy at delta = 1 flew longest, and if not, by how much and why.
+fn verdict(m: &mut String, s: &CompareSettings, rows: &[StrategySummary]) {
+    let best = rows
+        .iter()
+        .max_by(|a, b| a.mean_exit_s.total_cmp(&b.mean_exit_s));
+    let sd1 = rows.iter().find(|r| r.name == SDCOC_DELTA_1);
+    let (Some(best), Some(sd1)) = (best, sd1) else {
+        return;
+    };
+    if best.name == SDCOC_DELTA_1 {
+        m.push_str("\nThe SDCOC policy at delta = 1 has the highest mean exit time of the causal strategies.\n\n");
+    } else {
+        let overlap = sd1.ci95_s[1] >= best.ci95_s[0];
+        let _ = writeln!(
+            m,
+            "\n**The SDCOC policy at delta = 1 does not have the highest mean here:** {} \
+             flies {:.0} s longer on average ({:.0} s against {:.0} s; the 95% intervals {}). {}\n",
+            best.name,
+            best.mean_exit_s - sd1.mean_exit_s,
+            best.mean_exit_s,
+            sd1.mean_exit_s,
+            if overlap { "overlap" } else { "do not overlap" },
+            why_not_first(s, sd1, best),
+        );
+    }
 }
 
 /// What the run's own numbers say about why `best` flew longer than the SDCOC policy at
 /// delta = 1 (`sd1`): the battery energy the policy leaves within one SOC grid step of the
 /// grid's lower end, or a difference within the intervals, or nothing this run can tell.
-fn why_not_first(settings: &Value, sd1: &Value, best: &Value) -> String {
-    let num = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
-    let soc = &settings["grid"]["soc"];
-    let step = (num(&soc["max"]) - num(&soc["min"])) / (num(&soc["points"]) - 1.0);
-    let (a, b) = (
-        num(&sd1["mean_soc_at_exit"]),
-        num(&best["mean_soc_at_exit"]),
-    );
-    let name = best["name"].as_str().unwrap_or("?");
-    if a - b > 0.01 && a <= num(&soc["min"]) + 1.5 * step {
+fn why_not_first(
+    settings: &CompareSettings,
+    sd1: &StrategySummary,
+    best: &StrategySummary,
+) -> String {
+    let soc = &settings.grid.soc;
+    let min = soc.min.unwrap_or(f64::NAN);
+    let max = soc.max.unwrap_or(f64::NAN);
+    let points = soc.points.map_or(f64::NAN, |p| p as f64);
+    let step = (max - min) / (points - 1.0);
+    let (a, b) = (sd1.mean_soc_at_exit, best.mean_soc_at_exit);
+    let name = &best.name;
+    if a - b > 0.01 && a <= min + 1.5 * step {
         format!(
             "At the exit the policy leaves SOC {a:.3} on average and {name} {b:.3}: on a SOC grid of \
              step {step:.3} the interpolated value treats SOC within one step of the lower bound as \
              nearly an exit, so the policy does not spend it (docs/compare.md; a finer SOC grid \
              removes most of the difference)."
         )
-    } else if num(&sd1["ci95_s"][1]) >= num(&best["ci95_s"][0]) {
+    } else if sd1.ci95_s[1] >= best.ci95_s[0] {
         "The difference is within the 95% intervals of the means; the win shares compare the \
          strategies run by run, on the same sequences."
             .to_string()
@@ -293,11 +305,11 @@ pub fn run(a: CompareArgs) -> Result<()> {
         solved.push((delta, report.solution));
     }
     let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
-    let written = write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
+    let (_, markdown) = write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
     let figures = crate::figures::render_compare(out).context("drawing the figures")?;
     crate::io::commit(st)?;
     if !a.quiet {
-        println!("{}", written.markdown);
+        println!("{markdown}");
         eprintln!(
             "compare: {:.1} s; wrote {} ({} figure files)",
             t0.elapsed().as_secs_f64(),

@@ -27,18 +27,23 @@
 //! the level-flight chain), `summary.json`, `summary.md`, `figures/` and `report.html`
 //! (the last two as `suav report --from` draws them).
 
+use super::compare::Table;
 use super::solve::{solve_setup, termination_text, write_solution_dir};
 use crate::folder::Loaded;
+use crate::io::json_number;
 use crate::io::{load_config, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
-use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use suav::compare::CompareDocument;
 use suav::experiment::{self, ClosedLoop, Setup};
 use suav::protocol::{
-    self, DEFAULT_GRID_RUNS, SCENARIO_DELTAS, ScenarioEntry, Table2Row, paper_numbers, quick,
+    self, CompareEntry, DEFAULT_GRID_RUNS, DefaultGridSummary, MissionEntry, Provenance,
+    SCENARIO_DELTAS, ScenarioEntry, SolveEntry, Summary, SummarySettings, Table2Row, paper_numbers,
+    quick,
 };
+use suav::solution_dir::json_bytes;
 
 /// Arguments of `suav reproduce`.
 #[derive(Debug, Args)]
@@ -156,7 +161,7 @@ fn write_mission(
 /// What the scenario part gives the rest: the summary's `solves` and `scenarios`, the
 /// policies, and the delta = 1 solve (reused by the accuracy study).
 struct ScenarioPart {
-    solves: Vec<Value>,
+    solves: Vec<SolveEntry>,
     scenarios: Vec<ScenarioEntry>,
     policies: Vec<(f64, sdcoc::Solution)>,
     delta1: Option<sdcoc::solver::Report>,
@@ -188,7 +193,11 @@ fn scenario_part(
         if delta == 1.0 {
             part.delta1 = Some(report.clone());
         }
-        let bounds = report.bounds;
+        part.solves.push(SolveEntry::of(
+            delta,
+            &report,
+            format!("solve_{}", tag(delta)),
+        ));
         let sol = report.solution;
         progress.say(&format!(
             "policy delta = {delta}: {} after {} iterations ({:.1} s)",
@@ -196,12 +205,6 @@ fn scenario_part(
             sol.iterations,
             sol.seconds
         ));
-        part.solves.push(json!({
-            "delta": delta, "iterations": sol.iterations, "seconds": sol.seconds,
-            "final_residual": sol.final_residual(), "converged": sol.termination == sdcoc::Termination::Converged,
-            "method": sol.config.method, "certified_rel_gap": bounds.map(|b| b.rel_gap),
-            "dir": format!("solve_{}", tag(delta)),
-        }));
         let runs = protocol::scenarios(&c, &setup.problem, &sol, &init, delta, progress)?;
         let loaded = Loaded {
             cfg: c.clone(),
@@ -275,8 +278,9 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     // delta = 1 first, as in `suav compare`.
     let sols: Vec<(f64, &sdcoc::Solution)> =
         part.policies.iter().rev().map(|(d, s)| (*d, s)).collect();
-    let written = super::compare::write_comparison(&out.join("compare"), &cfg, &setup, &sols, 0)?;
-    progress.say(&compare_lines(&written, "compare"));
+    let (compared, _) =
+        super::compare::write_comparison(&out.join("compare"), &cfg, &setup, &sols, 0)?;
+    progress.say(&compare_lines(&compared, "compare"));
 
     let (setup0, table2) = table2_part(out, &cfg, &mut progress)?;
 
@@ -294,44 +298,36 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         None
     };
 
-    let msum = setup.mission.summary();
-    let summary = json!({
-        "default_grid": default_part.as_ref().map(|d| &d.summary),
-        "mission": {
-            "mean_motor_power_w": msum.mean_motor_power_w,
-            "max_motor_power_w": msum.max_motor_power_w,
-            "duration_s": msum.duration_s,
-            "distance_m": msum.distance_m,
-            "gamma_range_deg": [msum.gamma_range_deg.0, msum.gamma_range_deg.1],
-            "chain_cells": setup.chain.cells().len(),
-            "occupied_cells": setup.chain.occupied_cells(),
-            "level_flight_mean_motor_power_w": setup0.mission.summary().mean_motor_power_w,
-            "warnings": warnings,
-            "sources": setup.mission.sources(),
-            "fingerprint_sha256": setup.mission.fingerprint(),
+    let summary = Summary {
+        default_grid: default_part,
+        mission: MissionEntry::of(&setup, &setup0, warnings),
+        solves: part.solves,
+        scenarios: part.scenarios,
+        table2,
+        compare: CompareEntry::of(&compared, "compare"),
+        paper: paper_numbers(),
+        settings: SummarySettings {
+            quick: a.quick,
+            grid: cfg.grid.clone(),
+            solver: cfg.solver.clone(),
+            simulation: cfg.simulation.clone(),
+            w0_distribution: "the cells' share of the mission's samples".to_string(),
         },
-        "solves": part.solves,
-        "scenarios": part.scenarios,
-        "table2": table2,
-        "compare": compare_summary(&written, "compare"),
-        "paper": paper_numbers(),
-        "settings": {
-            "quick": a.quick,
-            "grid": cfg.grid,
-            "solver": cfg.solver,
-            "simulation": cfg.simulation,
-            "w0_distribution": "the cells' share of the mission's samples",
+        provenance: Provenance {
+            tool: format!("suav {}", env!("CARGO_PKG_VERSION")),
+            config: a
+                .config
+                .as_ref()
+                .map_or("the paper's setup (configs/paper.toml)".to_string(), |p| {
+                    p.display().to_string()
+                }),
+            seed: cfg.simulation.seed,
+            speed_source: setup.mission.speed_source.display().to_string(),
+            elevation_source: setup.mission.elevation_source.display().to_string(),
+            seconds: t0.elapsed().as_secs_f64(),
         },
-        "provenance": {
-            "tool": format!("suav {}", env!("CARGO_PKG_VERSION")),
-            "config": a.config.as_ref().map_or("the paper's setup (configs/paper.toml)".to_string(), |p| p.display().to_string()),
-            "seed": cfg.simulation.seed,
-            "speed_source": setup.mission.speed_source.display().to_string(),
-            "elevation_source": setup.mission.elevation_source.display().to_string(),
-            "seconds": t0.elapsed().as_secs_f64(),
-        },
-    });
-    finish(st, &summary, default_part.is_some(), a.quiet, t0)?;
+    };
+    finish(st, &summary, a.quiet, t0)?;
     crate::io::check_solutions(&a.out, a.accept)
 }
 
@@ -339,20 +335,16 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
 /// `suav report --from` does, from the files just written).
 fn finish(
     st: suav::output::Staging,
-    summary: &Value,
-    default_grid: bool,
+    summary: &Summary,
     quiet: bool,
     t0: std::time::Instant,
 ) -> Result<()> {
     let out = st.path();
-    write_atomic(
-        &out.join("summary.json"),
-        &serde_json::to_vec_pretty(summary)?,
-    )?;
+    write_atomic(&out.join("summary.json"), &json_bytes(summary)?)?;
     let md = summary_markdown(summary);
     write_atomic(&out.join("summary.md"), md.as_bytes())?;
     let mut figures = crate::figures::render_all(out).context("drawing the figures")?;
-    if default_grid {
+    if summary.default_grid.is_some() {
         figures.extend(default_grid_figures(out)?);
     }
     crate::report::write_report(out, &figures).context("writing report.html")?;
@@ -377,8 +369,8 @@ fn finish(
 }
 
 /// One progress line per scenario of a comparison: the longest mean and the bound.
-fn compare_lines(written: &super::compare::Written, label: &str) -> String {
-    let lines: Vec<String> = written
+fn compare_lines(doc: &CompareDocument, label: &str) -> String {
+    let lines: Vec<String> = doc
         .scenarios
         .iter()
         .map(|sc| {
@@ -398,24 +390,6 @@ fn compare_lines(written: &super::compare::Written, label: &str) -> String {
     lines.join("\n")
 }
 
-/// The comparison's entry of `summary.json` (settings, per scenario the bound and the
-/// strategies' summaries, the folder).
-fn compare_summary(written: &super::compare::Written, dir: &str) -> Value {
-    json!({
-        "settings": written.settings,
-        "scenarios": written.scenarios.iter().map(|sc| json!({
-            "name": sc.name, "soc0": sc.soc0, "mean_clairvoyant_s": sc.mean_clairvoyant_s,
-            "strategies": sc.strategies,
-        })).collect::<Vec<_>>(),
-        "dir": dir,
-    })
-}
-
-/// What the default-grid part of `reproduce` gives `summary.json`.
-struct DefaultPart {
-    summary: Value,
-}
-
 /// The default grid's policies (delta 1 and 0.95) in `default_grid/solve_delta_<d>/`, the
 /// comparison of `suav compare` on them in `default_grid/compare/`, and the accuracy study of
 /// the paper grid (`cfg`'s) and the default grid (`dcfg`'s) in `accuracy/`.
@@ -426,7 +400,7 @@ fn default_grid_part(
     setup: &Setup,
     paper_delta1: Option<&sdcoc::solver::Report>,
     quiet: bool,
-) -> Result<DefaultPart> {
+) -> Result<DefaultGridSummary> {
     let say = |s: &str| {
         if !quiet {
             eprintln!("{s}");
@@ -453,19 +427,17 @@ fn default_grid_part(
         if delta == 1.0 {
             default_delta1 = Some(report.clone());
         }
-        let sol = report.solution;
-        solves.push(json!({
-            "delta": delta, "iterations": sol.iterations, "seconds": sol.seconds,
-            "converged": sol.termination == sdcoc::Termination::Converged,
-            "method": sol.config.method, "certified_rel_gap": report.bounds.map(|b| b.rel_gap),
-            "nodes": sol.grid.n_nodes(), "shape": sol.grid.shape(),
-            "dir": format!("default_grid/solve_{}", tag(delta)),
-        }));
-        solved.push((delta, sol));
+        solves.push(SolveEntry::on_grid(
+            delta,
+            &report,
+            format!("default_grid/solve_{}", tag(delta)),
+        ));
+        solved.push((delta, report.solution));
     }
     let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
-    let written = super::compare::write_comparison(&ddir.join("compare"), dcfg, &dsetup, &sols, 0)?;
-    say(&compare_lines(&written, "default grid, compare"));
+    let (compared, _) =
+        super::compare::write_comparison(&ddir.join("compare"), dcfg, &dsetup, &sols, 0)?;
+    say(&compare_lines(&compared, "default grid, compare"));
     // The accuracy of both grids, as `suav accuracy` computes it.
     let adir = out.join("accuracy");
     std::fs::create_dir_all(&adir)?;
@@ -485,15 +457,13 @@ fn default_grid_part(
     }
     let report = super::accuracy::study(dcfg, setup, &grids, &solved, &settings, &adir, quiet)?;
     super::accuracy::write_report(&adir, &report)?;
-    Ok(DefaultPart {
-        summary: json!({
-            "grid": dcfg.grid,
-            "description": dcfg.grid.describe(&dcfg.params)?,
-            "solves": solves,
-            "compare": compare_summary(&written, "default_grid/compare"),
-            "accuracy": report,
-            "accuracy_dir": "accuracy",
-        }),
+    Ok(DefaultGridSummary {
+        grid: dcfg.grid.clone(),
+        description: dcfg.grid.describe(&dcfg.params)?,
+        solves,
+        compare: CompareEntry::of(&compared, "default_grid/compare"),
+        accuracy: report,
+        accuracy_dir: "accuracy".to_string(),
     })
 }
 
@@ -530,134 +500,128 @@ fn write_bands(dir: &Path, cfg: &suav::Config, r: &ClosedLoop) -> Result<()> {
     Ok(())
 }
 
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
+/// The tables of `summary.md`: this run's numbers beside the paper's.
+pub fn summary_markdown(s: &Summary) -> String {
+    let mut md = String::new();
+    mission_markdown(&mut md, s);
+    scenarios_markdown(&mut md, s);
+    table2_markdown(&mut md, s);
+    md.push('\n');
+    md.push_str(&super::compare::markdown(
+        &s.compare.settings,
+        &Table::of_entry(&s.compare),
+    ));
+    if let Some(d) = &s.default_grid {
+        let _ = writeln!(
+            md,
+            "\n# The tool's default grid: {}\n\nThe paper's setup with the SOC and fuel axes graded \
+             toward SOC_min and M_FR,min (docs/accuracy.md); {} runs per scenario.\n",
+            d.description, d.compare.settings.runs
+        );
+        md.push_str(&super::compare::markdown(
+            &d.compare.settings,
+            &Table::of_entry(&d.compare),
+        ));
+        md.push('\n');
+        md.push_str(&super::accuracy::markdown(&d.accuracy));
+    }
+    md
 }
 
-/// The tables of `summary.md`: this run's numbers beside the paper's.
-pub fn summary_markdown(s: &Value) -> String {
-    let mut md = String::new();
-    let m = &s["mission"];
+/// The heading and the mission paragraph of `summary.md`: its figures, sources and notes.
+fn mission_markdown(md: &mut String, s: &Summary) {
+    let m = &s.mission;
     let _ = writeln!(md, "# Reproduction of Section 5\n");
     let _ = writeln!(
         md,
         "Mission: {:.0} s, mean motor power **{:.1} W** (paper: about {:.0} W, implied by its exit times), max {:.1} W; \
          chain {} cells, {} occupied.\n",
-        f(&m["duration_s"]),
-        f(&m["mean_motor_power_w"]),
-        f(&s["paper"]["implied_mean_motor_power_w"]),
-        f(&m["max_motor_power_w"]),
-        m["chain_cells"],
-        m["occupied_cells"]
+        m.duration_s,
+        m.mean_motor_power_w,
+        s.paper.implied_mean_motor_power_w,
+        m.max_motor_power_w,
+        m.chain_cells,
+        m.occupied_cells
     );
-    if let Some(src) = m["sources"].as_array() {
-        let list: Vec<&str> = src.iter().filter_map(Value::as_str).collect();
-        let _ = writeln!(
-            md,
-            "Mission source{}: {} (samples' SHA-256 {}).\n",
-            if list.len() > 1 { "s, pooled" } else { "" },
-            list.join("; "),
-            m["fingerprint_sha256"].as_str().unwrap_or("—")
-        );
-    }
-    if let Some(w) = m["warnings"].as_array().filter(|w| !w.is_empty()) {
+    let _ = writeln!(
+        md,
+        "Mission source{}: {} (samples' SHA-256 {}).\n",
+        if m.sources.len() > 1 { "s, pooled" } else { "" },
+        m.sources.join("; "),
+        m.fingerprint_sha256
+    );
+    if !m.warnings.is_empty() {
         let _ = writeln!(md, "Notes on the chain:\n");
-        for x in w.iter().filter_map(Value::as_str) {
+        for x in &m.warnings {
             let _ = writeln!(md, "- {x}");
         }
         md.push('\n');
     }
+}
+
+/// The scenario section of `summary.md`.
+fn scenarios_markdown(md: &mut String, s: &Summary) {
     let _ = writeln!(md, "## Scenarios (Section 5.3)\n");
     let _ = writeln!(
         md,
         "| scenario | SOC_0 | delta | mean exit [s] | 95% CI [s] | predicted V [s] | paper [s] | note |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
-    if let Some(sc) = s["scenarios"].as_array() {
-        for e in sc {
-            let name = e["name"].as_str().unwrap_or("");
-            let paper = s["paper"]["scenarios_exit_s"][name]
-                .as_f64()
-                .map_or("—".to_string(), |v| format!("{v:.0} (delta 0.95)"));
-            let pred = e["predicted_exit_s"]
-                .as_f64()
-                .map_or("—".to_string(), |v| format!("{v:.0}"));
-            let _ = writeln!(
-                md,
-                "| {name} | {} | {} | {:.0} | [{:.0}, {:.0}] | {pred} | {paper} | {} |",
-                e["soc0"],
-                e["delta"],
-                f(&e["mean_exit_s"]),
-                f(&e["ci95_s"][0]),
-                f(&e["ci95_s"][1]),
-                e["note"].as_str().unwrap_or("")
-            );
-        }
-    }
-    table2_markdown(&mut md, s);
-    if s["compare"].is_object() {
-        md.push('\n');
-        md.push_str(&super::compare::markdown(&s["compare"]));
-    }
-    let d = &s["default_grid"];
-    if d.is_object() {
+    for e in &s.scenarios {
+        let paper = s
+            .paper
+            .scenarios_exit_s
+            .get(&e.name)
+            .map_or("—".to_string(), |v| format!("{v:.0} (delta 0.95)"));
+        let pred = e
+            .predicted_exit_s
+            .filter(|v| !v.is_nan())
+            .map_or("—".to_string(), |v| format!("{v:.0}"));
         let _ = writeln!(
             md,
-            "\n# The tool's default grid: {}\n\nThe paper's setup with the SOC and fuel axes graded \
-             toward SOC_min and M_FR,min (docs/accuracy.md); {} runs per scenario.\n",
-            d["description"].as_str().unwrap_or(""),
-            d["compare"]["settings"]["runs"]
+            "| {} | {} | {} | {:.0} | [{:.0}, {:.0}] | {pred} | {paper} | {} |",
+            e.name,
+            json_number(e.soc0),
+            json_number(e.delta),
+            e.mean_exit_s,
+            e.ci95_s[0],
+            e.ci95_s[1],
+            e.note
         );
-        md.push_str(&super::compare::markdown(&d["compare"]));
-        if let Ok(r) =
-            serde_json::from_value::<suav::accuracy::AccuracyReport>(d["accuracy"].clone())
-        {
-            md.push('\n');
-            md.push_str(&super::accuracy::markdown(&r));
-        }
     }
-    md
 }
 
 /// The Table 2 section of `summary.md`.
-fn table2_markdown(md: &mut String, s: &Value) {
+fn table2_markdown(md: &mut String, s: &Summary) {
     let _ = writeln!(md, "\n## Table 2 (gamma = 0)\n");
     let _ = writeln!(
         md,
         "| delta | iterations | paper iterations | seconds | paper minutes | exit, SOC_0 0.21 [s] | paper, SOC_0 0.2 [s] | exit, SOC_0 0.8 [s] | paper, SOC_0 0.8 [s] |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
-    let paper = s["paper"]["table2"].as_array().cloned().unwrap_or_default();
-    if let Some(rows) = s["table2"].as_array() {
-        for r in rows {
-            let d = f(&r["delta"]);
-            let p = paper.iter().find(|p| (f(&p["delta"]) - d).abs() < 1e-9);
-            let pv = |k: &str, digits: usize| {
-                p.and_then(|p| p[k].as_f64())
-                    .map_or("—".to_string(), |v| format!("{v:.digits$}"))
-            };
-            let _ = writeln!(
-                md,
-                "| {d} | {}{}{} | {} | {:.2} | {} | {:.0} | {} | {:.0} | {} |",
-                r["iterations"],
-                if r["converged"].as_bool() == Some(false) {
-                    " (not converged)"
-                } else {
-                    ""
-                },
-                match r["method"].as_str() {
-                    Some(m) if m != "fast" => format!(" ({m} passes over one fuel layer)"),
-                    _ => String::new(),
-                },
-                pv("iterations", 0),
-                f(&r["seconds"]),
-                pv("minutes", 2),
-                f(&r["mean_exit_soc0_0_2_s"]),
-                pv("exit_soc0_0_2_s", 2),
-                f(&r["mean_exit_soc0_0_8_s"]),
-                pv("exit_soc0_0_8_s", 2),
-            );
-        }
+    for r in &s.table2 {
+        let d = r.delta;
+        let p = s.paper.table2.iter().find(|p| (p.delta - d).abs() < 1e-9);
+        let pv = |v: Option<f64>, digits: usize| {
+            v.map_or("—".to_string(), |v| format!("{v:.digits$}"))
+        };
+        let method = match r.method {
+            sdcoc::solver::Method::Fast => String::new(),
+            m => format!(" ({} passes over one fuel layer)", method_name(m)),
+        };
+        let _ = writeln!(
+            md,
+            "| {d} | {}{}{method} | {} | {:.2} | {} | {:.0} | {} | {:.0} | {} |",
+            r.iterations,
+            if r.converged { "" } else { " (not converged)" },
+            pv(p.map(|p| p.iterations as f64), 0),
+            r.seconds,
+            pv(p.map(|p| p.minutes), 2),
+            r.mean_exit_soc0_0_2_s,
+            pv(p.map(|p| p.exit_soc0_0_2_s), 2),
+            r.mean_exit_soc0_0_8_s,
+            pv(p.map(|p| p.exit_soc0_0_8_s), 2),
+        );
     }
     let _ = writeln!(
         md,
@@ -665,4 +629,12 @@ fn table2_markdown(md: &mut String, s: &Value) {
          (the battery alone carries the first second's motor power). Exit times are the mean over the runs of \
          `settings.simulation.runs` closed-loop flights with w drawn from the chain."
     );
+}
+
+/// A method's name as the configuration and the JSON documents write it (`policy_iteration`).
+fn method_name(m: sdcoc::solver::Method) -> String {
+    serde_json::to_value(m)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_else(|| format!("{m:?}"))
 }

@@ -6,8 +6,8 @@
 use super::Spec;
 use super::draw::{Dash, Panel, Plot, colors, lines_csv};
 use anyhow::{Context, Result, bail};
-use serde_json::Value;
 use std::path::{Path, PathBuf};
+use suav::compare::CompareDocument;
 
 /// Where the comparison of a run folder is, if any.
 pub(crate) fn compare_json(dir: &Path) -> Option<PathBuf> {
@@ -42,43 +42,34 @@ pub(crate) fn exit_times(dir: &Path) -> Result<Spec> {
         );
     };
     let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
-    let doc: Value =
+    let doc: CompareDocument =
         serde_json::from_slice(&bytes).with_context(|| format!("parsing {}", path.display()))?;
     let mut panels = Vec::new();
-    for sc in doc["scenarios"].as_array().into_iter().flatten() {
+    for sc in &doc.scenarios {
         let mut panel = Panel::new(
             &format!(
                 "Scenario {} (SOC_0 = {})",
-                sc["name"].as_str().unwrap_or("?"),
-                sc["soc0"]
+                sc.name,
+                crate::io::json_number(sc.soc0)
             ),
             "time t [s]",
             "share of runs still flying",
         );
         panel.y_range = Some((0.0, 1.02));
-        let runs = sc["runs"].as_array().cloned().unwrap_or_default();
-        let names: Vec<String> = sc["strategies"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter_map(|s| s["name"].as_str().map(str::to_string))
-            .collect();
-        for (k, name) in names.iter().enumerate() {
-            let v: Vec<f64> = runs
+        for (k, strategy) in sc.strategies.iter().enumerate() {
+            let v: Vec<f64> = sc
+                .runs
                 .iter()
-                .filter_map(|r| r["exit_s"][name].as_f64())
+                .filter_map(|r| r.exit_s.get(&strategy.name).copied())
                 .collect();
             panel = panel.line(
-                name,
+                &strategy.name,
                 survival(v),
                 colors::CYCLE[k % colors::CYCLE.len()],
                 Dash::Solid,
             );
         }
-        let bound: Vec<f64> = runs
-            .iter()
-            .filter_map(|r| r["clairvoyant_s"].as_f64())
-            .collect();
+        let bound: Vec<f64> = sc.runs.iter().map(|r| r.clairvoyant_s).collect();
         panel = panel.line(
             "clairvoyant bound",
             survival(bound),

@@ -21,10 +21,9 @@ fn sources(dir: &Path) -> Vec<(String, PathBuf)> {
             };
             let p = e.path().join("convergence.csv");
             // The delta actually solved with, from solve.json where there is one.
-            let solved = std::fs::read(e.path().join("solve.json"))
+            let solved = suav::solution_dir::SolveDocument::read(&e.path())
                 .ok()
-                .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-                .and_then(|v| v["delta"].as_f64());
+                .map(|doc| doc.delta);
             if let (Ok(dv), true) = (d.parse::<f64>(), p.exists()) {
                 let text = solved.map_or(d.to_string(), |x| format!("{x}"));
                 out.push((solved.unwrap_or(dv), format!("δ = {text} ({what})"), p));

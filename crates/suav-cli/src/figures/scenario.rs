@@ -170,24 +170,27 @@ fn context(dir: &Path, tag: &str, name: &str, folder: &Path) -> Result<Context_>
         .with_context(|| format!("reading {}", cfg_path.display()))?;
     let model = suav::hybrid::HybridModel::new(cfg.params.clone()).context("building the model")?;
     let sim_path = folder.join("simulation.json");
-    let sim: serde_json::Value = match std::fs::read(&sim_path) {
-        Ok(b) => {
-            serde_json::from_slice(&b).with_context(|| format!("parsing {}", sim_path.display()))?
-        }
-        Err(_) => serde_json::Value::Null,
+    let sim = if sim_path.exists() {
+        Some(
+            suav::experiment::SimulationRecord::read(&sim_path)
+                .with_context(|| format!("parsing {}", sim_path.display()))?,
+        )
+    } else {
+        None
     };
-    let x0 = &sim["x0"];
-    let x0_text = match (
-        x0["soc"].as_f64(),
-        x0["m_fr_g"].as_f64(),
-        x0["p_fc_w"].as_f64(),
-    ) {
-        (Some(s), Some(m), Some(p)) => format!("SOC0 = {s}, M_FR0 = {m} g, P_FC0 = {p} W"),
-        _ => "initial state not recorded".into(),
-    };
-    let delta_text = sim["delta"].as_f64().map_or_else(
+    let x0_text = sim.as_ref().map_or_else(
+        || "initial state not recorded".to_string(),
+        |s| {
+            let x0 = s.x0;
+            format!(
+                "SOC0 = {}, M_FR0 = {} g, P_FC0 = {} W",
+                x0.soc, x0.m_fr_g, x0.p_fc_w
+            )
+        },
+    );
+    let delta_text = sim.as_ref().map_or_else(
         || tag.trim_start_matches("delta_").to_string(),
-        |d| format!("{d}"),
+        |s| format!("{}", s.delta),
     );
     let note = match name {
         "II+" => " Scenario II+ is the flyable variant of the paper's scenario II: II as printed \

@@ -121,7 +121,7 @@ pub struct Segment {
 }
 
 /// Figures of a built mission (what `suav mission` prints).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MissionSummary {
     /// Number of samples.
     pub n_samples: usize,
