@@ -9,7 +9,7 @@ use crate::settings::bad;
 use crate::{Config, Error, Result};
 use sdcoc::markov::EstimatedChain;
 use sdcoc::{Grid, TransitionMatrix};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub use crate::grid::{AxisSpec, GridConfig};
 pub use crate::settings::{SimulationConfig, SolverConfig};
@@ -83,6 +83,17 @@ impl Setup {
     /// The solver state of each mission sample.
     pub fn sample_states(&self) -> Vec<usize> {
         states_of_samples(&self.chain, &self.cells, &self.mission_samples())
+    }
+
+    /// The problem bound to its grid and chain ([`sdcoc::solver::Instance`], checked once),
+    /// for [`sdcoc::solver::Executor`]: the one way a front end (the CLI, the sweeps) runs a
+    /// solve of this setup.
+    pub fn instance(&self) -> Result<sdcoc::solver::Instance<SuavProblem>> {
+        Ok(sdcoc::solver::Instance::new(
+            self.problem.clone(),
+            self.grid.clone(),
+            self.transitions.clone(),
+        )?)
     }
 
     /// The mission's operating points `(P_M, gamma)`, one per sample.
@@ -294,6 +305,96 @@ pub fn closed_loop(
     Ok(summarize(problem, mc))
 }
 
+/// The start of a flight as `simulation.json` records it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StartRecord {
+    /// SOC_0.
+    pub soc: f64,
+    /// M_FR,0 \[g\].
+    pub m_fr_g: f64,
+    /// P_FC,0 \[W\].
+    pub p_fc_w: f64,
+}
+
+impl From<[f64; 3]> for StartRecord {
+    fn from(x0: [f64; 3]) -> Self {
+        Self {
+            soc: x0[0],
+            m_fr_g: x0[1],
+            p_fc_w: x0[2],
+        }
+    }
+}
+
+/// A mission flown instead of the solution's own (`suav simulate --mission`), as
+/// `simulation.json` records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissionFlown {
+    /// Its folder.
+    pub folder: String,
+    /// SHA-256 of its samples.
+    pub fingerprint_sha256: String,
+    /// Whether its chain is the one the solution was computed for.
+    pub same_chain: bool,
+    /// Whether flying it in another chain was asked for (`--other-mission`).
+    pub other_mission: bool,
+}
+
+/// `simulation.json`: the flights of one start, how they were flown and what the solution
+/// predicted.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimulationRecord {
+    /// The tool that wrote it.
+    pub tool: String,
+    /// The start.
+    pub x0: StartRecord,
+    /// Whether the mission's samples were replayed (not drawn from the chain).
+    pub replay: bool,
+    /// Runs.
+    pub runs: usize,
+    /// Seed of the runs' streams.
+    pub seed: u64,
+    /// The policy's discount factor.
+    pub delta: f64,
+    /// Mean exit time \[s\].
+    pub mean_exit_s: f64,
+    /// Sample standard deviation \[s\].
+    pub std_exit_s: f64,
+    /// 95% interval of the mean \[s\].
+    pub ci95_s: [f64; 2],
+    /// Censored runs.
+    pub censored: usize,
+    /// Runs per exit cause.
+    pub exit_causes: std::collections::BTreeMap<String, usize>,
+    /// V(x0) over the w0 distribution \[s\] (none for a replay).
+    pub predicted_value_s: Option<f64>,
+    /// Whether the prediction is the expected exit time (delta = 1).
+    pub predicted_is_exit_time: bool,
+    /// The warnings said on the terminal.
+    pub warnings: Vec<String>,
+    /// Whether the solution flown is verified.
+    pub solution_verified: bool,
+    /// The solution's fingerprint.
+    pub solution_fingerprint: Option<crate::output::Fingerprint>,
+    /// The mission flown instead of the solution's own, if any.
+    pub mission: Option<MissionFlown>,
+}
+
+impl SimulationRecord {
+    /// Reads a `simulation.json`.
+    pub fn read(path: &std::path::Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|e| Error::Input {
+            file: path.to_path_buf(),
+            line: None,
+            reason: format!("not a simulation.json: {e}"),
+        })
+    }
+}
+
 /// The mission's samples repeated whole until they cover `max_steps` steps (at least once):
 /// the sequence `suav simulate --replay` flies.
 pub fn repeated_samples(samples: &[Operating], max_steps: usize) -> Vec<Operating> {
@@ -304,6 +405,35 @@ pub fn repeated_samples(samples: &[Operating], max_steps: usize) -> Vec<Operatin
         .cycle()
         .take(reps * samples.len())
         .collect()
+}
+
+/// `suav simulate --replay`: the policy flown once on a mission's own `samples`, from their
+/// start and repeated whole to cover `max_steps` ([`repeated_samples`]), each sample's chain
+/// state found among the solver's `cells` of `chain` ([`states_of_samples`]; [`replay`]).
+pub fn replay_mission(
+    problem: &SuavProblem,
+    solution: &sdcoc::Solution,
+    chain: &EstimatedChain,
+    cells: &[usize],
+    x0: [f64; 3],
+    samples: &[Operating],
+    max_steps: usize,
+) -> Result<ClosedLoop> {
+    let seq = repeated_samples(samples, max_steps);
+    let states = states_of_samples(chain, cells, &seq);
+    replay(problem, solution, x0, &seq, &states)
+}
+
+/// The warning that flights of mean `mean_exit_s` outlast the mission's `n_samples` samples
+/// (at step `dt`) they were planned from: the chain is then used beyond what it has seen.
+pub fn beyond_data_warning(n_samples: usize, dt: f64, mean_exit_s: f64) -> Option<String> {
+    let data_s = n_samples.saturating_sub(1) as f64 * dt;
+    (mean_exit_s > data_s).then(|| {
+        format!(
+            "the mission ({data_s:.0} s of data) is shorter than the flights it plans (mean \
+             {mean_exit_s:.0} s): the chain is used beyond the conditions it has seen"
+        )
+    })
 }
 
 /// Replays a fixed sequence of operating points (e.g. the mission, repeated) in closed loop:

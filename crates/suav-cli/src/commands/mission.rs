@@ -5,9 +5,11 @@
 use crate::io::{load_config, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
+use sdcoc::markov::EstimatedChain;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use suav::mission::Mission;
+use suav::mission::flight::PowerCheck;
 
 /// Arguments of `suav mission`.
 #[derive(Debug, Args)]
@@ -47,9 +49,24 @@ pub fn run(a: MissionArgs) -> Result<()> {
     let chain = mission
         .chain(&cfg.mission.chain)
         .context("estimating the Markov chain")?;
-    let summary = mission.summary();
     let (csv_bytes, json, warnings) = mission_files(&cfg, &mission, &chain)?;
-    // The model against each flight log that carries the battery's voltage and current.
+    let checks = power_checks(&cfg)?;
+
+    let st = crate::io::open_out_of(&a.out, "mission", a.force, &cfg, a.config.as_deref())?;
+    let w = st.path();
+    write_atomic(&w.join("mission.csv"), &csv_bytes)?;
+    write_atomic(&w.join("chain.json"), &json)?;
+    if !checks.is_empty() {
+        write_power_checks(w, &checks)?;
+    }
+    crate::io::commit(st)?;
+    print_summary(&a, &mission, &chain, &checks, &warnings)?;
+    Ok(())
+}
+
+/// The model against each flight log of the sources that carries the battery's voltage and
+/// current.
+fn power_checks(cfg: &suav::Config) -> Result<Vec<PowerCheck>> {
     let mut checks = Vec::new();
     for src in &cfg.mission.sources {
         if let suav::mission::SourceSpec::Px4Ulog { path, segments, .. } = src {
@@ -59,35 +76,52 @@ pub fn run(a: MissionArgs) -> Result<()> {
             );
         }
     }
+    Ok(checks)
+}
 
-    let st = crate::io::open_out_of(&a.out, "mission", a.force, &cfg, a.config.as_deref())?;
-    let w = st.path();
-    write_atomic(&w.join("mission.csv"), &csv_bytes)?;
-    write_atomic(&w.join("chain.json"), &json)?;
-    if !checks.is_empty() {
-        let stats: Vec<serde_json::Value> = checks
-            .iter()
-            .map(|c| {
-                serde_json::json!({
-                    "source": c.source,
-                    "samples": c.t_s.len(),
-                    "mean_modelled_w": c.mean_modelled_w,
-                    "mean_measured_w": c.mean_measured_w,
-                    "bias_w": c.bias_w,
-                    "rmse_w": c.rmse_w,
-                    "correlation": c.correlation,
-                })
-            })
-            .collect();
-        write_atomic(
-            &w.join("model_vs_log.json"),
-            &serde_json::to_vec_pretty(&stats).context("serialising model_vs_log.json")?,
-        )?;
-        crate::figures::render_power_check(w, &checks).context("drawing model_vs_log")?;
-    }
-    crate::io::commit(st)?;
+/// One check's entry of `model_vs_log.json`.
+#[derive(serde::Serialize)]
+struct PowerCheckEntry<'a> {
+    source: &'a str,
+    samples: usize,
+    mean_modelled_w: f64,
+    mean_measured_w: f64,
+    bias_w: f64,
+    rmse_w: f64,
+    correlation: f64,
+}
 
-    let s = &summary;
+/// `model_vs_log.json` and the figure `model_vs_log` into `dir`.
+fn write_power_checks(dir: &Path, checks: &[PowerCheck]) -> Result<()> {
+    let stats: Vec<PowerCheckEntry<'_>> = checks
+        .iter()
+        .map(|c| PowerCheckEntry {
+            source: &c.source,
+            samples: c.t_s.len(),
+            mean_modelled_w: c.mean_modelled_w,
+            mean_measured_w: c.mean_measured_w,
+            bias_w: c.bias_w,
+            rmse_w: c.rmse_w,
+            correlation: c.correlation,
+        })
+        .collect();
+    write_atomic(
+        &dir.join("model_vs_log.json"),
+        &suav::solution_dir::json_bytes(&stats).context("serialising model_vs_log.json")?,
+    )?;
+    crate::figures::render_power_check(dir, checks).context("drawing model_vs_log")?;
+    Ok(())
+}
+
+/// The mission's figures, its chain, the model checks and the warnings on standard output.
+fn print_summary(
+    a: &MissionArgs,
+    mission: &Mission,
+    chain: &EstimatedChain,
+    checks: &[PowerCheck],
+    warnings: &[String],
+) -> Result<()> {
+    let s = &mission.summary();
     let mut o = std::io::stdout().lock();
     for src in mission.sources() {
         writeln!(
@@ -138,7 +172,7 @@ pub fn run(a: MissionArgs) -> Result<()> {
         chain.self_loop_rows().len(),
         chain.occupied_self_loop_rows().len()
     )?;
-    for c in &checks {
+    for c in checks {
         writeln!(
             o,
             "  model vs log        modelled P_M mean {:.1} W, measured V I mean {:.1} W: bias {:+.1} W, RMSE {:.1} W, r = {:.2} ({} s)",
@@ -150,7 +184,7 @@ pub fn run(a: MissionArgs) -> Result<()> {
             c.t_s.len()
         )?;
     }
-    for w in &warnings {
+    for w in warnings {
         writeln!(o, "  warning: {w}")?;
     }
     writeln!(

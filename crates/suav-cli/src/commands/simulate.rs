@@ -8,10 +8,10 @@ use crate::folder::{
 use crate::io::write_atomic;
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use serde_json::json;
 use std::path::{Path, PathBuf};
-use suav::experiment::{self, ClosedLoop};
+use suav::experiment::{self, ClosedLoop, MissionFlown, SimulationRecord};
 use suav::output::Fingerprint;
+use suav::solution_dir::json_bytes;
 
 /// Arguments of `suav simulate`.
 #[derive(Debug, Args)]
@@ -63,93 +63,21 @@ pub struct SimulateArgs {
 pub fn run(a: SimulateArgs) -> Result<()> {
     let mut l = load_solution_dir(&a.solution)?;
     let unverified = warn_unverified(&a.solution, &l);
-    if let Some(path) = &a.config {
-        let c = crate::io::load_config(Some(path))?;
-        check_config(&l, &a.solution, &c, path)?;
-        l.cfg.simulation = c.simulation;
-    }
+    let other_mission = apply_settings(&a, &mut l)?;
+    let x0 = start_state(&a, &l)?;
     let mission_csv = match &a.mission {
         Some(dir) => dir.join("mission.csv"),
         None => a.solution.join("mission.csv"),
     };
-    let other_mission = match &a.mission {
-        Some(dir) => Some(check_mission(&l, &a.solution, dir, a.other_mission)?),
-        None => None,
-    };
-    if let Some(r) = a.runs {
-        l.cfg.simulation.runs = r;
-    }
-    if let Some(s) = a.seed {
-        l.cfg.simulation.seed = s;
-    }
-    if let Some(m) = a.mfr0 {
-        l.cfg.simulation.m_fr0_g = m;
-    }
-    if let Some(p) = a.pfc0 {
-        l.cfg.simulation.p_fc0_w = p;
-    }
-    if !a.soc0.is_finite() {
-        bail!("--soc0 {}: expected a finite number", a.soc0);
-    }
-    l.cfg
-        .simulation
-        .check()
-        .context("checking the simulation settings")?;
-    let x0 = [a.soc0, l.cfg.simulation.m_fr0_g, l.cfg.simulation.p_fc0_w];
-    suav::settings::check_start_state(&l.cfg.params, x0)
-        .context("the start state (--soc0, --mfr0, --pfc0)")?;
     let init = experiment::initial_distribution(&l.chain, &l.cells);
-    let result = if a.replay {
-        let samples = read_mission_samples(&mission_csv)?;
-        let seq = experiment::repeated_samples(&samples, l.cfg.simulation.max_steps);
-        let states = experiment::states_of_samples(&l.chain, &l.cells, &seq);
-        experiment::replay(&l.problem, &l.solution, x0, &seq, &states)?
-    } else {
-        experiment::closed_loop(&l.problem, &l.solution, x0, &init, &l.cfg.simulation, true)?
-    };
-    let mut inputs = vec![(a.solution.clone(), "--solution".to_string())];
-    inputs.extend(a.config.iter().map(|p| (p.clone(), "--config".to_string())));
-    inputs.extend(
-        a.mission
-            .iter()
-            .map(|p| (p.clone(), "--mission".to_string())),
-    );
-    let st = crate::io::open_out(&a.out, "simulate", a.force, inputs)?;
+    let result = fly(&a, &l, x0, &init, &mission_csv)?;
+    let st = crate::io::open_out(&a.out, "simulate", a.force, inputs(&a))?;
     // A replay starts from the mission's first sample, not from the chain's occupancy: the
     // solver's prediction for that start is not computed.
     let predicted =
         (!a.replay).then(|| experiment::predicted_value_s(&l.problem, &l.solution, x0, &init));
-    let dt = l.cfg.params.limits.time_step_s;
-    // The flight against the data it was planned from: a mission shorter than the flight means
-    // the chain is used beyond what it has seen.
     let n_samples = read_mission_samples(&mission_csv)?.len();
-    let data_s = n_samples.saturating_sub(1) as f64 * dt;
-    let mut warnings = Vec::new();
-    let verification = if unverified.is_empty() {
-        Ok(())
-    } else {
-        Err(unverified.join(", "))
-    };
-    if let Err(why) = &verification {
-        warnings.push(format!(
-            "the policy and its prediction come from a solve that {why}"
-        ));
-    }
-    if let Some(m) = &other_mission
-        && m["same_chain"] == json!(false)
-    {
-        warnings.push(format!(
-            "flown in another mission than the one it was solved for ({}, --other-mission)",
-            m["folder"].as_str().unwrap_or_default()
-        ));
-    }
-    if result.mean_exit_s > data_s {
-        warnings.push(format!(
-            "the mission ({data_s:.0} s of data) is shorter than the flights it plans (mean \
-             {:.0} s): the chain is used beyond the conditions it has seen",
-            result.mean_exit_s
-        ));
-    }
+    let warnings = flight_warnings(&l, &unverified, other_mission.as_ref(), &result, n_samples);
     write_simulation(
         st.path(),
         &l,
@@ -163,6 +91,135 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         },
     )?;
     crate::io::commit(st)?;
+    print_result(&a, &l, &result, x0, predicted, &unverified, &warnings);
+    Ok(())
+}
+
+/// The solution's simulation settings as the run flies them: `--config`'s `[simulation]`
+/// (checked against the solution), then `--runs`, `--seed`, `--mfr0` and `--pfc0`; checks
+/// `--mission` against the solution and returns what `simulation.json` records about it.
+fn apply_settings(a: &SimulateArgs, l: &mut Loaded) -> Result<Option<MissionFlown>> {
+    if let Some(path) = &a.config {
+        let c = crate::io::load_config(Some(path))?;
+        check_config(l, &a.solution, &c, path)?;
+        l.cfg.simulation = c.simulation;
+    }
+    let other_mission = match &a.mission {
+        Some(dir) => Some(check_mission(l, &a.solution, dir, a.other_mission)?),
+        None => None,
+    };
+    let sim = &mut l.cfg.simulation;
+    if let Some(r) = a.runs {
+        sim.runs = r;
+    }
+    if let Some(s) = a.seed {
+        sim.seed = s;
+    }
+    if let Some(m) = a.mfr0 {
+        sim.m_fr0_g = m;
+    }
+    if let Some(p) = a.pfc0 {
+        sim.p_fc0_w = p;
+    }
+    Ok(other_mission)
+}
+
+/// The start state `(SOC_0, M_FR,0, P_FC,0)`, checked with the simulation settings.
+fn start_state(a: &SimulateArgs, l: &Loaded) -> Result<[f64; 3]> {
+    if !a.soc0.is_finite() {
+        bail!("--soc0 {}: expected a finite number", a.soc0);
+    }
+    l.cfg
+        .simulation
+        .check()
+        .context("checking the simulation settings")?;
+    let x0 = [a.soc0, l.cfg.simulation.m_fr0_g, l.cfg.simulation.p_fc0_w];
+    suav::settings::check_start_state(&l.cfg.params, x0)
+        .context("the start state (--soc0, --mfr0, --pfc0)")?;
+    Ok(x0)
+}
+
+/// The flights: the mission of `mission_csv` replayed (`--replay`), or `w` drawn from the
+/// chain with `w_0` from `init`.
+fn fly(
+    a: &SimulateArgs,
+    l: &Loaded,
+    x0: [f64; 3],
+    init: &[f64],
+    mission_csv: &Path,
+) -> Result<ClosedLoop> {
+    Ok(if a.replay {
+        let samples = read_mission_samples(mission_csv)?;
+        experiment::replay_mission(
+            &l.problem,
+            &l.solution,
+            &l.chain,
+            &l.cells,
+            x0,
+            &samples,
+            l.cfg.simulation.max_steps,
+        )?
+    } else {
+        experiment::closed_loop(&l.problem, &l.solution, x0, init, &l.cfg.simulation, true)?
+    })
+}
+
+/// The folders a simulation reads, which its output may not overwrite.
+fn inputs(a: &SimulateArgs) -> Vec<(PathBuf, String)> {
+    let mut inputs = vec![(a.solution.clone(), "--solution".to_string())];
+    inputs.extend(a.config.iter().map(|p| (p.clone(), "--config".to_string())));
+    inputs.extend(
+        a.mission
+            .iter()
+            .map(|p| (p.clone(), "--mission".to_string())),
+    );
+    inputs
+}
+
+/// What the run warns about: an unverified solution, another mission than the solution's, a
+/// flight longer than the mission's `n_samples` samples.
+fn flight_warnings(
+    l: &Loaded,
+    unverified: &[String],
+    other_mission: Option<&MissionFlown>,
+    result: &ClosedLoop,
+    n_samples: usize,
+) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if !unverified.is_empty() {
+        warnings.push(format!(
+            "the policy and its prediction come from a solve that {}",
+            unverified.join(", ")
+        ));
+    }
+    if let Some(m) = other_mission
+        && !m.same_chain
+    {
+        warnings.push(format!(
+            "flown in another mission than the one it was solved for ({}, --other-mission)",
+            m.folder
+        ));
+    }
+    let dt = l.cfg.params.limits.time_step_s;
+    warnings.extend(experiment::beyond_data_warning(
+        n_samples,
+        dt,
+        result.mean_exit_s,
+    ));
+    warnings
+}
+
+/// The flights' summary on standard output: the mean exit time, the prediction, the notes
+/// and the warnings.
+fn print_result(
+    a: &SimulateArgs,
+    l: &Loaded,
+    result: &ClosedLoop,
+    x0: [f64; 3],
+    predicted: Option<f64>,
+    unverified: &[String],
+    warnings: &[String],
+) {
     println!(
         "{} run(s) from SOC {}, M_FR {} g, P_FC {} W{}: mean exit {:.1} s, 95% CI [{:.1}, {:.1}] s{}",
         result.exit_s.len(),
@@ -182,22 +239,23 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     if let (Some(p), true) = (predicted, l.solution.config.delta == 1.0) {
         println!(
             "  predicted by the solver, V(x0) over the w0 distribution: {p:.1} s{}",
-            match &verification {
-                Ok(()) => String::new(),
-                Err(why) => format!(" ({why}: not a verified value)"),
+            if unverified.is_empty() {
+                String::new()
+            } else {
+                format!(" ({}: not a verified value)", unverified.join(", "))
             }
         );
     }
+    let dt = l.cfg.params.limits.time_step_s;
     if result.exit_s.iter().all(|&t| t <= dt) {
         println!(
             "  note: every run left the admissible set in its first step; this start cannot be flown"
         );
     }
-    for w in &warnings {
+    for w in warnings {
         println!("  warning: {w}");
     }
     println!("wrote {}", a.out.display());
-    Ok(())
 }
 
 /// Refuses a `--config` whose parameters, grid, chain (its mission) or solver settings are not
@@ -240,7 +298,7 @@ fn check_config(l: &Loaded, dir: &Path, c: &suav::Config, path: &Path) -> Result
 /// Checks the mission folder of `--mission` against the solution: its chain must be the one
 /// the solution was computed for, unless `other` (`--other-mission`); returns what
 /// `simulation.json` records about it.
-fn check_mission(l: &Loaded, dir: &Path, mdir: &Path, other: bool) -> Result<serde_json::Value> {
+fn check_mission(l: &Loaded, dir: &Path, mdir: &Path, other: bool) -> Result<MissionFlown> {
     let (_, mission, chain) = read_mission_dir(mdir)?;
     let (_, transitions) = suav::experiment::occupied_subchain(&chain)
         .with_context(|| format!("{}: its chain", mdir.display()))?;
@@ -263,12 +321,12 @@ fn check_mission(l: &Loaded, dir: &Path, mdir: &Path, other: bool) -> Result<ser
             dir.display()
         );
     }
-    Ok(json!({
-        "folder": mdir.display().to_string(),
-        "fingerprint_sha256": mission.fingerprint(),
-        "same_chain": same,
-        "other_mission": other,
-    }))
+    Ok(MissionFlown {
+        folder: mdir.display().to_string(),
+        fingerprint_sha256: mission.fingerprint(),
+        same_chain: same,
+        other_mission: other,
+    })
 }
 
 /// How a simulation was flown, besides its numbers (recorded in `simulation.json`).
@@ -279,7 +337,7 @@ pub struct Flight<'a> {
     /// The warnings said on the terminal.
     pub warnings: &'a [String],
     /// The mission of `--mission`, when one was given.
-    pub mission: Option<&'a serde_json::Value>,
+    pub mission: Option<&'a MissionFlown>,
 }
 
 /// Writes `runs.csv`, `trajectory.csv` (first run) and `simulation.json` (with the mission
@@ -308,32 +366,29 @@ pub fn write_simulation(
         tw.serialize(row)?;
     }
     write_atomic(&out.join("trajectory.csv"), &tw.into_inner()?)?;
-    let mut causes = std::collections::BTreeMap::new();
+    let mut exit_causes = std::collections::BTreeMap::new();
     for c in &r.exit_cause {
-        *causes.entry(*c).or_insert(0usize) += 1;
+        *exit_causes.entry(c.to_string()).or_insert(0usize) += 1;
     }
-    let doc = json!({
-        "tool": format!("suav {}", env!("CARGO_PKG_VERSION")),
-        "x0": {"soc": x0[0], "m_fr_g": x0[1], "p_fc_w": x0[2]},
-        "replay": replay,
-        "runs": r.exit_s.len(),
-        "seed": l.cfg.simulation.seed,
-        "delta": l.solution.config.delta,
-        "mean_exit_s": r.mean_exit_s,
-        "std_exit_s": r.std_exit_s,
-        "ci95_s": [r.ci95_s.0, r.ci95_s.1],
-        "censored": r.mc.n_censored,
-        "exit_causes": causes,
-        "predicted_value_s": predicted,
-        "predicted_is_exit_time": l.solution.config.delta == 1.0,
-        "warnings": warnings,
-        "solution_verified": l.manifest.unverified.is_empty(),
-        "solution_fingerprint": l.manifest.fingerprint,
-        "mission": mission,
-    });
-    write_atomic(
-        &out.join("simulation.json"),
-        &serde_json::to_vec_pretty(&doc)?,
-    )?;
+    let doc = SimulationRecord {
+        tool: format!("suav {}", env!("CARGO_PKG_VERSION")),
+        x0: x0.into(),
+        replay,
+        runs: r.exit_s.len(),
+        seed: l.cfg.simulation.seed,
+        delta: l.solution.config.delta,
+        mean_exit_s: r.mean_exit_s,
+        std_exit_s: r.std_exit_s,
+        ci95_s: [r.ci95_s.0, r.ci95_s.1],
+        censored: r.mc.n_censored,
+        exit_causes,
+        predicted_value_s: predicted,
+        predicted_is_exit_time: l.solution.config.delta == 1.0,
+        warnings: warnings.to_vec(),
+        solution_verified: l.manifest.unverified.is_empty(),
+        solution_fingerprint: l.manifest.fingerprint.clone(),
+        mission: mission.cloned(),
+    };
+    write_atomic(&out.join("simulation.json"), &json_bytes(&doc)?)?;
     Ok(())
 }

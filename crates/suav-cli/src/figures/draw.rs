@@ -387,10 +387,11 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
     }
 }
 
-fn fill<'a, DB, Y>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, Y>>,
-    p: &Panel,
-) -> Result<()>
+/// A chart of a panel: `f64` on x, `Y` (linear or logarithmic) on y.
+type Chart<'a, DB, Y> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, Y>>;
+
+/// Draws the mesh, every layer of `p` and, if any layer has a label, the legend.
+fn fill<'a, DB, Y>(chart: &mut Chart<'a, DB, Y>, p: &Panel) -> Result<()>
 where
     DB: DrawingBackend + 'a,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -407,112 +408,26 @@ where
         .bold_line_style(RGBColor(210, 210, 210))
         .draw()
         .map_err(|e| anyhow!("{e}"))?;
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
     let mut any_label = false;
     for l in &p.layers {
-        match l {
+        any_label |= match l {
             Layer::Line {
                 label,
                 points,
                 color,
                 dash,
-            } => {
-                let pts: Vec<(f64, f64)> = points
-                    .iter()
-                    .copied()
-                    .filter(|&(x, y)| x.is_finite() && y.is_finite() && (!p.log_y || y > 0.0))
-                    .collect();
-                // plotters joins thick polylines with mitres, which spike at the sharp corners
-                // of a dense, noisy series: such series are drawn one pixel wide.
-                let style = color.stroke_width(if pts.len() > 400 { 1 } else { 3 });
-                let few = (pts.len() < 20 && *dash == Dash::Solid).then(|| pts.clone());
-                let anno = match dash {
-                    Dash::Solid => chart.draw_series(LineSeries::new(pts, style)).map_err(e)?,
-                    Dash::Dashed => chart
-                        .draw_series(DashedLineSeries::new(pts, 14, 8, style))
-                        .map_err(e)?,
-                    Dash::Dotted => chart
-                        .draw_series(DashedLineSeries::new(pts, 4, 6, style))
-                        .map_err(e)?,
-                };
-                if !label.is_empty() {
-                    any_label = true;
-                    let c = *color;
-                    let d = *dash;
-                    anno.label(label.as_str()).legend(move |(x, y)| {
-                        let (size, gap) = match d {
-                            Dash::Solid => (28, 0),
-                            Dash::Dashed => (9, 5),
-                            Dash::Dotted => (3, 4),
-                        };
-                        DashedPathElement::new(
-                            vec![(x, y), (x + 28, y)],
-                            size,
-                            gap,
-                            c.stroke_width(3),
-                        )
-                    });
-                }
-                // A series of a few points (a flight that ends at once) gets markers, so that
-                // even a single sample is visible.
-                if let Some(few) = few {
-                    chart
-                        .draw_series(few.into_iter().map(|q| Circle::new(q, 7, color.filled())))
-                        .map_err(e)?;
-                }
-            }
+            } => draw_line(chart, p.log_y, label, points, *color, *dash)?,
             Layer::Band {
                 label,
                 points,
                 color,
-            } => {
-                let mut poly: Vec<(f64, f64)> = points.iter().map(|&(x, a, _)| (x, a)).collect();
-                poly.extend(points.iter().rev().map(|&(x, _, b)| (x, b)));
-                let c = *color;
-                let anno = chart
-                    .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.3).filled())))
-                    .map_err(e)?;
-                if !label.is_empty() {
-                    any_label = true;
-                    anno.label(label.as_str()).legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 7), (x + 28, y + 7)], c.mix(0.3).filled())
-                    });
-                }
-            }
-            Layer::Bars { label, bins, color } => {
-                let c = *color;
-                let (_, (ylo, _)) = p.ranges();
-                let base = if p.log_y { ylo } else { 0.0 };
-                let anno = chart
-                    .draw_series(bins.iter().filter(|b| b.2 > 0.0).map(|&(a, b, n)| {
-                        Rectangle::new([(a, base), (b, n)], c.mix(0.75).filled())
-                    }))
-                    .map_err(e)?;
-                if !label.is_empty() {
-                    any_label = true;
-                    anno.label(label.as_str()).legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 7), (x + 28, y + 7)], c.filled())
-                    });
-                }
-                chart
-                    .draw_series(bins.iter().filter(|b| b.2 > 0.0).map(|&(a, b, n)| {
-                        Rectangle::new([(a, base), (b, n)], BLACK.stroke_width(1))
-                    }))
-                    .map_err(e)?;
-            }
+            } => draw_band(chart, label, points, *color)?,
+            Layer::Bars { label, bins, color } => draw_bars(chart, p, label, bins, *color)?,
             Layer::Cells { cells, classes } => {
-                for (k, (label, color)) in classes.iter().enumerate() {
-                    let c = *color;
-                    let anno =
-                        chart
-                            .draw_series(cells.iter().filter(|r| r.4 == k).map(
-                                |&(a, b, cx, d, _)| Rectangle::new([(a, b), (cx, d)], c.filled()),
-                            ))
-                            .map_err(e)?;
-                    let _ = (anno, label);
-                }
+                draw_cells(chart, cells, classes)?;
+                false
             }
-        }
+        };
     }
     if any_label {
         chart
@@ -527,6 +442,143 @@ where
             .label_font((FAMILY, LEGEND_PX))
             .margin(12)
             .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+    }
+    Ok(())
+}
+
+/// A polyline (its finite points, and on a logarithmic axis its positive ones), with markers
+/// when it has only a few points; returns whether it has a legend entry.
+fn draw_line<'a, DB, Y>(
+    chart: &mut Chart<'a, DB, Y>,
+    log_y: bool,
+    label: &str,
+    points: &[(f64, f64)],
+    color: RGBColor,
+    dash: Dash,
+) -> Result<bool>
+where
+    DB: DrawingBackend + 'a,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|&(x, y)| x.is_finite() && y.is_finite() && (!log_y || y > 0.0))
+        .collect();
+    // plotters joins thick polylines with mitres, which spike at the sharp corners of a dense,
+    // noisy series: such series are drawn one pixel wide.
+    let style = color.stroke_width(if pts.len() > 400 { 1 } else { 3 });
+    let few = (pts.len() < 20 && dash == Dash::Solid).then(|| pts.clone());
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
+    let anno = match dash {
+        Dash::Solid => chart.draw_series(LineSeries::new(pts, style)).map_err(e)?,
+        Dash::Dashed => chart
+            .draw_series(DashedLineSeries::new(pts, 14, 8, style))
+            .map_err(e)?,
+        Dash::Dotted => chart
+            .draw_series(DashedLineSeries::new(pts, 4, 6, style))
+            .map_err(e)?,
+    };
+    if !label.is_empty() {
+        anno.label(label).legend(move |(x, y)| {
+            let (size, gap) = match dash {
+                Dash::Solid => (28, 0),
+                Dash::Dashed => (9, 5),
+                Dash::Dotted => (3, 4),
+            };
+            DashedPathElement::new(vec![(x, y), (x + 28, y)], size, gap, color.stroke_width(3))
+        });
+    }
+    // A series of a few points (a flight that ends at once) gets markers, so that even a
+    // single sample is visible.
+    if let Some(few) = few {
+        chart
+            .draw_series(few.into_iter().map(|q| Circle::new(q, 7, color.filled())))
+            .map_err(e)?;
+    }
+    Ok(!label.is_empty())
+}
+
+/// A translucent band between two curves; returns whether it has a legend entry.
+fn draw_band<'a, DB, Y>(
+    chart: &mut Chart<'a, DB, Y>,
+    label: &str,
+    points: &[(f64, f64, f64)],
+    color: RGBColor,
+) -> Result<bool>
+where
+    DB: DrawingBackend + 'a,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let mut poly: Vec<(f64, f64)> = points.iter().map(|&(x, a, _)| (x, a)).collect();
+    poly.extend(points.iter().rev().map(|&(x, _, b)| (x, b)));
+    let anno = chart
+        .draw_series(std::iter::once(Polygon::new(poly, color.mix(0.3).filled())))
+        .map_err(|e| anyhow!("{e}"))?;
+    if !label.is_empty() {
+        anno.label(label).legend(move |(x, y)| {
+            Rectangle::new([(x, y - 7), (x + 28, y + 7)], color.mix(0.3).filled())
+        });
+    }
+    Ok(!label.is_empty())
+}
+
+/// Histogram bars, filled and outlined (from the axis's lower end on a logarithmic axis);
+/// returns whether they have a legend entry.
+fn draw_bars<'a, DB, Y>(
+    chart: &mut Chart<'a, DB, Y>,
+    p: &Panel,
+    label: &str,
+    bins: &[(f64, f64, f64)],
+    color: RGBColor,
+) -> Result<bool>
+where
+    DB: DrawingBackend + 'a,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
+    let (_, (ylo, _)) = p.ranges();
+    let base = if p.log_y { ylo } else { 0.0 };
+    let anno = chart
+        .draw_series(
+            bins.iter()
+                .filter(|b| b.2 > 0.0)
+                .map(|&(a, b, n)| Rectangle::new([(a, base), (b, n)], color.mix(0.75).filled())),
+        )
+        .map_err(e)?;
+    if !label.is_empty() {
+        anno.label(label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 28, y + 7)], color.filled()));
+    }
+    chart
+        .draw_series(
+            bins.iter()
+                .filter(|b| b.2 > 0.0)
+                .map(|&(a, b, n)| Rectangle::new([(a, base), (b, n)], BLACK.stroke_width(1))),
+        )
+        .map_err(e)?;
+    Ok(!label.is_empty())
+}
+
+/// Coloured rectangles, one series per class (no legend entries).
+fn draw_cells<'a, DB, Y>(
+    chart: &mut Chart<'a, DB, Y>,
+    cells: &[(f64, f64, f64, f64, usize)],
+    classes: &[(String, RGBColor)],
+) -> Result<()>
+where
+    DB: DrawingBackend + 'a,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    for (k, (_, color)) in classes.iter().enumerate() {
+        chart
+            .draw_series(
+                cells
+                    .iter()
+                    .filter(|r| r.4 == k)
+                    .map(|&(a, b, cx, d, _)| Rectangle::new([(a, b), (cx, d)], color.filled())),
+            )
             .map_err(|e| anyhow!("{e}"))?;
     }
     Ok(())
