@@ -371,8 +371,10 @@ fn say_resumable_on_interrupt(checkpoint: &Path, label: &str) {
     });
 }
 
-/// Solves `setup` with the settings of `cfg`, checkpointing into `dir` when the configuration
-/// asks for it, and resuming from that checkpoint when `resume` is set and it exists.
+/// Solves `setup` with the settings of `cfg` through sdcoc's [`sdcoc::solver::Executor`] on
+/// [`Setup::instance`] (as the sweeps do), with certified bounds, checkpointing into `dir`
+/// when the configuration asks for it, and resuming from that checkpoint when `resume` is set
+/// and it exists.
 pub fn solve_setup(
     cfg: &suav::Config,
     setup: &Setup,
@@ -387,7 +389,10 @@ pub fn solve_setup(
         scfg.checkpoint_every = cfg.solver.checkpoint_every;
         scfg.checkpoint_path = Some(checkpoint.clone());
     }
-    let vi = ValueIteration::new(scfg.check().context("checking the solver settings")?);
+    scfg.clone()
+        .check()
+        .context("checking the solver settings")?;
+    let instance = setup.instance().context("value iteration")?;
     if cfg.solver.checkpoint_every > 0 {
         say_resumable_on_interrupt(&checkpoint, label);
     }
@@ -397,14 +402,11 @@ pub fn solve_setup(
     } else {
         sdcoc::solver::Start::Zero
     };
-    let report = vi
-        .solve(
-            &setup.problem,
-            &setup.grid,
-            &setup.transitions,
-            start,
-            &mut progress,
-        )
+    let report = sdcoc::solver::Executor::new(&instance, scfg)
+        .start(start)
+        .observe(&mut progress)
+        .certified_bounds()
+        .run()
         .context("value iteration")?;
     progress.finish();
     if let Ok(mut at) = INTERRUPTED_SOLVE.lock() {
