@@ -3,18 +3,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use assert_cmd::Command;
+mod common;
+use common::{json, suav};
+
 use predicates::prelude::*;
-use serde_json::Value;
 use std::path::Path;
-
-fn suav() -> Command {
-    Command::cargo_bin("suav").unwrap()
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
 
 /// The small configuration of the other CLI tests, with the given grid block.
 fn config(dir: &Path, grid: &str) -> std::path::PathBuf {

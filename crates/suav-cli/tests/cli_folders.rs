@@ -6,18 +6,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use assert_cmd::Command;
+mod common;
+use common::{json, suav};
+
 use predicates::prelude::*;
-use serde_json::Value;
 use std::path::{Path, PathBuf};
-
-fn suav() -> Command {
-    Command::cargo_bin("suav").unwrap()
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
 
 fn small_text() -> String {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/small.toml");

@@ -4,27 +4,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use assert_cmd::Command;
+mod common;
+use common::{has_all, suav, write};
+
 use predicates::prelude::*;
-use std::path::{Path, PathBuf};
-
-fn suav() -> Command {
-    Command::cargo_bin("suav").unwrap()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-/// Fails unless `stderr` holds every needle.
-fn has_all(stderr: &[u8], needles: &[&str]) {
-    let text = String::from_utf8_lossy(stderr);
-    for n in needles {
-        assert!(text.contains(n), "`{n}` missing from: {text}");
-    }
-}
+use std::path::Path;
 
 /// `suav mission ARGS` in `dir` fails, its message holds every needle and leaves `absent`
 /// out, and no output folder is created.

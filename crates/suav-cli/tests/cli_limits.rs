@@ -4,19 +4,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use assert_cmd::Command;
+mod common;
+use common::{suav, write};
+
 use predicates::prelude::*;
 use std::path::Path;
-
-fn suav() -> Command {
-    Command::cargo_bin("suav").unwrap()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
 
 /// `suav mission` with the given arguments fails, says `needle`, and writes no output folder.
 fn refused(dir: &Path, args: &[&str], needle: &str) {

@@ -3,13 +3,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use assert_cmd::Command;
+mod common;
+use common::suav;
+
 use predicates::prelude::*;
 use std::path::Path;
-
-fn suav() -> Command {
-    Command::cargo_bin("suav").expect("binary built")
-}
 
 fn chain_json(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("chain.json")).unwrap()).unwrap()

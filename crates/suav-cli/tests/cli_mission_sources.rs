@@ -7,19 +7,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use assert_cmd::Command;
+mod common;
+use common::{json, suav};
+
 use predicates::prelude::*;
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-fn suav() -> Command {
-    Command::cargo_bin("suav").unwrap()
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
 
 /// Earth radius of the tool's haversine (suav::mission::EARTH_RADIUS_M).
 const R: f64 = suav::mission::EARTH_RADIUS_M;

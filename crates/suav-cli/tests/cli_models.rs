@@ -2,12 +2,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+use common::suav;
+
 use assert_cmd::Command;
 use predicates::prelude::*;
-
-fn suav() -> Command {
-    Command::cargo_bin("suav").expect("binary built")
-}
 
 fn json_of(cmd: &mut Command) -> serde_json::Value {
     let out = cmd.assert().success().get_output().stdout.clone();

@@ -6,19 +6,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use assert_cmd::Command;
+mod common;
+use common::{json, suav};
+
 use predicates::prelude::*;
-use serde_json::Value;
 use std::path::{Path, PathBuf};
 use suav::mission::ulog::{SyntheticFlight, write_synthetic_fixed_wing};
-
-fn suav() -> Command {
-    Command::cargo_bin("suav").unwrap()
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
 
 fn shipped_log() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/ulog/yule_log_sample_log_small.ulg")
