@@ -196,8 +196,7 @@ impl ChainEstimator {
         let totals: Vec<u64> = self.counts.iter().map(|c| c.values().sum()).collect();
         let smoothed = PriorRows::new(prior, &self.grid, &totals);
         let reached = smoothed.reached();
-        for i in 0..n {
-            let m_i = totals[i];
+        for (i, &m_i) in totals.iter().enumerate() {
             row_transitions.push(m_i);
             if let Some(row) = smoothed.row(i, &self.counts[i]) {
                 rows.push(row);

@@ -1,18 +1,11 @@
 //! The shared set-up of the non-uniform tests: graded and explicit axes, the graded grid of
 //! `Synthetic`, solver settings, and comparisons of values and reports.
 
-use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
-use sdcoc::grid::{Axis, Grid, Interpolation, Stencil};
-use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, RunEnd, simulate};
-use sdcoc::policy::{NO_CONTROL, Policy};
-use sdcoc::problem::{Problem, Transition};
-use sdcoc::solver::separable::{Redeclared, SuccessorTable, check_step_dependencies};
-use sdcoc::solver::{
-    Config, FastBellman, GaussSeidelPlan, Method, NoObserver, Report, Start, Stencils,
-    ValueIteration, find_infinite_value, reference,
-};
-use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic, TwoStateStorm};
+use sdcoc::grid::{Axis, Grid, Interpolation};
+use sdcoc::problem::Problem;
+use sdcoc::solver::{Config, Method, NoObserver, Report, Start, ValueIteration};
+use sdcoc::test_problems::Synthetic;
 use sdcoc::{Termination, TransitionMatrix};
 
 pub const METHODS: [Method; 4] = [

@@ -4,16 +4,6 @@ use super::helpers::*;
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
 use sdcoc::grid::{Axis, Grid, Interpolation, Stencil};
-use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, RunEnd, simulate};
-use sdcoc::policy::{NO_CONTROL, Policy};
-use sdcoc::problem::{Problem, Transition};
-use sdcoc::solver::separable::{Redeclared, SuccessorTable, check_step_dependencies};
-use sdcoc::solver::{
-    Config, FastBellman, GaussSeidelPlan, Method, NoObserver, Report, Start, Stencils,
-    ValueIteration, find_infinite_value, reference,
-};
-use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic, TwoStateStorm};
-use sdcoc::{Termination, TransitionMatrix};
 
 fn graded_3d() -> Grid {
     Grid::new(vec![

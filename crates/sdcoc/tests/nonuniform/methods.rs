@@ -3,18 +3,13 @@
 
 use super::helpers::*;
 use proptest::prelude::*;
-use rand::{RngExt, SeedableRng};
-use sdcoc::grid::{Axis, Grid, Interpolation, Stencil};
-use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, RunEnd, simulate};
-use sdcoc::policy::{NO_CONTROL, Policy};
+use sdcoc::grid::{Axis, Grid, Interpolation};
 use sdcoc::problem::{Problem, Transition};
 use sdcoc::solver::separable::{Redeclared, SuccessorTable, check_step_dependencies};
 use sdcoc::solver::{
-    Config, FastBellman, GaussSeidelPlan, Method, NoObserver, Report, Start, Stencils,
-    ValueIteration, find_infinite_value, reference,
+    FastBellman, GaussSeidelPlan, Method, Report, Stencils, find_infinite_value, reference,
 };
-use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic, TwoStateStorm};
-use sdcoc::{Termination, TransitionMatrix};
+use sdcoc::test_problems::Synthetic;
 
 /// On the graded grid, one sweep of the fast operator equals the literal nested loops (within
 /// 1e-12 relative; the sums are reordered), with linear and cubic interpolation, at

@@ -2,19 +2,10 @@
 //! uniform one changes nothing, to the bit.
 
 use super::helpers::*;
-use proptest::prelude::*;
-use rand::{RngExt, SeedableRng};
-use sdcoc::grid::{Axis, Grid, Interpolation, Stencil};
-use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, RunEnd, simulate};
-use sdcoc::policy::{NO_CONTROL, Policy};
+use sdcoc::TransitionMatrix;
+use sdcoc::grid::{Axis, Grid, Interpolation};
 use sdcoc::problem::{Problem, Transition};
-use sdcoc::solver::separable::{Redeclared, SuccessorTable, check_step_dependencies};
-use sdcoc::solver::{
-    Config, FastBellman, GaussSeidelPlan, Method, NoObserver, Report, Start, Stencils,
-    ValueIteration, find_infinite_value, reference,
-};
 use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic, TwoStateStorm};
-use sdcoc::{Termination, TransitionMatrix};
 
 /// `uniform`'s points with `extra` inserted (sorted), and where each uniform point went.
 fn with_extra(uniform: &Grid, extra: &[f64]) -> (Grid, Vec<usize>) {

@@ -2,19 +2,13 @@
 //! starts keep them.
 
 use super::helpers::*;
-use proptest::prelude::*;
-use rand::{RngExt, SeedableRng};
-use sdcoc::grid::{Axis, Grid, Interpolation, Stencil};
+use sdcoc::Termination;
+use sdcoc::grid::{Axis, Grid};
 use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, RunEnd, simulate};
 use sdcoc::policy::{NO_CONTROL, Policy};
-use sdcoc::problem::{Problem, Transition};
-use sdcoc::solver::separable::{Redeclared, SuccessorTable, check_step_dependencies};
-use sdcoc::solver::{
-    Config, FastBellman, GaussSeidelPlan, Method, NoObserver, Report, Start, Stencils,
-    ValueIteration, find_infinite_value, reference,
-};
-use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic, TwoStateStorm};
-use sdcoc::{Termination, TransitionMatrix};
+use sdcoc::problem::Problem;
+use sdcoc::solver::{Config, Method, NoObserver, Start, ValueIteration};
+use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic};
 
 /// On the graded grid, the closed-loop policy (one-step lookahead on the interpolated value)
 /// picks, at every admissible grid point, the control of the solution's policy table, for

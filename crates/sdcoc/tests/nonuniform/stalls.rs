@@ -2,19 +2,10 @@
 //! random search found, and its control on the uniform twins.
 
 use super::helpers::*;
-use proptest::prelude::*;
-use rand::{RngExt, SeedableRng};
-use sdcoc::grid::{Axis, Grid, Interpolation, Stencil};
-use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, RunEnd, simulate};
-use sdcoc::policy::{NO_CONTROL, Policy};
-use sdcoc::problem::{Problem, Transition};
-use sdcoc::solver::separable::{Redeclared, SuccessorTable, check_step_dependencies};
-use sdcoc::solver::{
-    Config, FastBellman, GaussSeidelPlan, Method, NoObserver, Report, Start, Stencils,
-    ValueIteration, find_infinite_value, reference,
-};
-use sdcoc::test_problems::{DeterministicDrift, RandomWalk, Synthetic, TwoStateStorm};
-use sdcoc::{Termination, TransitionMatrix};
+use sdcoc::Termination;
+use sdcoc::grid::{Axis, Grid, Interpolation};
+use sdcoc::solver::{Config, Method, NoObserver, Start, ValueIteration, find_infinite_value};
+use sdcoc::test_problems::Synthetic;
 
 /// A delta = 1 case found by a random search over graded axes for Synthetic (`[2, 2, 2]` is
 /// only its own grid's shape; the grids here are given): the problem, the axes and the
