@@ -124,7 +124,7 @@ pub(crate) fn exit_time(dir: &Path) -> Result<Spec> {
             doc.simulation.runs,
             doc.simulation.m_fr0_g,
             doc.simulation.p_fc0_w,
-            path.display()
+            path.strip_prefix(dir).unwrap_or(&path).display()
         ),
         paper_figure: None,
     })
