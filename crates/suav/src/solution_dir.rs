@@ -185,6 +185,50 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f6
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
+/// A number that JSON holds as `null` because it is infinite (the parts of the certified
+/// bounds that are "infinite if unavailable", e.g. the shifts at `delta = 1`).
+fn inf_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+}
+
+/// [`sdcoc::solver::Bounds`] as `solve.json` holds them (its infinite parts written `null`).
+#[derive(Deserialize)]
+struct BoundsRecord {
+    jacobi_residual: f64,
+    lower_violation: f64,
+    #[serde(deserialize_with = "inf_if_null")]
+    upper_scale_minus_one: f64,
+    #[serde(deserialize_with = "inf_if_null")]
+    upper_shift: f64,
+    abs_gap: f64,
+    rel_gap: f64,
+    verified: bool,
+    lower_scale: f64,
+    #[serde(deserialize_with = "inf_if_null")]
+    lower_shift: f64,
+    r_min: f64,
+}
+
+/// The bounds of `solve.json`, their infinite parts read back as infinite.
+fn bounds_of_json<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<sdcoc::solver::Bounds>, D::Error> {
+    Ok(
+        Option::<BoundsRecord>::deserialize(d)?.map(|b| sdcoc::solver::Bounds {
+            jacobi_residual: b.jacobi_residual,
+            lower_violation: b.lower_violation,
+            upper_scale_minus_one: b.upper_scale_minus_one,
+            upper_shift: b.upper_shift,
+            abs_gap: b.abs_gap,
+            rel_gap: b.rel_gap,
+            verified: b.verified,
+            lower_scale: b.lower_scale,
+            lower_shift: b.lower_shift,
+            r_min: b.r_min,
+        }),
+    )
+}
+
 /// `solve.json`: the solve's settings, figures, verification and mission.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SolveDocument {
@@ -232,7 +276,8 @@ pub struct SolveDocument {
     /// Bellman sweeps, in units of one full sweep.
     #[serde(deserialize_with = "nan_if_null")]
     pub sweeps: f64,
-    /// The certified bounds.
+    /// The certified bounds (infinite parts written `null`, read back as infinite).
+    #[serde(deserialize_with = "bounds_of_json")]
     pub bounds: Option<sdcoc::solver::Bounds>,
     /// The mission.
     pub mission: MissionRecord,
