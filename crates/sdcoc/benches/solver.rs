@@ -1,5 +1,5 @@
-//! Criterion benchmarks: interpolation, one Bellman sweep (fast with stored and with separable
-//! stencils, and reference) on the paper-sized synthetic problem, the fast plan built from
+//! Criterion benchmarks: interpolation, one Bellman sweep (fast with compact, stored and
+//! separable stencils, and reference) on the paper-sized synthetic problem, the fast plan built from
 //! `step` and from the successor tables, the Gauss-Seidel plan and solve, one policy evaluation and a
 //! policy-iteration solve, one Monte Carlo batch.
 
@@ -36,6 +36,8 @@ fn sweeps(c: &mut Criterion) {
         .unwrap_or_else(|e| panic!("{e}"));
     let separable = FastBellman::with_stencils(&p, &grid, &chain, lin, 0.99, Stencils::Separable)
         .unwrap_or_else(|e| panic!("{e}"));
+    let compact = FastBellman::with_stencils(&p, &grid, &chain, lin, 0.99, Stencils::Compact)
+        .unwrap_or_else(|e| panic!("{e}"));
     let mut v = vec![0.0; n];
     let mut w = vec![0.0; n];
     for _ in 0..5 {
@@ -45,6 +47,10 @@ fn sweeps(c: &mut Criterion) {
     let mut g = c.benchmark_group("bellman_sweep_paper_size");
     g.sample_size(10);
     g.bench_function("fast", |b| b.iter(|| fast.apply(black_box(&v), &mut w)));
+    // The kernel `FastBellman::new` picks for this problem (and the sUAV's).
+    g.bench_function("compact", |b| {
+        b.iter(|| compact.apply(black_box(&v), &mut w))
+    });
     g.bench_function("separable", |b| {
         b.iter(|| separable.apply(black_box(&v), &mut w))
     });

@@ -27,7 +27,10 @@
 //! 4 bytes per triple. The default is [`Stencils::Stored`] (built from the table when there is
 //! one): on the sUAV problem a sweep with stored stencils is 1.2 to 1.3 times faster on the
 //! paper grid and 1.1 times at `--refine 2`, the separable plan 4.5 to 5 times smaller (see
-//! `docs/performance.md`, "1-D stencils").
+//! `docs/performance.md`, "1-D stencils"). [`FastBellman::new`] goes one step further where
+//! it can ([`Stencils::Compact`], 3-D grids with linear interpolation whose first two
+//! successor coordinates do not depend on the control, as the sUAV's): the control-free part
+//! of each stencil once per node, 12 bytes per triple, the same sweep to the bit.
 
 use super::check::validate;
 use super::separable::{RowAxis, SuccessorTable};
@@ -38,19 +41,29 @@ use crate::{Error, Result, TransitionMatrix};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+mod compact;
 mod row;
+use compact::{Compact, CompactRow};
 use row::build_row;
 
 /// Where the sweep finds each triple's successor stencil.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Stencils {
-    /// Cells and local coordinates stored per triple (`12 d` bytes each; default).
+    /// Cells and local coordinates stored per triple (`12 d` bytes each; the default of
+    /// [`FastBellman::with_stencils`] callers that read the plan's stencils).
     #[default]
     Stored,
     /// Formed per triple from the [`SuccessorTable`]'s per-axis lists; requires the problem
     /// to declare [`Problem::step_dependencies`].
     Separable,
+    /// Three-dimensional grids with linear interpolation whose successors' first two
+    /// coordinates do not depend on the control (declared by
+    /// [`Problem::step_dependencies`] and checked to the bit): those two local coordinates
+    /// stored once per node, per triple only the stencil's offset and last coordinate (12
+    /// bytes instead of 36). The same sweep to the bit as [`Stencils::Stored`], faster; what
+    /// [`FastBellman::new`] picks where it applies.
+    Compact,
 }
 
 /// Per-row plan: groups, masks and successor positions for one `w_i`.
@@ -89,12 +102,16 @@ pub struct FastBellman<'a, P: Problem> {
     pub(crate) plans: Vec<RowPlan>,
     /// The successor table the sweep reads stencils from (separable stencils), else `None`.
     table: Option<Box<SuccessorTable>>,
+    /// Per row, the compact stencils ([`Stencils::Compact`]), else `None`.
+    compact: Option<Vec<CompactRow>>,
 }
 
 impl<'a, P: Problem> FastBellman<'a, P> {
-    /// Builds the plan with the default [`Stencils::Stored`]: calls `step` once per
-    /// `(w_i, x_k, u)` (or, if the problem declares its step dependencies, once per entry of
-    /// a [`SuccessorTable`]) and `admissible` once per successor and group (in parallel).
+    /// Builds the plan with the fastest stencils that apply: [`Stencils::Compact`] where it
+    /// does (a declared problem on a 3-D grid, linear interpolation, the first two successor
+    /// coordinates independent of the control), else [`Stencils::Stored`]. Calls `step` once
+    /// per `(w_i, x_k, u)` (or, if the problem declares its step dependencies, once per entry
+    /// of a [`SuccessorTable`]) and `admissible` once per successor and group (in parallel).
     pub fn new(
         problem: &'a P,
         grid: &'a Grid,
@@ -102,11 +119,39 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         kind: Interpolation,
         delta: f64,
     ) -> Result<Self> {
-        Self::with_stencils(problem, grid, chain, kind, delta, Stencils::default())
+        let mut op = Self::with_stencils(problem, grid, chain, kind, delta, Stencils::Stored)?;
+        if kind == Interpolation::Linear && problem.step_dependencies().is_some() {
+            op.make_compact();
+        }
+        Ok(op)
+    }
+
+    /// Replaces the stored stencils by compact ones if every row has them
+    /// ([`CompactRow::from_stored`]); returns whether it did.
+    fn make_compact(&mut self) -> bool {
+        if self.kind != Interpolation::Linear || self.table.is_some() {
+            return false;
+        }
+        let m = self.problem.n_controls();
+        let rows: Option<Vec<CompactRow>> = self
+            .plans
+            .par_iter()
+            .map(|p| CompactRow::from_stored(p, self.grid, m))
+            .collect();
+        let Some(rows) = rows else {
+            return false;
+        };
+        for p in &mut self.plans {
+            p.cells = Vec::new();
+            p.ts = Vec::new();
+        }
+        self.compact = Some(rows);
+        true
     }
 
     /// Builds the plan with the given choice of stencils ([`Stencils::Separable`] is an error
-    /// if the problem declares no step dependencies).
+    /// if the problem declares no step dependencies, [`Stencils::Compact`] where it does not
+    /// apply, see there).
     pub fn with_stencils(
         problem: &'a P,
         grid: &'a Grid,
@@ -116,9 +161,23 @@ impl<'a, P: Problem> FastBellman<'a, P> {
         stencils: Stencils,
     ) -> Result<Self> {
         validate(problem, grid, chain)?;
+        if stencils == Stencils::Compact {
+            let mut op = Self::with_stencils(problem, grid, chain, kind, delta, Stencils::Stored)?;
+            if problem.step_dependencies().is_none() || !op.make_compact() {
+                return Err(Error::InvalidParameter {
+                    name: "stencils".into(),
+                    value: "compact".into(),
+                    reason: "needs a declared problem on a 3-D grid, linear interpolation \
+                             and successors whose first two coordinates do not depend on the \
+                             control"
+                        .into(),
+                });
+            }
+            return Ok(op);
+        }
         let table = SuccessorTable::for_plan(problem, grid)?;
         let separable = match (stencils, &table) {
-            (Stencils::Stored, _) => false,
+            (Stencils::Stored | Stencils::Compact, _) => false,
             (Stencils::Separable, Some(_)) => true,
             (Stencils::Separable, None) => {
                 return Err(Error::InvalidParameter {
@@ -141,13 +200,16 @@ impl<'a, P: Problem> FastBellman<'a, P> {
             delta,
             plans,
             table: if separable { table.map(Box::new) } else { None },
+            compact: None,
         })
     }
 
-    /// Which stencils the sweep uses ([`Stencils::Stored`] or [`Stencils::Separable`]).
+    /// Which stencils the sweep uses.
     pub fn stencils(&self) -> Stencils {
         if self.table.is_some() {
             Stencils::Separable
+        } else if self.compact.is_some() {
+            Stencils::Compact
         } else {
             Stencils::Stored
         }
@@ -165,6 +227,10 @@ impl<'a, P: Problem> FastBellman<'a, P> {
             .map(|p| p.cells.len() * 4 + p.ts.len() * 8 + p.mask_id.len() * 4 + p.node_ok.len())
             .sum::<usize>()
             + self.table.as_ref().map_or(0, |t| t.bytes())
+            + self
+                .compact
+                .as_ref()
+                .map_or(0, |c| c.iter().map(CompactRow::bytes).sum())
     }
 
     /// One sweep: `v_new = T(v_old)`, both laid out `[w][node]`; returns
@@ -306,6 +372,10 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 }
             }
         }
+        if let Some(compact) = &self.compact {
+            let positions = Compact::new(&compact[i], self.grid);
+            return self.triples(i, plan, v_old, out, policy, ev, positions, want_max);
+        }
         match &self.table {
             None => self.triples(
                 i,
@@ -318,6 +388,7 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                     cells: &plan.cells,
                     ts: &plan.ts,
                     d,
+                    at: 0,
                 },
                 want_max,
             ),
@@ -402,20 +473,10 @@ impl<'a, P: Problem> FastBellman<'a, P> {
                 continue;
             }
             positions.node(k);
+            let mask = &plan.mask_id[k * m..(k + 1) * m];
+            positions.expect(mask, &plan.sources, &mut pos, ev, n, &interp, &mut q);
             for (u, qu) in q.iter_mut().enumerate() {
-                let r = self.problem.reward(&x, u, i);
-                let ku = k * m + u;
-                let mid = plan.mask_id[ku] as usize;
-                let mut acc = 0.0;
-                if mid != 0 {
-                    let (cells, ts) = positions.get(u, pos);
-                    pos += 1;
-                    for &s in &plan.sources[mid] {
-                        let s = s as usize;
-                        acc += interp(cells, ts, &ev[s * n..(s + 1) * n]);
-                    }
-                }
-                *qu = r + self.delta * acc;
+                *qu = self.problem.reward(&x, u, i) + self.delta * *qu;
             }
             let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if let Some((p, eps)) = policy.as_mut() {
@@ -438,14 +499,44 @@ impl<'a, P: Problem> FastBellman<'a, P> {
     }
 }
 
-/// Where [`FastBellman::triples`] reads a triple's stencil: cells and local coordinates per
-/// axis.
+/// Where [`FastBellman::triples`] reads a triple's stencil and how it interpolates there.
 trait Positions {
     /// Called once per admissible node `k`, before its controls.
     fn node(&mut self, k: usize);
-    /// The stencil of control `u` at the last node, the `pos`-th triple of the row with a
-    /// non-empty mask.
-    fn get(&mut self, u: usize, pos: usize) -> (&[u32], &[f64]);
+    /// Selects the stencil of control `u` at the last node, the `pos`-th triple of the row
+    /// with a non-empty mask.
+    fn select(&mut self, u: usize, pos: usize);
+    /// The interpolation of `values` at the selected stencil; `general` interpolates from
+    /// per-axis cells and local coordinates (what the stored and separable stencils use).
+    fn eval<F: Fn(&[u32], &[f64], &[f64]) -> f64>(&self, general: &F, values: &[f64]) -> f64;
+    /// Writes to `acc[u]`, for each control `u` of the current node (mask ids `mask`), the
+    /// sum over its sources of the expected values `ev` (`n` per slot) interpolated at its
+    /// successor (0 where the mask is empty); `pos` counts the row's triples with a non-empty
+    /// mask and is advanced past the node's.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn expect<F: Fn(&[u32], &[f64], &[f64]) -> f64>(
+        &mut self,
+        mask: &[u32],
+        sources: &[Vec<u32>],
+        pos: &mut usize,
+        ev: &[f64],
+        n: usize,
+        general: &F,
+        acc: &mut [f64],
+    ) {
+        for (u, (&mid, a)) in mask.iter().zip(acc.iter_mut()).enumerate() {
+            *a = 0.0;
+            if mid != 0 {
+                self.select(u, *pos);
+                *pos += 1;
+                for &s in &sources[mid as usize] {
+                    let s = s as usize;
+                    *a += self.eval(general, &ev[s * n..(s + 1) * n]);
+                }
+            }
+        }
+    }
 }
 
 /// Stencils stored per triple.
@@ -453,18 +544,21 @@ struct Stored<'p> {
     cells: &'p [u32],
     ts: &'p [f64],
     d: usize,
+    /// Where the selected stencil starts in `cells` and `ts`.
+    at: usize,
 }
 
 impl Positions for Stored<'_> {
     #[inline(always)]
     fn node(&mut self, _k: usize) {}
     #[inline(always)]
-    fn get(&mut self, _u: usize, pos: usize) -> (&[u32], &[f64]) {
-        let d = self.d;
-        (
-            &self.cells[pos * d..(pos + 1) * d],
-            &self.ts[pos * d..(pos + 1) * d],
-        )
+    fn select(&mut self, _u: usize, pos: usize) {
+        self.at = pos * self.d;
+    }
+    #[inline(always)]
+    fn eval<F: Fn(&[u32], &[f64], &[f64]) -> f64>(&self, general: &F, values: &[f64]) -> f64 {
+        let r = self.at..self.at + self.d;
+        general(&self.cells[r.clone()], &self.ts[r], values)
     }
 }
 
@@ -494,7 +588,7 @@ impl Positions for Tabled<'_> {
         }
     }
     #[inline(always)]
-    fn get(&mut self, u: usize, _pos: usize) -> (&[u32], &[f64]) {
+    fn select(&mut self, u: usize, _pos: usize) {
         for (a, ax) in self.axes.iter().enumerate() {
             if ax.control {
                 let p = ax.pos[u * ax.len + self.off[a]];
@@ -502,7 +596,10 @@ impl Positions for Tabled<'_> {
                 self.ts[a] = p.t;
             }
         }
-        (&self.cells[..self.d], &self.ts[..self.d])
+    }
+    #[inline(always)]
+    fn eval<F: Fn(&[u32], &[f64], &[f64]) -> f64>(&self, general: &F, values: &[f64]) -> f64 {
+        general(&self.cells[..self.d], &self.ts[..self.d], values)
     }
 }
 
@@ -644,7 +741,58 @@ mod tests {
         let u = Redeclared::undeclared(&p);
         let kind = Interpolation::Linear;
         assert!(FastBellman::with_stencils(&u, &g, &c, kind, 0.9, Stencils::Separable).is_err());
-        let default = FastBellman::new(&p, &g, &c, kind, 0.9).unwrap();
+        let default = FastBellman::new(&u, &g, &c, kind, 0.9).unwrap();
         assert_eq!(default.stencils(), Stencils::Stored);
+        assert!(FastBellman::with_stencils(&u, &g, &c, kind, 0.9, Stencils::Compact).is_err());
+        let cubic = Interpolation::Cubic;
+        assert!(FastBellman::with_stencils(&p, &g, &c, cubic, 0.9, Stencils::Compact).is_err());
+        assert_eq!(
+            FastBellman::new(&p, &g, &c, cubic, 0.9).unwrap().stencils(),
+            Stencils::Stored
+        );
+    }
+
+    /// The compact stencils give the stored sweep up to the rounding of the reordered
+    /// interpolation (values, policy, residual, and with f32 storage), from a smaller plan;
+    /// `new` picks them for a declared problem.
+    #[test]
+    fn compact_sweep_is_the_stored_sweep() {
+        let (p, g, c) = synthetic();
+        let size = g.n_nodes() * c.n_states();
+        let v = rough(size);
+        let kind = Interpolation::Linear;
+        let s = FastBellman::with_stencils(&p, &g, &c, kind, 0.9, Stencils::Stored).unwrap();
+        let t = FastBellman::new(&p, &g, &c, kind, 0.9).unwrap();
+        assert_eq!(t.stencils(), Stencils::Compact);
+        assert!(t.plans.iter().all(|r| r.cells.is_empty()));
+        assert!(t.plan_bytes() < s.plan_bytes());
+        let (mut a, mut b) = (vec![0.0; size], vec![0.0; size]);
+        let (mut pa, mut pb) = (vec![0u32; size], vec![0u32; size]);
+        let ra = s.apply_with_policy(&v, &mut a, &mut pa, 1e-9).unwrap();
+        let rb = t.apply_with_policy(&v, &mut b, &mut pb, 1e-9).unwrap();
+        let scale = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-14 * scale;
+        assert!(close(ra, rb), "{ra} vs {rb}");
+        assert!(a.iter().zip(&b).all(|(x, y)| close(*x, *y)));
+        // Some values differ (the shared columns are used), none by more than the rounding.
+        assert!(!same_bits(&a, &b));
+        assert_eq!(pa, pb);
+        let v32: Vec<f32> = v.iter().map(|&x| x as f32).collect();
+        let (mut a32, mut b32) = (vec![0f32; size], vec![0f32; size]);
+        s.apply_stats(&v32, &mut a32).unwrap();
+        t.apply_stats(&v32, &mut b32).unwrap();
+        // One f32 rounding of values within 1e-14: at most one f32 step apart.
+        for (x, y) in a32.iter().zip(&b32) {
+            assert!(
+                (x - y).abs() <= f32::EPSILON * x.abs().max(1.0),
+                "{x} vs {y}"
+            );
+        }
+        // And the literal nested loops, up to the rounding of the reordered sums.
+        let mut r = vec![0.0; size];
+        crate::solver::reference::bellman(&p, &g, &c, kind, 0.9, &v, &mut r).unwrap();
+        for (x, y) in b.iter().zip(&r) {
+            assert!((x - y).abs() <= 1e-12 * scale, "{x} vs {y}");
+        }
     }
 }
