@@ -33,7 +33,11 @@ fn solve(dir: &Path, extra: &[&str]) {
 #[test]
 fn solve_writes_the_solution_folder() {
     let dir = tempfile::tempdir().unwrap();
-    solve(dir.path(), &["--delta", "0.9", "--epsilon", "1e-9"]);
+    // Plain value iteration named explicitly: its iteration count is pinned below.
+    solve(
+        dir.path(),
+        &["--delta", "0.9", "--epsilon", "1e-9", "--method", "fast"],
+    );
     for f in [
         "solution.sdcoc",
         "value.npy",
@@ -63,8 +67,11 @@ fn solve_writes_the_solution_folder() {
 fn single_precision_storage_is_reported_and_close_to_double() {
     let dir = tempfile::tempdir().unwrap();
     let (d64, d32) = (dir.path().join("f64"), dir.path().join("f32"));
-    solve(&d64, &["--delta", "0.9"]);
-    solve(&d32, &["--delta", "0.9", "--precision", "f32"]);
+    solve(&d64, &["--delta", "0.9", "--method", "fast"]);
+    solve(
+        &d32,
+        &["--delta", "0.9", "--precision", "f32", "--method", "fast"],
+    );
     let (s64, s32) = (json(&d64.join("solve.json")), json(&d32.join("solve.json")));
     assert_eq!(s64["precision"], "f64");
     assert_eq!(s64["stop_tolerance"], s64["epsilon"]);

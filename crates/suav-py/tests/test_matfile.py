@@ -30,7 +30,7 @@ def test_mat_file_reads_back_with_scipy(py_solution, tmp_path):
     dense = ch.transition_matrix()[np.ix_(ch.occupied, ch.occupied)]
     assert np.allclose(t, dense / dense.sum(axis=1, keepdims=True))
     assert m["delta"].item() == 0.95 and m["iterations"].item() == s.report["iterations"]
-    assert str(m["method"][0]) == "fast"
+    assert str(m["method"][0]) == s.report["method"] == "policy_iteration"
     assert not list(tmp_path.glob(".*tmp*"))
 
 

@@ -330,9 +330,24 @@ pub fn table2_config(cfg: &Config) -> Config {
     c
 }
 
-/// Table 2: for each delta of [`TABLE2_DELTAS`], `solve` is given the configuration (`cfg0`,
-/// the level-flight one of [`table2_config`], with that delta) and returns its solution on
-/// `setup0`; the policy is then flown from the starts of [`TABLE2_STARTS`].
+/// The configuration of Table 2's solve at `delta`: `cfg0` with that delta and, for
+/// `delta < 1`, plain value iteration ([`sdcoc::solver::Method::Fast`]) whatever the
+/// configuration's method, since the table's iteration counts are the paper's value
+/// iterations (the default method, policy iteration, counts passes over a fuel layer). At
+/// `delta = 1` (not in the paper's table) the configuration's undiscounted method is kept.
+pub fn table2_delta_config(cfg0: &Config, delta: f64) -> Config {
+    let mut c = cfg0.clone();
+    c.solver.delta = delta;
+    if delta < 1.0 {
+        c.solver.method = sdcoc::solver::Method::Fast;
+    }
+    c
+}
+
+/// Table 2: for each delta of [`TABLE2_DELTAS`], `solve` is given the configuration of
+/// [`table2_delta_config`] (`cfg0`, the level-flight one of [`table2_config`], with that delta
+/// and plain value iteration below 1) and returns its solution on `setup0`; the policy is then
+/// flown from the starts of [`TABLE2_STARTS`].
 pub fn table2<E: From<Error>>(
     cfg0: &Config,
     setup0: &Setup,
@@ -342,8 +357,7 @@ pub fn table2<E: From<Error>>(
     let init0 = setup0.initial_distribution();
     let mut rows = Vec::new();
     for delta in TABLE2_DELTAS {
-        let mut c = cfg0.clone();
-        c.solver.delta = delta;
+        let c = table2_delta_config(cfg0, delta);
         let sol = solve(&c)?;
         let row = table2_row(&c, setup0, &sol, &init0)?;
         observer.table2_row(&row);
@@ -414,6 +428,28 @@ mod tests {
         quick(&mut cfg);
         assert_eq!(cfg.simulation.runs, 20);
         assert_eq!(cfg.grid.soc.points, Some(7));
+    }
+
+    /// Table 2's iteration counts are the paper's value iterations: below delta = 1 its solves
+    /// run plain value iteration whatever the configuration's (default) method.
+    #[test]
+    fn table2_solves_by_plain_value_iteration() {
+        use sdcoc::solver::Method;
+        for base in [Config::paper(), Config::default()] {
+            assert_eq!(base.solver.method, Method::PolicyIteration);
+            let cfg0 = table2_config(&base);
+            for delta in TABLE2_DELTAS {
+                let c = table2_delta_config(&cfg0, delta);
+                assert_eq!(c.solver.delta, delta);
+                assert!(c.mission.gamma_zero);
+                let want = if delta < 1.0 {
+                    Method::Fast
+                } else {
+                    Method::PolicyIteration
+                };
+                assert_eq!(c.solver.to_sdcoc().method, want, "delta {delta}");
+            }
+        }
     }
 
     #[test]

@@ -16,9 +16,13 @@ pub struct SolverConfig {
     pub epsilon: f64,
     /// Iteration cap; reaching it is reported as not converged. Default 200000.
     pub max_iterations: usize,
-    /// Method for `delta < 1`: `fast` (default; plain value iteration with the factored
-    /// expectation, the paper's iteration), `reference` (the paper's nested loops, literally),
-    /// `gauss_seidel` or `policy_iteration` (modified policy iteration along the drift).
+    /// Method for `delta < 1`: `policy_iteration` (default; modified policy iteration along
+    /// the drift, the fastest exact method measured at every delta, e.g. 0.5 s against 3.6 s
+    /// of plain value iteration at 0.95 on the paper grid, docs/performance.md), `fast` (plain
+    /// value iteration with the factored expectation: the paper's iteration, whose iteration
+    /// counts are Table 2's; [`crate::protocol::table2`] asks for it explicitly), `reference`
+    /// (the paper's nested loops, literally) or `gauss_seidel`. All reach the same fixed point
+    /// to their tolerance.
     pub method: Method,
     /// Method for `delta = 1`: `policy_iteration` (default; modified policy iteration along
     /// the drift: the same fixed point in about half the time of Gauss-Seidel, and thousands
@@ -31,7 +35,8 @@ pub struct SolverConfig {
     pub checkpoint_every: usize,
     /// Storage of `V` between sweeps of plain value iteration: `f64` (default) or `f32`
     /// (half the memory of the value arrays; stops at `max(epsilon, 2 f32 ulp of max |V|)`,
-    /// see [`sdcoc::solver::Precision`]). `f32` needs the method `fast` for the delta solved.
+    /// see [`sdcoc::solver::Precision`]). `f32` needs the method `fast` for the delta solved
+    /// (set it explicitly: the default method is `policy_iteration`).
     pub precision: Precision,
 }
 
@@ -41,7 +46,7 @@ impl Default for SolverConfig {
             delta: 0.95,
             epsilon: 1e-10,
             max_iterations: 200_000,
-            method: Method::Fast,
+            method: Method::PolicyIteration,
             undiscounted_method: Method::PolicyIteration,
             policy_epsilon: 1e-9,
             checkpoint_every: 0,
@@ -234,8 +239,28 @@ mod tests {
             ..SolverConfig::default()
         };
         assert_eq!(c.to_sdcoc().method, Method::PolicyIteration);
-        let c = SolverConfig::default();
+        let c = SolverConfig {
+            method: Method::Fast,
+            ..SolverConfig::default()
+        };
         assert_eq!(c.to_sdcoc().method, Method::Fast);
+    }
+
+    /// The default is the fastest exact method at every delta (policy iteration,
+    /// docs/performance.md), not plain value iteration.
+    #[test]
+    fn the_default_method_is_policy_iteration_for_every_delta() {
+        for delta in [0.5, 0.9, 0.95, 0.99, 1.0] {
+            let c = SolverConfig {
+                delta,
+                ..SolverConfig::default()
+            };
+            assert_eq!(
+                c.to_sdcoc().method,
+                Method::PolicyIteration,
+                "delta {delta}"
+            );
+        }
     }
 
     #[test]
@@ -243,6 +268,13 @@ mod tests {
         let c = SolverConfig {
             precision: Precision::F32,
             ..SolverConfig::default()
+        };
+        // The default method (policy iteration) stores V in f64 only.
+        let e = c.check().unwrap_err().to_string();
+        assert!(e.contains("solver.precision"), "{e}");
+        let c = SolverConfig {
+            method: Method::Fast,
+            ..c
         };
         assert_eq!(c.to_sdcoc().precision, Precision::F32);
         c.check().unwrap();
