@@ -17,8 +17,9 @@ pub struct SolverConfig {
     /// Iteration cap; reaching it is reported as not converged. Default 200000.
     pub max_iterations: usize,
     /// Method for `delta < 1`: `policy_iteration` (default; modified policy iteration along
-    /// the drift, the fastest exact method measured at every delta, e.g. 0.5 s against 3.6 s
-    /// of plain value iteration at 0.95 on the paper grid, docs/performance.md), `fast` (plain
+    /// the drift, the fastest exact method measured from 0.8 to 0.99, e.g. 0.5 s against 3.6 s
+    /// of plain value iteration at 0.95 on the paper grid, and tied with it at 0.5;
+    /// docs/performance.md, "Issue 20"), `fast` (plain
     /// value iteration with the factored expectation: the paper's iteration, whose iteration
     /// counts are Table 2's; [`crate::protocol::table2`] asks for it explicitly), `reference`
     /// (the paper's nested loops, literally) or `gauss_seidel`. All reach the same fixed point
