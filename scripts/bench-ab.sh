@@ -6,10 +6,14 @@
 # Usage: scripts/bench-ab.sh BASE_SUAV NEW_SUAV [N=5]
 set -euo pipefail
 base=$1; new=$2; n=${3:-5}
+field() {
+  python3 -c 'import json, sys
+d = json.load(sys.stdin)["sweep"]
+print(" ".join(str(d.get(k)) for k in sys.argv[1:]))' "$@"
+}
 for r in $(seq 1 "$n"); do
-  b=$("$base" bench --sweep-only --json --quick 2>/dev/null |
-    python3 -c 'import json,sys; d=json.load(sys.stdin)["sweep"]; print(f"{d[\"fast_s\"]*1e3:.2f}")')
+  b=$("$base" bench --sweep-only --json --quick 2>/dev/null | field fast_s)
   x=$("$new" bench --sweep-only --json --quick 2>/dev/null |
-    python3 -c 'import json,sys; d=json.load(sys.stdin)["sweep"]; print(f"{d[\"fast_s\"]*1e3:.2f} {d[\"stored_s\"]*1e3:.2f} {d[\"separable_s\"]*1e3:.2f} {d[\"fast_ns_per_state\"]:.1f} {d[\"fast_same_bits_as_stored\"]}")')
-  echo "run $r load $(cut -d' ' -f1 /proc/loadavg): base fast_ms $b | new fast_ms stored_ms separable_ms ns_per_state same_bits $x"
+    field fast_s stored_s separable_s fast_ns_per_state fast_same_bits_as_stored)
+  echo "run $r load $(cut -d' ' -f1 /proc/loadavg): base fast_s $b | new fast_s stored_s separable_s ns_per_state same_bits $x"
 done

@@ -5,15 +5,9 @@
 //! Per admissible node of a row the local coordinates on the first two axes are stored once
 //! (16 bytes), per triple whose successor counts only the offset of its stencil's first
 //! corner in the grid (4 bytes) and its local coordinate on the last axis (8 bytes): 12 bytes
-//! instead of the 36 of [`super::Stencils::Stored`].
-//!
-//! Where a node's controls share their sources and reach a few adjacent columns of the last
-//! axis, each source is interpolated once per column on the first two axes and then per
-//! control along the last axis (for the sUAV's three controls, 12 linear interpolations per
-//! state instead of 21). The same weights applied in another order: each interpolated value
-//! differs from [`crate::grid::eval_linear`]'s (the stored sweep's) by rounding only, a few
-//! units in the last place of the largest expected value (tested: relative `1e-14`); elsewhere
-//! the interpolation is `eval_linear`'s for `d = 3`, operation for operation.
+//! instead of the 36 of [`super::Stencils::Stored`]. The interpolation is
+//! [`crate::grid::eval_linear`]'s for `d = 3`, the same operations in the same order, so the
+//! sweep is the stored sweep to the bit (tested).
 
 use super::RowPlan;
 use crate::grid::Grid;
@@ -78,9 +72,6 @@ impl CompactRow {
     }
 }
 
-/// The most columns of the last axis a node's controls share (see [`Compact`]'s `expect`).
-const MAX_COLUMNS: usize = 6;
-
 /// [`super::Positions`] of a [`CompactRow`]: the node's coordinates on axes 0 and 1 when the
 /// node is entered, the triple's offset and last coordinate when a control is selected.
 pub(super) struct Compact<'p> {
@@ -122,75 +113,6 @@ impl super::Positions for Compact<'_> {
         self.k = self.row.offset[pos] as usize;
         self.t2 = self.row.t2[pos];
     }
-    /// Where the node's controls share their sources and their stencils lie in a few
-    /// adjacent columns of the last axis (the sUAV's three controls move `P_FC` by about half
-    /// a cell: three columns), interpolates each source once per column on the first two
-    /// axes and then per control along the last (12 interpolations for three controls
-    /// instead of 21); otherwise control by control.
-    #[inline(always)]
-    fn expect<F: Fn(&[u32], &[f64], &[f64]) -> f64>(
-        &mut self,
-        mask: &[u32],
-        sources: &[Vec<u32>],
-        pos: &mut usize,
-        ev: &[f64],
-        n: usize,
-        general: &F,
-        acc: &mut [f64],
-    ) {
-        let start = *pos;
-        let (mut count, mut mid, mut same) = (0usize, 0u32, true);
-        let (mut lo, mut hi) = (usize::MAX, 0usize);
-        for (&id, a) in mask.iter().zip(acc.iter_mut()) {
-            *a = 0.0;
-            if id != 0 {
-                if count == 0 {
-                    mid = id;
-                }
-                same &= id == mid;
-                let k = self.row.offset[start + count] as usize;
-                (lo, hi) = (lo.min(k), hi.max(k));
-                count += 1;
-            }
-        }
-        let columns = hi.wrapping_sub(lo).wrapping_add(2);
-        if count < 2 || !same || columns > MAX_COLUMNS || columns >= 2 * count {
-            *pos = start;
-            for (u, (&id, a)) in mask.iter().zip(acc.iter_mut()).enumerate() {
-                if id != 0 {
-                    self.select(u, *pos);
-                    *pos += 1;
-                    for &s in &sources[id as usize] {
-                        let s = s as usize;
-                        *a += self.eval(general, &ev[s * n..(s + 1) * n]);
-                    }
-                }
-            }
-            return;
-        }
-        *pos = start + count;
-        let (s0, s1, t0, t1) = (self.s0, self.s1, self.t0, self.t1);
-        let mut col = [0.0f64; MAX_COLUMNS];
-        for &s in &sources[mid as usize] {
-            let s = s as usize;
-            let v = &ev[s * n + lo..s * n + lo + s0 + s1 + columns];
-            for (c, b) in col[..columns].iter_mut().enumerate() {
-                let a0 = (1.0 - t1) * v[c] + t1 * v[c + s1];
-                let a1 = (1.0 - t1) * v[c + s0] + t1 * v[c + s0 + s1];
-                *b = (1.0 - t0) * a0 + t0 * a1;
-            }
-            let mut j = start;
-            for (&id, a) in mask.iter().zip(acc.iter_mut()) {
-                if id != 0 {
-                    let c = self.row.offset[j] as usize - lo;
-                    let t2 = self.row.t2[j];
-                    *a += (1.0 - t2) * col[c] + t2 * col[c + 1];
-                    j += 1;
-                }
-            }
-        }
-    }
-
     #[inline(always)]
     fn eval<F: Fn(&[u32], &[f64], &[f64]) -> f64>(&self, _general: &F, values: &[f64]) -> f64 {
         // `eval_linear` for d = 3, operation for operation.

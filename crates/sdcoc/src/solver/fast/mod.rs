@@ -752,9 +752,8 @@ mod tests {
         );
     }
 
-    /// The compact stencils give the stored sweep up to the rounding of the reordered
-    /// interpolation (values, policy, residual, and with f32 storage), from a smaller plan;
-    /// `new` picks them for a declared problem.
+    /// The compact stencils give the stored sweep to the bit (values, policy, residual, and
+    /// with f32 storage), from a smaller plan; `new` picks them for a declared problem.
     #[test]
     fn compact_sweep_is_the_stored_sweep() {
         let (p, g, c) = synthetic();
@@ -770,24 +769,16 @@ mod tests {
         let (mut pa, mut pb) = (vec![0u32; size], vec![0u32; size]);
         let ra = s.apply_with_policy(&v, &mut a, &mut pa, 1e-9).unwrap();
         let rb = t.apply_with_policy(&v, &mut b, &mut pb, 1e-9).unwrap();
-        let scale = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let close = |x: f64, y: f64| (x - y).abs() <= 1e-14 * scale;
-        assert!(close(ra, rb), "{ra} vs {rb}");
-        assert!(a.iter().zip(&b).all(|(x, y)| close(*x, *y)));
-        // Some values differ (the shared columns are used), none by more than the rounding.
-        assert!(!same_bits(&a, &b));
+        assert_eq!(ra.to_bits(), rb.to_bits());
+        assert!(same_bits(&a, &b));
         assert_eq!(pa, pb);
         let v32: Vec<f32> = v.iter().map(|&x| x as f32).collect();
         let (mut a32, mut b32) = (vec![0f32; size], vec![0f32; size]);
-        s.apply_stats(&v32, &mut a32).unwrap();
-        t.apply_stats(&v32, &mut b32).unwrap();
-        // One f32 rounding of values within 1e-14: at most one f32 step apart.
-        for (x, y) in a32.iter().zip(&b32) {
-            assert!(
-                (x - y).abs() <= f32::EPSILON * x.abs().max(1.0),
-                "{x} vs {y}"
-            );
-        }
+        let ra = s.apply_stats(&v32, &mut a32).unwrap();
+        let rb = t.apply_stats(&v32, &mut b32).unwrap();
+        assert_eq!(ra, rb);
+        assert_eq!(a32, b32);
+        let scale = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         // And the literal nested loops, up to the rounding of the reordered sums.
         let mut r = vec![0.0; size];
         crate::solver::reference::bellman(&p, &g, &c, kind, 0.9, &v, &mut r).unwrap();
