@@ -61,15 +61,7 @@ impl<'a, P: Problem> RobustBellman<'a, P> {
         kind: Interpolation,
         delta: f64,
     ) -> Result<Self> {
-        let nw = chain.nominal().n_states();
-        let support = TransitionMatrix::from_rows(
-            (0..nw)
-                .map(|i| {
-                    let c = chain.candidates(i);
-                    c.iter().map(|&j| (j, 1.0 / c.len() as f64)).collect()
-                })
-                .collect(),
-        )?;
+        let support = support_chain(chain)?;
         let fast =
             FastBellman::with_stencils(problem, grid, &support, kind, delta, Stencils::Stored)?;
         let rows = fast
@@ -287,6 +279,20 @@ impl<'a, P: Problem> RobustBellman<'a, P> {
     }
 }
 
+/// A chain whose row `i` spreads its mass uniformly over row `i`'s candidates (the support a
+/// plan is built over).
+pub(super) fn support_chain(chain: &UncertainChain) -> Result<TransitionMatrix> {
+    let nw = chain.nominal().n_states();
+    TransitionMatrix::from_rows(
+        (0..nw)
+            .map(|i| {
+                let c = chain.candidates(i);
+                c.iter().map(|&j| (j, 1.0 / c.len() as f64)).collect()
+            })
+            .collect(),
+    )
+}
+
 /// The weight of the node with multi-index `idx` in the linear stencil of cells `cells` and
 /// local coordinates `ts` (0 if it is not a corner).
 fn self_weight(idx: &[usize], cells: &[u32], ts: &[f64]) -> f64 {
@@ -320,8 +326,12 @@ pub struct RobustReport {
     /// in its set, `lower` is also a lower bound on the value of the robust policy in the
     /// true chain.
     pub bounds: Option<Bounds>,
-    /// Sweeps done.
+    /// Sweeps done (for [`super::solve_policy_iteration`]: passes over a layer, improvement
+    /// and evaluation).
     pub sweeps: usize,
+    /// The work in full-grid sweep equivalents of the max backup (a pass over a layer counts
+    /// its share of the grid, an evaluation pass one control's share of that).
+    pub sweep_equivalents: f64,
     /// Seconds of the solve proper (plan and sweeps), without the policy table and bounds.
     pub solve_seconds: f64,
 }
@@ -340,7 +350,7 @@ pub fn solve<P: Problem, O: Observer>(
     start: Option<&[f64]>,
     observer: &mut O,
 ) -> Result<RobustReport> {
-    use crate::solver::{build_pool, in_pool, min_reward};
+    use crate::solver::{build_pool, in_pool};
     let t0 = Instant::now();
     let c = cfg.config();
     let pool = build_pool(c.threads)?;
@@ -385,58 +395,84 @@ pub fn solve<P: Problem, O: Observer>(
             break;
         }
     }
+    let sweeps = residuals.len();
+    finish(
+        &pool,
+        &op,
+        (problem, grid, chain, c),
+        v,
+        History {
+            residuals,
+            seconds,
+            termination,
+            sweeps,
+            sweep_equivalents: sweeps as f64,
+        },
+        t0,
+    )
+}
+
+/// What a robust solve did, for [`finish`].
+pub(super) struct History {
+    pub(super) residuals: Vec<f64>,
+    pub(super) seconds: Vec<f64>,
+    pub(super) termination: Termination,
+    pub(super) sweeps: usize,
+    pub(super) sweep_equivalents: f64,
+}
+
+/// The report of a robust solve that reached `v` (`[w][node]`): the greedy policy table and
+/// the certified bounds from one plain sweep of `op`.
+pub(super) fn finish<P: Problem>(
+    pool: &Option<rayon::ThreadPool>,
+    op: &RobustBellman<'_, P>,
+    (problem, grid, chain, c): (&P, &Grid, &UncertainChain, &crate::solver::Config),
+    v: Vec<f64>,
+    h: History,
+    t0: Instant,
+) -> Result<RobustReport> {
+    use crate::solver::{in_pool, min_reward};
     let solve_seconds = t0.elapsed().as_secs_f64();
+    let size = v.len();
+    let mut w = vec![0.0; size];
     let mut policy = vec![NO_CONTROL; size];
-    in_pool(&pool, || {
+    in_pool(pool, || {
         op.apply_with_policy(&v, &mut w, &mut policy, c.policy_epsilon)
     })?;
     let bounds = if c.interpolation == Interpolation::Linear {
-        let r_min = in_pool(&pool, || min_reward(problem, grid));
-        Some(in_pool(&pool, || bounds::certify(&op, &v, &w, r_min))?)
+        let r_min = in_pool(pool, || min_reward(problem, grid));
+        Some(in_pool(pool, || bounds::certify(op, &v, &w, r_min))?)
     } else {
         None
     };
-    let sweeps = residuals.len();
     let solution = Solution {
         grid: grid.clone(),
         chain: chain.nominal().clone(),
         config: c.clone(),
         value: v,
         policy,
-        iterations: sweeps,
-        residuals,
-        iteration_seconds: seconds,
+        iterations: h.sweeps,
+        residuals: h.residuals,
+        iteration_seconds: h.seconds,
         seconds: t0.elapsed().as_secs_f64(),
-        termination,
+        termination: h.termination,
         crate_version: env!("CARGO_PKG_VERSION").to_string(),
     };
     Ok(RobustReport {
         solution,
         bounds,
-        sweeps,
+        sweeps: h.sweeps,
+        sweep_equivalents: h.sweep_equivalents,
         solve_seconds,
     })
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::sets;
     use super::*;
     use crate::solver::Config;
     use crate::test_problems::{Synthetic, TwoStateStorm};
-
-    fn sets(chain: &TransitionMatrix, radius: f64, all: bool) -> UncertainChain {
-        let nw = chain.n_states();
-        let cands = (0..nw)
-            .map(|i| {
-                if all {
-                    (0..nw).collect()
-                } else {
-                    chain.row(i).iter().map(|e| e.0).collect()
-                }
-            })
-            .collect();
-        UncertainChain::new(chain.clone(), cands, vec![radius; nw]).unwrap()
-    }
 
     #[test]
     fn plain_sweep_is_the_reference_robust_sweep() {
@@ -488,8 +524,9 @@ mod tests {
         }
     }
 
-    /// The solve reaches the closed-form robust value of the two-state storm, from zero and
-    /// from the nominal value, and its certified bounds hold it.
+    /// Both solves ([`solve`] and [`super::super::solve_policy_iteration`]) reach the
+    /// closed-form robust value of the two-state storm at `delta = 1`, from zero and from the
+    /// nominal value, and their certified bounds hold it.
     #[test]
     fn solve_reaches_the_worst_storm() {
         let (a, b, h, r) = (0.2, 0.5, 12, 0.2);
@@ -510,8 +547,12 @@ mod tests {
             .flat_map(|w| (0..n).map(move |x| (w, x)))
             .map(|(w, x)| storm.exit_time(x, w))
             .collect();
-        for start in [None, Some(&nominal[..])] {
-            let rep = solve(
+        let layered = super::super::solve_policy_iteration;
+        for (start, solver) in [None, Some(&nominal[..])]
+            .into_iter()
+            .flat_map(|s| [(s, solve as Solver), (s, layered as Solver)])
+        {
+            let rep = solver(
                 &storm,
                 &grid,
                 &set,
@@ -534,6 +575,15 @@ mod tests {
             }
         }
     }
+
+    type Solver = fn(
+        &TwoStateStorm,
+        &Grid,
+        &UncertainChain,
+        &CheckedConfig,
+        Option<&[f64]>,
+        &mut crate::solver::NoObserver,
+    ) -> Result<RobustReport>;
 
     /// In-place sweeps and plain ones reach the same fixed point on a synthetic problem.
     #[test]

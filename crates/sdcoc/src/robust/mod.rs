@@ -27,7 +27,9 @@ use crate::solver::check::validate;
 use crate::{Error, Result, TransitionMatrix};
 
 mod fast;
+mod layered;
 pub use fast::{RobustBellman, RobustReport, solve};
+pub use layered::solve_policy_iteration;
 
 /// The L1 radius that holds the true row with probability at least `1 - alpha`, from `n`
 /// transitions counted into a row over `support` possible successors (Weissman, Ordentlich,
@@ -123,6 +125,23 @@ pub(crate) fn worst_of(items: &mut [(f64, f64, u32)], radius: f64, own: u32) -> 
     (sum, q_own)
 }
 
+/// What the confidence level of a set of rows promises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Confidence {
+    /// Every row's true transition probabilities lie in its set, all rows at once, with
+    /// probability at least `1 - alpha` (a union bound: each row of `m` counted rows with more
+    /// than one candidate at `alpha / m`). The robust value is then, with that probability, a
+    /// lower bound on the value of the robust policy in the true chain.
+    #[default]
+    AllRows,
+    /// Each row's true probabilities lie in its set with probability at least `1 - alpha`,
+    /// row by row (an `(s, a)`-rectangular set at a per-row level). Smaller radii; the bound
+    /// holds when every row the flight visits lies in its set, which has probability at
+    /// least `1 - m alpha` for `m` rows visited, not `1 - alpha`.
+    PerRow,
+}
+
 /// A chain with a set of rows around each estimated row: the candidates `C_i` and the L1
 /// radius `r_i` of every row.
 #[derive(Debug, Clone, PartialEq)]
@@ -179,14 +198,28 @@ impl UncertainChain {
         })
     }
 
-    /// Every row's set from its count of transitions: candidates its observed support plus
-    /// `extra(i)`, and radius [`l1_radius`] over those candidates at level `alpha / rows`
-    /// (a union bound over the rows, so that every set holds at once with probability at
-    /// least `1 - alpha`). `counts[i]` is the number of transitions counted out of row `i`.
+    /// Every row's set from its count of transitions at level `1 - alpha` for all rows at
+    /// once ([`Confidence::AllRows`]); see [`Self::from_counts_with`].
     pub fn from_counts(
         nominal: TransitionMatrix,
         counts: &[u64],
         alpha: f64,
+        extra: impl Fn(usize) -> Vec<usize>,
+    ) -> Result<Self> {
+        Self::from_counts_with(nominal, counts, alpha, Confidence::AllRows, extra)
+    }
+
+    /// Every row's set from its count of transitions: candidates its observed support plus
+    /// `extra(i)`, and radius [`l1_radius`] over those candidates (`S` = the number of
+    /// candidates, the successors the row may have, not the number of states) at the level
+    /// `confidence` says: `alpha` shared by the rows that need it ([`Confidence::AllRows`])
+    /// or `alpha` per row ([`Confidence::PerRow`]). `counts[i]` is the number of transitions
+    /// counted out of row `i`.
+    pub fn from_counts_with(
+        nominal: TransitionMatrix,
+        counts: &[u64],
+        alpha: f64,
+        confidence: Confidence,
         extra: impl Fn(usize) -> Vec<usize>,
     ) -> Result<Self> {
         let n = nominal.n_states();
@@ -196,19 +229,32 @@ impl UncertainChain {
                 counts.len()
             )));
         }
-        let per_row = alpha / n as f64;
-        let mut candidates = Vec::with_capacity(n);
-        let mut radii = Vec::with_capacity(n);
-        for (i, &count) in counts.iter().enumerate() {
-            let mut c: Vec<usize> = nominal.row(i).iter().map(|e| e.0).collect();
-            for j in extra(i) {
-                if !c.contains(&j) {
-                    c.push(j);
+        let candidates: Vec<Vec<usize>> = (0..n)
+            .map(|i| {
+                let mut c: Vec<usize> = nominal.row(i).iter().map(|e| e.0).collect();
+                for j in extra(i) {
+                    if !c.contains(&j) {
+                        c.push(j);
+                    }
                 }
-            }
-            radii.push(l1_radius(count, c.len(), per_row)?);
-            candidates.push(c);
-        }
+                c
+            })
+            .collect();
+        // Rows of one candidate (radius 0) or no count (radius 2, the whole simplex) hold
+        // their row surely and take no share of `alpha`.
+        let sharing = (0..n)
+            .filter(|&i| counts[i] > 0 && candidates[i].len() > 1)
+            .count()
+            .max(1);
+        let level = match confidence {
+            Confidence::AllRows => alpha / sharing as f64,
+            Confidence::PerRow => alpha,
+        };
+        let radii = counts
+            .iter()
+            .zip(&candidates)
+            .map(|(&count, c)| l1_radius(count, c.len(), level))
+            .collect::<Result<Vec<f64>>>()?;
         Self::new(nominal, candidates, radii)
     }
 
@@ -289,9 +335,24 @@ pub fn value_iteration<P: Problem>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// Sets of radius `radius` over each row's support, or over every state (`all`).
+    pub(super) fn sets(chain: &TransitionMatrix, radius: f64, all: bool) -> UncertainChain {
+        let nw = chain.n_states();
+        let cands = (0..nw)
+            .map(|i| {
+                if all {
+                    (0..nw).collect()
+                } else {
+                    chain.row(i).iter().map(|e| e.0).collect()
+                }
+            })
+            .collect();
+        UncertainChain::new(chain.clone(), cands, vec![radius; nw]).unwrap()
+    }
 
     /// The least expectation over the set by brute force: every row on a grid of the simplex
     /// with step `1 / m`, kept if it lies in the ball.
@@ -417,6 +478,37 @@ mod tests {
         let c = UncertainChain::from_counts(m, &[40, 10], 0.05, |i| vec![1 - i]).unwrap();
         assert_eq!(c.candidates(1), &[1, 0]);
         assert!(c.radius(0) > 0.0 && c.radius(1) > c.radius(0));
+    }
+
+    #[test]
+    fn per_row_radii_are_the_concentration_bound_at_alpha() {
+        let m = TransitionMatrix::from_rows(vec![
+            vec![(0, 0.5), (1, 0.5)],
+            vec![(0, 0.2), (1, 0.8)],
+            vec![(2, 1.0)],
+        ])
+        .unwrap();
+        let counts = [40, 0, 10];
+        let all = UncertainChain::from_counts(m.clone(), &counts, 0.05, |_| Vec::new()).unwrap();
+        let row =
+            UncertainChain::from_counts_with(m, &counts, 0.05, Confidence::PerRow, |_| Vec::new())
+                .unwrap();
+        // Only row 0 needs a share of alpha (row 1 has no count, row 2 one candidate).
+        assert_eq!(all.radius(0), l1_radius(40, 2, 0.05).unwrap());
+        assert_eq!(row.radius(0), l1_radius(40, 2, 0.05).unwrap());
+        assert_eq!((all.radius(1), all.radius(2)), (2.0, 0.0));
+        let three = TransitionMatrix::from_rows(vec![vec![(0, 0.5), (1, 0.5)]; 2]).unwrap();
+        let all = UncertainChain::from_counts(three.clone(), &[40, 40], 0.05, |_| vec![]).unwrap();
+        let row = UncertainChain::from_counts_with(
+            three,
+            &[40, 40],
+            0.05,
+            Confidence::PerRow,
+            |_| vec![],
+        )
+        .unwrap();
+        assert_eq!(all.radius(0), l1_radius(40, 2, 0.025).unwrap());
+        assert!(row.radius(0) < all.radius(0));
     }
 
     #[test]
