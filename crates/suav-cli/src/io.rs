@@ -48,6 +48,21 @@ pub struct ForceArg {
     pub force: bool,
 }
 
+/// The output flags of a command that writes one folder: `--quiet`, `--out DIR`, `--force`
+/// (flattened into the command's arguments).
+#[derive(Debug, Clone, clap::Args)]
+pub struct OutputArgs {
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Output folder (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Overwriting files of the output folder that suav did not write.
+    #[command(flatten)]
+    pub force: ForceArg,
+}
+
 /// The input files of a run with configuration `cfg` (read from `config`, if given): the
 /// configuration file and every mission source file, each with the flag that names it.
 pub fn inputs_of(cfg: &suav::Config, config: Option<&Path>) -> Vec<(PathBuf, String)> {

@@ -53,17 +53,28 @@ fn study_writes_its_cases_table_and_figure() {
         serde_json::from_str(&std::fs::read_to_string(out.join("robustness.json")).unwrap())
             .unwrap();
     let cases = v["cases"].as_array().unwrap();
-    // 2 amounts x (first + 1 resample) x 3 policies.
-    assert_eq!(cases.len(), 12);
+    // 2 amounts x (first + 1 resample) x 4 policies.
+    assert_eq!(cases.len(), 16);
     for c in cases {
         assert_eq!(c["starts"].as_array().unwrap().len(), 2);
         for s in c["starts"].as_array().unwrap() {
             assert!(s["flown_mean_s"].as_f64().unwrap() > 0.0);
         }
-        if c["variant"] == "robust" {
+        if c["variant"] == "robust" || c["variant"] == "robust_row" {
             let s = &c["starts"][0];
             // The robust promise is its certified lower bound, below its own prediction.
             assert!(s["bound_s"].as_f64().unwrap() <= s["predicted_s"].as_f64().unwrap() + 1e-9);
+        }
+        // The first cycle's chain is replayed on the two held-out cycles; all three have none.
+        let held_out = c["amount"] == 1 && c["resample"].is_null();
+        for s in c["starts"].as_array().unwrap() {
+            if held_out {
+                assert!(s["replay_mean_s"].as_f64().unwrap() > 0.0);
+                assert!(s["replay_loss"].as_f64().is_some());
+            }
+            if c["amount"] == 3 {
+                assert!(s["replay_mean_s"].is_null());
+            }
         }
     }
     // All the data, no prior: the full-data chain's transitions (the cells' representatives
@@ -74,9 +85,9 @@ fn study_writes_its_cases_table_and_figure() {
         .unwrap();
     let loss = all["starts"][0]["loss"].as_f64().unwrap();
     assert!(loss.abs() < 0.05, "{loss}");
-    assert_eq!(v["summary"].as_array().unwrap().len(), 2 * 3 * 2);
+    assert_eq!(v["summary"].as_array().unwrap().len(), 2 * 4 * 2);
     let md = std::fs::read_to_string(out.join("robustness.md")).unwrap();
-    assert!(md.contains("| robust |"));
+    assert!(md.contains("| robust |") && md.contains("| robust_row |"));
     assert!(out.join("figures/robustness_learning_curve.svg").exists());
 }
 
@@ -92,4 +103,57 @@ fn study_refuses_more_cycles_than_the_mission_has() {
         .assert()
         .failure()
         .stderr(predicate::str::contains("robustness.amounts"));
+}
+
+/// `suav solve --robust` at delta = 1: the robust value lies below the nominal prediction,
+/// its certified lower bound below it, and the per-row level gives smaller radii.
+#[test]
+fn robust_solve_records_its_lower_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path());
+    let record = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        suav()
+            .args(["solve", "--quiet", "--delta", "1", "--epsilon", "1e-6", "--robust"])
+            .args(extra)
+            .arg("--config")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success();
+        let s: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("solve.json")).unwrap())
+                .unwrap();
+        assert_eq!(s["converged"], true);
+        s["robust"].clone()
+    };
+    let all = record(&[], "all");
+    assert_eq!(all["confidence"].as_f64(), Some(0.95));
+    assert_eq!(all["statement"], "all_rows");
+    let starts = all["starts"].as_array().unwrap();
+    assert_eq!(starts.len(), 3);
+    for s in starts {
+        let (lb, v, nom) = (
+            s["lower_bound_s"].as_f64().unwrap(),
+            s["robust_value_s"].as_f64().unwrap(),
+            s["nominal_prediction_s"].as_f64().unwrap(),
+        );
+        assert!(0.0 < lb && lb <= v + 1e-9 && v <= nom + 1e-6, "{lb} {v} {nom}");
+    }
+    let row = record(&["--robust-per-row", "--robust-confidence", "0.9"], "row");
+    assert_eq!(row["statement"], "per_row");
+    let median = |r: &Value| r["radius_range"][1].as_f64().unwrap();
+    assert!(median(&row) < median(&all), "{} {}", median(&row), median(&all));
+}
+
+#[test]
+fn robust_flags_need_robust() {
+    let dir = tempfile::tempdir().unwrap();
+    suav()
+        .args(["solve", "--robust-confidence", "0.9", "--out"])
+        .arg(dir.path().join("x"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("--robust"));
 }

@@ -11,9 +11,11 @@
 //! - **nominal**: the counts as they are (today's behaviour);
 //! - **prior**: the counts with the pseudo-counts of a [`Prior`] (Dirichlet over neighbouring
 //!   cells, a minimum count per row), solved nominally;
-//! - **robust**: the prior's chain, solved robustly ([`sdcoc::robust::solve`]) over L1 balls
-//!   whose radii come from each row's counts at confidence `1 - alpha` for all rows at once
-//!   ([`UncertainChain::from_counts`]); its certified lower bound is its promise.
+//! - **robust**: the prior's chain, solved robustly ([`sdcoc::robust::solve_policy_iteration`])
+//!   over L1 balls whose radii come from each row's counts at confidence `1 - alpha` for all
+//!   rows at once ([`Confidence::AllRows`]); its certified lower bound is its promise;
+//! - **robust_row**: the same with the level `1 - alpha` per row ([`Confidence::PerRow`]:
+//!   smaller radii, a weaker statement).
 //!
 //! Every policy is flown (the same Monte Carlo streams for all) in the full-data chain from
 //! each start, beside the policy of the full data. Reported per case: the promise (the
@@ -28,7 +30,7 @@ use crate::{Config, Error, Result};
 use rand::{RngExt, SeedableRng};
 use sdcoc::markov::{Binning, EstimatedChain, Prior, SequenceEnd};
 use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
-use sdcoc::robust::UncertainChain;
+use sdcoc::robust::{Confidence, UncertainChain};
 use sdcoc::solver::{NoObserver, Start, ValueIteration};
 use serde::Serialize;
 
@@ -119,13 +121,20 @@ pub enum Variant {
     Nominal,
     /// The counts with the prior's pseudo-counts.
     Prior,
-    /// The prior's chain solved robustly.
+    /// The prior's chain solved robustly, all rows' sets at once at the confidence.
     Robust,
+    /// The prior's chain solved robustly, each row's set at the confidence.
+    RobustRow,
 }
 
 impl Variant {
     /// The three, in the order they are reported.
-    pub const ALL: [Variant; 3] = [Variant::Nominal, Variant::Prior, Variant::Robust];
+    pub const ALL: [Variant; 4] = [
+        Variant::Nominal,
+        Variant::Prior,
+        Variant::Robust,
+        Variant::RobustRow,
+    ];
 
     /// The name in tables.
     pub fn label(self) -> &'static str {
@@ -133,6 +142,16 @@ impl Variant {
             Variant::Nominal => "nominal",
             Variant::Prior => "prior",
             Variant::Robust => "robust",
+            Variant::RobustRow => "robust_row",
+        }
+    }
+
+    /// The confidence statement of a robust variant (`None` for the nominal solves).
+    pub fn confidence(self) -> Option<Confidence> {
+        match self {
+            Variant::Nominal | Variant::Prior => None,
+            Variant::Robust => Some(Confidence::AllRows),
+            Variant::RobustRow => Some(Confidence::PerRow),
         }
     }
 }
@@ -160,6 +179,15 @@ pub struct StartResult {
     pub loss_ci95: [f64; 2],
     /// Whether the promise lies at or below the flown mean's lower 95% limit.
     pub covered: bool,
+    /// Held-out replay (cases with blocks left out): the mean flight time \[s\] of the
+    /// policy replayed on the measured sequence of each held-out block (its own samples, then
+    /// the other held-out blocks in turn, repeated), one deterministic flight per held-out
+    /// block.
+    pub replay_mean_s: Option<f64>,
+    /// The full-data policy's mean on the same replays \[s\].
+    pub replay_full_mean_s: Option<f64>,
+    /// `1 - replay / full replay` \[-\].
+    pub replay_loss: Option<f64>,
 }
 
 /// One chain's policy.
@@ -210,6 +238,8 @@ pub struct SummaryRow {
     pub overpromise_mean_s: f64,
     /// Share of cases whose promise covers.
     pub coverage: f64,
+    /// Mean held-out replay loss over the cases that have held-out blocks.
+    pub replay_loss_mean: Option<f64>,
 }
 
 /// The study's outcome.
@@ -267,6 +297,44 @@ fn fly(
     Ok(mc.runs.iter().map(|r| r.exit_time as f64 * dt).collect())
 }
 
+/// The measured sequences of the held-out blocks (those not in `picked`): per held-out block,
+/// its samples and then those of the other held-out blocks in turn, repeated to `max_steps`.
+fn held_out_sequences(
+    samples: &[Operating],
+    block: usize,
+    blocks: usize,
+    picked: &[usize],
+    max_steps: usize,
+) -> Vec<Vec<Operating>> {
+    let out: Vec<usize> = (0..blocks).filter(|b| !picked.contains(b)).collect();
+    (0..out.len())
+        .map(|s| {
+            let one: Vec<Operating> = (0..out.len())
+                .flat_map(|t| {
+                    let b = out[(s + t) % out.len()];
+                    samples[b * block..(b + 1) * block].iter().copied()
+                })
+                .collect();
+            experiment::repeated_samples(&one, max_steps)
+        })
+        .collect()
+}
+
+/// Mean flight time \[s\] of `solution` (a policy of `sub`) replayed on each sequence.
+fn replay_mean(
+    sub: &Setup,
+    solution: &sdcoc::Solution,
+    x0: [f64; 3],
+    sequences: &[Vec<Operating>],
+) -> Result<f64> {
+    let mut sum = 0.0;
+    for seq in sequences {
+        let states = experiment::states_of_samples(&sub.chain, &sub.cells, seq);
+        sum += experiment::replay(&sub.problem, solution, x0, seq, &states)?.mean_exit_s;
+    }
+    Ok(sum / sequences.len() as f64)
+}
+
 /// Mean and 95% interval of the mean (normal approximation).
 fn mean_ci(x: &[f64]) -> (f64, [f64; 2]) {
     let n = x.len() as f64;
@@ -295,6 +363,17 @@ fn chain_of(
 /// The robust sets of a setup's chain: each row's L1 ball over its support, radius from its
 /// counted transitions at `1 - alpha` for all rows at once.
 pub fn uncertain_chain(setup: &Setup, confidence: f64) -> Result<UncertainChain> {
+    uncertain_chain_with(setup, confidence, Confidence::AllRows)
+}
+
+/// The robust sets of a setup's chain: each row's L1 ball over its support (the successors
+/// its chain allows: with a prior, the cells it reaches), radius from its counted transitions
+/// at `1 - alpha` as `statement` says.
+pub fn uncertain_chain_with(
+    setup: &Setup,
+    confidence: f64,
+    statement: Confidence,
+) -> Result<UncertainChain> {
     let counts = setup.chain.row_transitions().ok_or_else(|| {
         bad(
             "chain",
@@ -303,10 +382,11 @@ pub fn uncertain_chain(setup: &Setup, confidence: f64) -> Result<UncertainChain>
         )
     })?;
     let counts: Vec<u64> = setup.cells.iter().map(|&c| counts[c]).collect();
-    Ok(UncertainChain::from_counts(
+    Ok(UncertainChain::from_counts_with(
         setup.transitions.clone(),
         &counts,
         1.0 - confidence,
+        statement,
         |_| Vec::new(),
     )?)
 }
@@ -320,17 +400,21 @@ struct Solved {
     converged: bool,
 }
 
-fn solve_nominal(setup: &Setup, cfg: &Config) -> Result<Solved> {
-    let mut s = cfg.solver.clone();
-    s.delta = 1.0;
-    let vi = ValueIteration::new(s.to_sdcoc().check()?);
-    let rep = vi.solve(
+/// The nominal solve of `setup`'s chain with the solver settings `c`, from zero.
+fn nominal_report(setup: &Setup, c: sdcoc::solver::CheckedConfig) -> Result<sdcoc::solver::Report> {
+    Ok(ValueIteration::new(c).solve(
         &setup.problem,
         &setup.grid,
         &setup.transitions,
         Start::Zero,
         &mut NoObserver,
-    )?;
+    )?)
+}
+
+fn solve_nominal(setup: &Setup, cfg: &Config) -> Result<Solved> {
+    let mut s = cfg.solver.clone();
+    s.delta = 1.0;
+    let rep = nominal_report(setup, s.to_sdcoc().check()?)?;
     Ok(Solved {
         converged: rep.solution.termination == sdcoc::Termination::Converged,
         seconds: rep.solve_seconds,
@@ -350,13 +434,34 @@ pub fn solve_robust(
     max_sweeps: usize,
     start: Option<&[f64]>,
 ) -> Result<sdcoc::robust::RobustReport> {
-    let set = uncertain_chain(setup, confidence)?;
+    solve_robust_with(
+        setup,
+        cfg,
+        (confidence, Confidence::AllRows),
+        epsilon,
+        max_sweeps,
+        start,
+    )
+}
+
+/// [`solve_robust`] with the sets of [`uncertain_chain_with`] at `(confidence, statement)`:
+/// robust modified policy iteration on the layered plan
+/// ([`sdcoc::robust::solve_policy_iteration`]), at most `max_sweeps` sweep equivalents.
+pub fn solve_robust_with(
+    setup: &Setup,
+    cfg: &Config,
+    (confidence, statement): (f64, Confidence),
+    epsilon: f64,
+    max_sweeps: usize,
+    start: Option<&[f64]>,
+) -> Result<sdcoc::robust::RobustReport> {
+    let set = uncertain_chain_with(setup, confidence, statement)?;
     let mut s = cfg.solver.clone();
     s.delta = 1.0;
     let mut c = s.to_sdcoc();
     c.epsilon = epsilon;
     c.max_iterations = max_sweeps;
-    Ok(sdcoc::robust::solve(
+    Ok(sdcoc::robust::solve_policy_iteration(
         &setup.problem,
         &setup.grid,
         &set,
@@ -364,6 +469,114 @@ pub fn solve_robust(
         start,
         &mut NoObserver,
     )?)
+}
+
+/// What `suav solve --robust` records in `solve.json` (key `robust`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobustRecord {
+    /// `1 - alpha` of the sets.
+    pub confidence: f64,
+    /// What the level promises (all rows at once, or each row).
+    pub statement: Confidence,
+    /// The rows' L1 radii: least, median and largest.
+    pub radius_range: [f64; 3],
+    /// Per start of the study ([`StudyConfig::starts`], at `M_FR,0` and `P_FC,0` of
+    /// `[simulation]`): the predictions and the certified lower bound.
+    pub starts: Vec<RobustStart>,
+    /// Seconds of the nominal solve (the robust solve's start).
+    pub nominal_seconds: f64,
+    /// Seconds of the robust solve (plan, passes, policy table and bounds).
+    pub robust_seconds: f64,
+}
+
+/// One start of a [`RobustRecord`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobustStart {
+    /// SOC_0.
+    pub soc0: f64,
+    /// The nominal solve's predicted flight time \[s\].
+    pub nominal_prediction_s: f64,
+    /// The robust value \[s\].
+    pub robust_value_s: f64,
+    /// Its certified lower bound \[s\] (`None` where the bounds are not certified): with the
+    /// confidence of the record's statement, a lower bound on the robust policy's expected
+    /// flight time in the true chain (the initial disturbance drawn from the chain's
+    /// occupancy, as the predictions of `simulate`).
+    pub lower_bound_s: Option<f64>,
+}
+
+/// A robust solve of a setup for its solution folder.
+#[derive(Debug, Clone)]
+pub struct RobustSolve {
+    /// The robust value and policy, with its certified bounds, as a solver report.
+    pub report: sdcoc::solver::Report,
+    /// What `solve.json` records of it.
+    pub record: RobustRecord,
+}
+
+/// `suav solve --robust`: the nominal solve of `setup` with `cfg`'s solver settings, then
+/// the robust solve at `cfg`'s `delta`, `epsilon` and iteration cap from the nominal value,
+/// over the sets of [`uncertain_chain_with`] at `(confidence, statement)`.
+pub fn solve_for_folder(
+    cfg: &Config,
+    setup: &Setup,
+    (confidence, statement): (f64, Confidence),
+) -> Result<RobustSolve> {
+    let set = uncertain_chain_with(setup, confidence, statement)?;
+    let c = cfg.solver.to_sdcoc().check()?;
+    let nominal = nominal_report(setup, c.clone())?;
+    let t = std::time::Instant::now();
+    let rep = sdcoc::robust::solve_policy_iteration(
+        &setup.problem,
+        &setup.grid,
+        &set,
+        &c,
+        Some(&nominal.solution.value),
+        &mut NoObserver,
+    )?;
+    let robust_seconds = t.elapsed().as_secs_f64();
+    let sim = &cfg.simulation;
+    let init = setup.initial_distribution();
+    let starts = StudyConfig::default()
+        .starts
+        .iter()
+        .map(|&soc0| {
+            let x0 = [soc0, sim.m_fr0_g, sim.p_fc0_w];
+            let value = experiment::predicted_value_s(&setup.problem, &rep.solution, x0, &init);
+            RobustStart {
+                soc0,
+                nominal_prediction_s: experiment::predicted_value_s(
+                    &setup.problem,
+                    &nominal.solution,
+                    x0,
+                    &init,
+                ),
+                robust_value_s: value,
+                lower_bound_s: rep.bounds.filter(|b| b.verified).map(|b| b.lower(value)),
+            }
+        })
+        .collect();
+    let mut radii: Vec<f64> = (0..setup.cells.len()).map(|i| set.radius(i)).collect();
+    radii.sort_by(f64::total_cmp);
+    let record = RobustRecord {
+        confidence,
+        statement,
+        radius_range: [radii[0], radii[radii.len() / 2], radii[radii.len() - 1]],
+        starts,
+        nominal_seconds: nominal.solve_seconds,
+        robust_seconds,
+    };
+    let stop_tolerance = c.config().epsilon;
+    Ok(RobustSolve {
+        report: sdcoc::solver::Report {
+            solution: rep.solution,
+            bounds: rep.bounds,
+            sweeps: rep.sweep_equivalents,
+            solve_seconds: rep.solve_seconds,
+            stop_tolerance,
+        },
+        record,
+    })
 }
 
 /// Runs the study on the mission of `cfg` (one source, flown `mission.repetitions` times:
@@ -403,6 +616,7 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
         .map(|a| (a.name(), Binning::Edges(a.edges().to_vec())))
         .collect();
     let x0 = |soc: f64| [soc, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w];
+    let operating = full.mission_samples();
     progress("full-data policy");
     let full_sol = solve_nominal(&full, cfg)?;
     let mut full_runs = Vec::new();
@@ -420,6 +634,14 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
             ));
         }
         for (resample, picked) in draws {
+            let held_out =
+                held_out_sequences(&operating, block, blocks, &picked, cfg.simulation.max_steps);
+            let mut full_replay = Vec::new();
+            if !held_out.is_empty() {
+                for &soc in &study.starts {
+                    full_replay.push(replay_mean(&full, &full_sol.solution, x0(soc), &held_out)?);
+                }
+            }
             let plain = chain_of(&samples, block, &picked, &axes, &Prior::default())?;
             let smoothed = chain_of(&samples, block, &picked, &axes, &study.prior)?;
             let plain = Setup::from_chain(cfg, full.mission.clone(), plain)?;
@@ -444,11 +666,12 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
                         }
                         s
                     }
-                    Variant::Robust => {
-                        let rep = solve_robust(
+                    Variant::Robust | Variant::RobustRow => {
+                        let statement = variant.confidence().unwrap_or_default();
+                        let rep = solve_robust_with(
                             setup,
                             cfg,
-                            study.confidence,
+                            (study.confidence, statement),
                             study.robust_epsilon,
                             study.robust_max_sweeps,
                             prior_value.as_deref(),
@@ -456,7 +679,7 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
                         Solved {
                             converged: rep.solution.termination == sdcoc::Termination::Converged,
                             seconds: rep.solve_seconds,
-                            sweeps: rep.sweeps as f64,
+                            sweeps: rep.sweep_equivalents,
                             bounds: rep.bounds,
                             solution: rep.solution,
                         }
@@ -472,7 +695,9 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
                         x0(soc),
                         &init,
                     );
-                    let bound = (variant == Variant::Robust)
+                    let bound = variant
+                        .confidence()
+                        .is_some()
                         .then(|| {
                             solved
                                 .bounds
@@ -489,6 +714,12 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
                         .collect();
                     let (loss, loss_ci) = mean_ci(&diffs);
                     let promise = bound.unwrap_or(predicted);
+                    let replay = if held_out.is_empty() {
+                        None
+                    } else {
+                        Some(replay_mean(setup, &solved.solution, x0(soc), &held_out)?)
+                    };
+                    let replay_full = full_replay.get(s).copied();
                     starts.push(StartResult {
                         soc0: soc,
                         predicted_s: predicted,
@@ -500,6 +731,9 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
                         loss,
                         loss_ci95: loss_ci,
                         covered: promise <= ci[0],
+                        replay_mean_s: replay,
+                        replay_full_mean_s: replay_full,
+                        replay_loss: replay.zip(replay_full).map(|(r, f)| 1.0 - r / f),
                     });
                 }
                 cases.push(Case {
@@ -572,6 +806,10 @@ fn summarize(cases: &[Case], study: &StudyConfig, block_minutes: f64) -> Vec<Sum
                         .sum::<f64>()
                         / k,
                     coverage: of.iter().filter(|r| r.covered).count() as f64 / k,
+                    replay_loss_mean: {
+                        let r: Vec<f64> = of.iter().filter_map(|r| r.replay_loss).collect();
+                        (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
+                    },
                 });
             }
         }
@@ -582,11 +820,11 @@ fn summarize(cases: &[Case], study: &StudyConfig, block_minutes: f64) -> Vec<Sum
 /// The summary as a markdown table.
 pub fn markdown(study: &Study) -> String {
     let mut s = String::from(
-        "| blocks | minutes | policy | SOC_0 | cases | loss (first blocks) | mean loss | loss range | promise - flight [s] | promise covers |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| blocks | minutes | policy | SOC_0 | cases | loss (first blocks) | mean loss | loss range | promise - flight [s] | promise covers | held-out replay loss |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &study.summary {
         s.push_str(&format!(
-            "| {} | {:.1} | {} | {} | {} | {:.1}% | {:.1}% | [{:.1}%, {:.1}%] | {:.0} | {:.0}% |\n",
+            "| {} | {:.1} | {} | {} | {} | {:.1}% | {:.1}% | [{:.1}%, {:.1}%] | {:.0} | {:.0}% | {} |\n",
             r.amount,
             r.minutes,
             r.variant.label(),
@@ -597,7 +835,9 @@ pub fn markdown(study: &Study) -> String {
             100.0 * r.loss_range[0],
             100.0 * r.loss_range[1],
             r.overpromise_mean_s,
-            100.0 * r.coverage
+            100.0 * r.coverage,
+            r.replay_loss_mean
+                .map_or("-".to_string(), |l| format!("{:.1}%", 100.0 * l))
         ));
     }
     s

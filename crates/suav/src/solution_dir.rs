@@ -173,6 +173,17 @@ pub fn solution_documents(
     setup: &Setup,
     report: &sdcoc::solver::Report,
 ) -> Result<SolutionDocuments> {
+    solution_documents_with(cfg, setup, report, None)
+}
+
+/// [`solution_documents`] with `extra`, a key and its record (e.g. `robust`, the robust
+/// solve's record of `suav::robustness`), added to `solve.json`.
+pub fn solution_documents_with(
+    cfg: &Config,
+    setup: &Setup,
+    report: &sdcoc::solver::Report,
+    extra: Option<(&str, serde_json::Value)>,
+) -> Result<SolutionDocuments> {
     let sol = &report.solution;
     let fingerprint = Fingerprint::of(&cfg.params, &sol.grid, &sol.chain, &cfg.solver.to_sdcoc());
     let unverified = unverified_reasons(report);
@@ -237,6 +248,10 @@ pub fn solution_documents(
         "bounds": report.bounds,
         "mission": mission_record(setup),
     });
+    let mut doc = doc;
+    if let Some((key, record)) = extra {
+        doc[key] = record;
+    }
     let solve_json = serde_json::to_vec_pretty(&doc)
         .map_err(|e| input(Path::new("solve.json"), format!("serialising: {e}")))?;
     Ok(SolutionDocuments {
@@ -263,10 +278,22 @@ pub fn write_files(
     report: &sdcoc::solver::Report,
     write: &mut dyn FnMut(&Path, &[u8]) -> std::io::Result<()>,
 ) -> Result<SolutionDocuments> {
+    write_files_with(dir, cfg, setup, report, None, write)
+}
+
+/// [`write_files`] with `extra` added to `solve.json` ([`solution_documents_with`]).
+pub fn write_files_with(
+    dir: &Path,
+    cfg: &Config,
+    setup: &Setup,
+    report: &sdcoc::solver::Report,
+    extra: Option<(&str, serde_json::Value)>,
+    write: &mut dyn FnMut(&Path, &[u8]) -> std::io::Result<()>,
+) -> Result<SolutionDocuments> {
     let sol = &report.solution;
     sol.save(&dir.join("solution.sdcoc"))?;
     sol.write_npy(dir)?;
-    let docs = solution_documents(cfg, setup, report)?;
+    let docs = solution_documents_with(cfg, setup, report, extra)?;
     for (name, bytes) in &docs.files {
         let path = dir.join(name);
         write(&path, bytes).map_err(|source| Error::Io { path, source })?;

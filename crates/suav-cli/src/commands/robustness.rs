@@ -37,15 +37,9 @@ pub struct RobustnessArgs {
     /// Where the mission comes from (default: the configuration's sources).
     #[command(flatten)]
     pub source: super::source::SourceArgs,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
-    /// Output folder (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Overwriting files of the output folder that suav did not write.
+    /// `--quiet`, `--out DIR`, `--force`.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub output: crate::io::OutputArgs,
 }
 
 /// Runs `suav robustness`.
@@ -66,8 +60,9 @@ pub fn run(a: RobustnessArgs) -> Result<()> {
     study
         .check(cfg.mission.repetitions)
         .context("checking the study's settings")?;
-    let st = crate::io::open_out_of(&a.out, "robustness", a.force, &cfg, a.config.as_deref())?;
-    let quiet = a.quiet;
+    let out = &a.output;
+    let st = crate::io::open_out_of(&out.out, "robustness", out.force, &cfg, a.config.as_deref())?;
+    let quiet = out.quiet;
     let mut progress = |s: &str| {
         if !quiet {
             eprintln!("  [{:6.1} s] {s}", t0.elapsed().as_secs_f64());
@@ -82,13 +77,66 @@ pub fn run(a: RobustnessArgs) -> Result<()> {
     write_atomic(&st.path().join("robustness.md"), md.as_bytes())?;
     crate::figures::render_robustness(st.path(), &result).context("drawing the figure")?;
     crate::io::commit(st)?;
-    if !a.quiet {
+    if !quiet {
         println!("{md}");
         eprintln!(
             "robustness: {:.1} s; wrote {}",
             t0.elapsed().as_secs_f64(),
-            a.out.display()
+            out.out.display()
         );
     }
     Ok(())
+}
+
+/// The flags of `suav solve --robust` (flattened into `suav solve`'s arguments).
+#[derive(Debug, Args)]
+pub struct RobustSolveArgs {
+    /// Robust solve (sdcoc::robust, robust modified policy iteration): the worst case over an
+    /// L1 ball around each row of the chain, radius from the row's counts; from the nominal
+    /// value. solve.json records the robust value and its certified lower bound per start
+    /// (key `robust`).
+    #[arg(long, conflicts_with_all = ["adapt_grid", "resume"])]
+    pub robust: bool,
+    /// Confidence 1 - alpha of the robust sets (default 0.95).
+    #[arg(long, default_value_t = 0.95, requires = "robust")]
+    pub robust_confidence: f64,
+    /// The level holds for each row's set on its own instead of for all rows at once
+    /// (smaller radii, a weaker statement; docs/robustness.md).
+    #[arg(long, requires = "robust")]
+    pub robust_per_row: bool,
+}
+
+impl RobustSolveArgs {
+    /// The robust solve of `setup` with `cfg`'s solver settings, if `--robust` is given.
+    pub fn solve(
+        &self,
+        cfg: &suav::Config,
+        setup: &suav::experiment::Setup,
+    ) -> Result<Option<suav::robustness::RobustSolve>> {
+        if !self.robust {
+            return Ok(None);
+        }
+        let statement = if self.robust_per_row {
+            sdcoc::robust::Confidence::PerRow
+        } else {
+            sdcoc::robust::Confidence::AllRows
+        };
+        suav::robustness::solve_for_folder(cfg, setup, (self.robust_confidence, statement))
+            .map(Some)
+            .context("the robust solve")
+    }
+}
+
+/// The `robust` record of `solve.json` of a robust solve.
+pub fn record_of(
+    robust: &Option<suav::robustness::RobustSolve>,
+) -> Result<Option<(&'static str, serde_json::Value)>> {
+    robust
+        .as_ref()
+        .map(|r| {
+            serde_json::to_value(&r.record)
+                .map(|v| ("robust", v))
+                .context("serialising the robust record")
+        })
+        .transpose()
 }

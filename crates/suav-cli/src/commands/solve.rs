@@ -108,6 +108,9 @@ pub struct SolveArgs {
     /// Overwriting files of the output folder that suav did not write.
     #[command(flatten)]
     pub force: crate::io::ForceArg,
+    /// The robust solve (`--robust`, `--robust-confidence`, `--robust-per-row`).
+    #[command(flatten)]
+    pub robust: super::robustness::RobustSolveArgs,
 }
 
 /// Parses a method name.
@@ -252,7 +255,10 @@ pub fn run(a: SolveArgs) -> Result<()> {
     let st = crate::io::open_out(&a.out, "solve", a.force, inputs)?;
     st.check(&SOLUTION_FILES)?;
     let label = format!("solve delta={}", cfg.solver.delta);
-    let report = if a.adapt_grid {
+    let robust = a.robust.solve(&cfg, &setup)?;
+    let report = if let Some(r) = &robust {
+        r.report.clone()
+    } else if a.adapt_grid {
         if a.resume {
             anyhow::bail!("--resume does not apply to --adapt-grid (each round is a new solve)");
         }
@@ -285,7 +291,8 @@ pub fn run(a: SolveArgs) -> Result<()> {
         crate::folder::guard_checkpoint(&cfg, &setup, &a.out, a.resume)?;
         solve_setup(&cfg, &setup, &a.out, a.resume, &label, a.quiet)?
     };
-    let written = write_solution_dir(st.path(), &cfg, &setup, &report)?;
+    let extra = super::robustness::record_of(&robust)?;
+    let written = write_solution_dir_with(st.path(), &cfg, &setup, &report, extra)?;
     let unverified = written.unverified.clone();
     st.commit(written.fingerprint, written.unverified)
         .with_context(|| format!("writing output folder {}", a.out.display()))?;
@@ -498,7 +505,18 @@ pub fn write_solution_dir(
     setup: &Setup,
     report: &sdcoc::solver::Report,
 ) -> Result<suav::output::Manifest> {
-    let docs = suav::solution_dir::write_files(dir, cfg, setup, report, &mut |p, b| {
+    write_solution_dir_with(dir, cfg, setup, report, None)
+}
+
+/// [`write_solution_dir`] with `extra` (a key and its record) added to `solve.json`.
+pub fn write_solution_dir_with(
+    dir: &Path,
+    cfg: &suav::Config,
+    setup: &Setup,
+    report: &sdcoc::solver::Report,
+    extra: Option<(&str, serde_json::Value)>,
+) -> Result<suav::output::Manifest> {
+    let docs = suav::solution_dir::write_files_with(dir, cfg, setup, report, extra, &mut |p, b| {
         write_atomic(p, b).map_err(|e| std::io::Error::other(format!("{e:#}")))
     })
     .context("writing the solution")?;
