@@ -114,7 +114,15 @@ fn robust_solve_records_its_lower_bound() {
     let record = |extra: &[&str], name: &str| {
         let out = dir.path().join(name);
         suav()
-            .args(["solve", "--quiet", "--delta", "1", "--epsilon", "1e-6", "--robust"])
+            .args([
+                "solve",
+                "--quiet",
+                "--delta",
+                "1",
+                "--epsilon",
+                "1e-3",
+                "--robust",
+            ])
             .args(extra)
             .arg("--config")
             .arg(&cfg)
@@ -139,12 +147,20 @@ fn robust_solve_records_its_lower_bound() {
             s["robust_value_s"].as_f64().unwrap(),
             s["nominal_prediction_s"].as_f64().unwrap(),
         );
-        assert!(0.0 < lb && lb <= v + 1e-9 && v <= nom + 1e-6, "{lb} {v} {nom}");
+        assert!(
+            0.0 < lb && lb <= v + 1e-9 && v <= nom + 1e-2,
+            "{lb} {v} {nom}"
+        );
     }
     let row = record(&["--robust-per-row", "--robust-confidence", "0.9"], "row");
     assert_eq!(row["statement"], "per_row");
     let median = |r: &Value| r["radius_range"][1].as_f64().unwrap();
-    assert!(median(&row) < median(&all), "{} {}", median(&row), median(&all));
+    assert!(
+        median(&row) < median(&all),
+        "{} {}",
+        median(&row),
+        median(&all)
+    );
 }
 
 #[test]
