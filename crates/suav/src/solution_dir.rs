@@ -281,6 +281,10 @@ pub struct SolveDocument {
     pub bounds: Option<sdcoc::solver::Bounds>,
     /// The mission.
     pub mission: MissionRecord,
+    /// Records a command adds beside the solve's own (`robust`: the robust solve of `suav
+    /// solve --robust`, [`crate::robustness::solve_for_folder`]), by key.
+    #[serde(flatten)]
+    pub extra: serde_json::Map<String, serde_json::Value>,
 }
 
 impl SolveDocument {
@@ -326,6 +330,7 @@ impl SolveDocument {
             sweeps: report.sweeps,
             bounds: report.bounds,
             mission: MissionRecord::of(setup),
+            extra: serde_json::Map::new(),
         }
     }
 
@@ -375,6 +380,17 @@ pub fn solution_documents(
     setup: &Setup,
     report: &sdcoc::solver::Report,
 ) -> Result<SolutionDocuments> {
+    solution_documents_with(cfg, setup, report, None)
+}
+
+/// [`solution_documents`] with `extra`, a key and its record (e.g. `robust`, the robust
+/// solve's record of `suav::robustness`), added to `solve.json`.
+pub fn solution_documents_with(
+    cfg: &Config,
+    setup: &Setup,
+    report: &sdcoc::solver::Report,
+    extra: Option<(&str, serde_json::Value)>,
+) -> Result<SolutionDocuments> {
     let sol = &report.solution;
     let fingerprint = Fingerprint::of(&cfg.params, &sol.grid, &sol.chain, &cfg.solver.to_sdcoc());
     let unverified = unverified_reasons(report);
@@ -405,7 +421,10 @@ pub fn solution_documents(
     let conv = conv
         .into_inner()
         .map_err(|e| input(conv_name, format!("finishing: {e}")))?;
-    let doc = SolveDocument::of(setup, report, fingerprint.clone(), unverified.clone());
+    let mut doc = SolveDocument::of(setup, report, fingerprint.clone(), unverified.clone());
+    if let Some((key, record)) = extra {
+        doc.extra.insert(key.to_string(), record);
+    }
     let solve_json = json_bytes(&doc)
         .map_err(|e| input(Path::new("solve.json"), format!("serialising: {e}")))?;
     Ok(SolutionDocuments {
@@ -432,10 +451,22 @@ pub fn write_files(
     report: &sdcoc::solver::Report,
     write: &mut dyn FnMut(&Path, &[u8]) -> std::io::Result<()>,
 ) -> Result<SolutionDocuments> {
+    write_files_with(dir, cfg, setup, report, None, write)
+}
+
+/// [`write_files`] with `extra` added to `solve.json` ([`solution_documents_with`]).
+pub fn write_files_with(
+    dir: &Path,
+    cfg: &Config,
+    setup: &Setup,
+    report: &sdcoc::solver::Report,
+    extra: Option<(&str, serde_json::Value)>,
+    write: &mut dyn FnMut(&Path, &[u8]) -> std::io::Result<()>,
+) -> Result<SolutionDocuments> {
     let sol = &report.solution;
     sol.save(&dir.join("solution.sdcoc"))?;
     sol.write_npy(dir)?;
-    let docs = solution_documents(cfg, setup, report)?;
+    let docs = solution_documents_with(cfg, setup, report, extra)?;
     for (name, bytes) in &docs.files {
         let path = dir.join(name);
         write(&path, bytes).map_err(|source| Error::Io { path, source })?;
