@@ -518,7 +518,7 @@ fn an_unreadable_file_is_named_once_with_its_reason_once() {
     let dir_as_file = d.join("a_folder.toml");
     std::fs::create_dir_all(&dir_as_file).unwrap();
     let speed_missing = d.join("no_speed.csv");
-    let cases: Vec<(Vec<std::ffi::OsString>, PathBuf)> = vec![
+    let cases: Vec<(Vec<std::ffi::OsString>, std::path::PathBuf)> = vec![
         (
             vec![
                 "power".into(),

@@ -18,7 +18,6 @@ use numpy::PyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sdcoc::ValueIteration;
 use sdcoc::solver::{IterationRecord, Method, Observer, Precision, Report};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -214,22 +213,23 @@ pub fn solve(
 }
 
 /// Solves `setup` with the solver settings of `cfg` from `V_0 = 0`, interruptibly
-/// ([`interruptible`]).
+/// ([`interruptible`]), through sdcoc's [`sdcoc::solver::Executor`] on [`Setup::instance`]
+/// with certified bounds, as `suav solve` and the sweeps do.
 pub fn solve_setup(
     py: Python<'_>,
     cfg: &suav::Config,
     setup: &Setup,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Report> {
-    let vi = ValueIteration::new(cfg.solver.to_sdcoc().check().py()?);
+    let scfg = cfg.solver.to_sdcoc();
+    // Checked here, so a bad setting raises before the solve's thread starts.
+    scfg.clone().check().py()?;
+    let instance = setup.instance().py()?;
     interruptible(py, progress, |watch| {
-        vi.solve(
-            &setup.problem,
-            &setup.grid,
-            &setup.transitions,
-            sdcoc::solver::Start::Zero,
-            watch,
-        )
+        sdcoc::solver::Executor::new(&instance, scfg)
+            .observe(watch)
+            .certified_bounds()
+            .run()
     })?
     .py()
 }

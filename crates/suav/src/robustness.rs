@@ -882,4 +882,34 @@ mod tests {
         let h = 1.96 * (5.0f64 / 3.0 / 4.0).sqrt();
         assert!((ci[0] - (2.5 - h)).abs() < 1e-12 && (ci[1] - (2.5 + h)).abs() < 1e-12);
     }
+
+    #[test]
+    fn per_row_radii_are_smaller_than_the_union_bounds() {
+        let mut cfg = Config::default();
+        cfg.mission.repetitions = 3;
+        cfg.mission.chain.power_bins = 6;
+        cfg.mission.chain.gamma_bins = 3;
+        let setup = Setup::build(&cfg).unwrap();
+        let radii = |c: f64, st: Confidence| {
+            let set = uncertain_chain_with(&setup, c, st).unwrap();
+            let mut r: Vec<f64> = (0..setup.cells.len()).map(|i| set.radius(i)).collect();
+            r.sort_by(f64::total_cmp);
+            r
+        };
+        let all = radii(0.95, Confidence::AllRows);
+        let row = radii(0.95, Confidence::PerRow);
+        let row90 = radii(0.9, Confidence::PerRow);
+        assert!(all.iter().all(|r| r.is_finite() && *r >= 0.0));
+        // Row by row, each radius at most the union bound's, and the median smaller.
+        let (a, b) = (
+            uncertain_chain_with(&setup, 0.95, Confidence::AllRows).unwrap(),
+            uncertain_chain_with(&setup, 0.95, Confidence::PerRow).unwrap(),
+        );
+        for i in 0..setup.cells.len() {
+            assert!(b.radius(i) <= a.radius(i) + 1e-15, "row {i}");
+        }
+        assert!(row[row.len() / 2] < all[all.len() / 2]);
+        // A lower confidence gives smaller sets.
+        assert!(row90[row90.len() / 2] <= row[row.len() / 2]);
+    }
 }

@@ -17,18 +17,15 @@ pub struct SolverConfig {
     /// Iteration cap; reaching it is reported as not converged. Default 200000.
     pub max_iterations: usize,
     /// Method for `delta < 1`: `policy_iteration` (default; modified policy iteration along
-    /// the drift, the fastest exact method measured from 0.8 to 0.99, e.g. 0.5 s against 3.6 s
-    /// of plain value iteration at 0.95 on the paper grid, and tied with it at 0.5;
-    /// docs/performance.md, "Issue 20"), `fast` (plain
-    /// value iteration with the factored expectation: the paper's iteration, whose iteration
-    /// counts are Table 2's; [`crate::protocol::table2`] asks for it explicitly), `reference`
-    /// (the paper's nested loops, literally) or `gauss_seidel`. All reach the same fixed point
-    /// to their tolerance.
+    /// the drift, the fastest exact method measured, docs/performance.md), `fast` (plain value
+    /// iteration with the factored expectation: the paper's iteration, whose iteration counts
+    /// are Table 2's; [`crate::protocol::table2`] asks for it explicitly), `reference` (the
+    /// paper's nested loops, literally) or `gauss_seidel`. All reach the same fixed point to
+    /// their tolerance.
     pub method: Method,
     /// Method for `delta = 1`: `policy_iteration` (default; modified policy iteration along
-    /// the drift: the same fixed point in about half the time of Gauss-Seidel, and thousands
-    /// of times fewer sweeps than plain value iteration), `gauss_seidel` (sweeps along the
-    /// drift with the self-loop removed), `fast` or `reference`.
+    /// the drift, the fastest measured), `gauss_seidel` (sweeps along the drift with the
+    /// self-loop removed), `fast` or `reference`.
     pub undiscounted_method: Method,
     /// Tolerance of the epsilon-optimal control set of the policy (Section 4). Default 1e-9.
     pub policy_epsilon: f64,

@@ -30,7 +30,8 @@ pub struct SolveArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub epsilon: Option<f64>,
     /// Solution method, for every delta: fast, reference, gauss_seidel or policy_iteration
-    /// (default: the configuration's, fast for delta < 1 and policy_iteration for delta = 1).
+    /// (default: the configuration's, policy_iteration for every delta; fast is plain value
+    /// iteration, the paper's).
     #[arg(long, value_parser = parse_method)]
     pub method: Option<Method>,
     /// Storage of V in plain value iteration (`--method fast`): f64 or f32 (default: the

@@ -225,11 +225,7 @@ pub fn compute(
     let (entry, reused) = cache.get(cfg)?;
     wall.mission_reused = reused;
     let setup = Setup::from_chain(cfg, entry.0.clone(), entry.1.clone())?;
-    let instance = sdcoc::solver::Instance::new(
-        setup.problem.clone(),
-        setup.grid.clone(),
-        setup.transitions.clone(),
-    )?;
+    let instance = setup.instance()?;
     wall.setup_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let report = sdcoc::solver::Executor::new(&instance, cfg.solver.to_sdcoc())
