@@ -36,6 +36,15 @@ pub trait OneStep {
     fn step(&self, x: &[f64], u: usize, w: usize, next: &mut [f64]) -> bool;
     /// Whether `(x, w)` is in `G` (`false` for a bad index or a non-finite `x`).
     fn admissible(&self, x: &[f64], w: usize) -> bool;
+    /// Coordinate `k` of a single-precision measurement `v` in disturbance state `w`, as the
+    /// model takes it. The default widens it exactly; a model whose `G` is a box should map
+    /// the `f32` rounding of each bound to the bound itself, so that a state on the boundary
+    /// of `G` (a full battery, `SOC = SOC_max = 0.8`, which reads `0.800000012` in `f32`) is
+    /// not refused as outside `G`.
+    fn widen(&self, k: usize, v: f32, w: usize) -> f64 {
+        let _ = (k, w);
+        f64::from(v)
+    }
 }
 
 /// The solver's tie-break (`sdcoc::policy::choose`): among `{u : max q - q[u] <= epsilon}`,
@@ -223,6 +232,17 @@ impl<M: OneStep> Lookahead<'_, M> {
         Ok(())
     }
 
+    /// The model's state of the single-precision measurement `x` in disturbance state `w`
+    /// ([`OneStep::widen`] per coordinate; the entries past `x.len()` are zero): what
+    /// [`Lookahead::control`] evaluates.
+    pub fn state_of(&self, x: &[f32], w: usize) -> [f64; MAX_DIM] {
+        let mut x64 = [0f64; MAX_DIM];
+        for (k, (a, &v)) in x64.iter_mut().zip(x).enumerate() {
+            *a = self.model.widen(k, v, w);
+        }
+        x64
+    }
+
     /// The control index at the state `x` in disturbance state `w`: [`Error::NotANumber`] for
     /// a non-finite coordinate, [`Error::OutsideG`] outside `G`.
     pub fn control(&self, x: &[f32], w: usize) -> Result<u8, Error> {
@@ -233,10 +253,7 @@ impl<M: OneStep> Lookahead<'_, M> {
         if x.iter().any(|v| !v.is_finite()) {
             return Err(Error::NotANumber);
         }
-        let mut x64 = [0f64; MAX_DIM];
-        for (a, &v) in x64.iter_mut().zip(x) {
-            *a = f64::from(v);
-        }
+        let x64 = self.state_of(x, w);
         if !self.model.admissible(&x64[..d], w) {
             return Err(Error::OutsideG);
         }

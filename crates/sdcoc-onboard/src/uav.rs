@@ -144,4 +144,22 @@ impl OneStep for HybridUav<'_> {
             && 0.0 <= x[2]
             && x[2] <= fc_max
     }
+
+    /// A measurement equal to the `f32` rounding of a bound of `G` (SOC, hydrogen, `P_FC`
+    /// with `P_FC,max(gamma_w)`) is that bound; any other is widened exactly.
+    fn widen(&self, k: usize, v: f32, w: usize) -> f64 {
+        let [lo, hi] = match k {
+            0 => self.soc_bounds,
+            1 => self.fuel_bounds_g,
+            2 => [0.0, self.fc_max_w.get(w).copied().unwrap_or(f64::NAN)],
+            _ => return f64::from(v),
+        };
+        if v == lo as f32 {
+            lo
+        } else if v == hi as f32 {
+            hi
+        } else {
+            f64::from(v)
+        }
+    }
 }

@@ -137,6 +137,11 @@ fn export_and_policy() {
         .arg(tmp.path().join("sim_lookahead"))
         .assert()
         .success();
+    // The controller flown is recorded.
+    let rec =
+        suav::experiment::SimulationRecord::read(&tmp.path().join("sim_lookahead/simulation.json"))
+            .unwrap();
+    assert_eq!(rec.policy, "lookahead");
     // Refusals name the argument.
     suav()
         .args(["export", "--prefix", "9x", "--solution"])

@@ -488,6 +488,15 @@ pub struct SimulationRecord {
     pub solution_fingerprint: Option<crate::output::Fingerprint>,
     /// The mission flown instead of the solution's own, if any.
     pub mission: Option<MissionFlown>,
+    /// The controller flown: `in-memory` (the lookahead on the solver's value), or an
+    /// exported evaluator (`table`, `table-vote`, `lookahead`; `suav simulate --policy`).
+    #[serde(default = "in_memory")]
+    pub policy: String,
+}
+
+/// The controller of a [`SimulationRecord`] written before it recorded one.
+fn in_memory() -> String {
+    "in-memory".into()
 }
 
 impl SimulationRecord {

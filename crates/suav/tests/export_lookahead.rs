@@ -28,7 +28,8 @@ fn lookahead_decides_as_the_in_memory_policy() {
     let mut tied = 0;
     let mut q = vec![0.0; 3];
     for s in &states {
-        let x: Vec<f64> = s.x.iter().map(|&v| f64::from(v)).collect();
+        // The state the evaluator takes: the f32 rounding of a bound of G is the bound.
+        let x: Vec<f64> = l.state_of(&s.x, s.w)[..3].to_vec();
         let got = l.control(&s.x, s.w);
         if s.x.iter().any(|v| !v.is_finite()) {
             assert_eq!(got, Err(Error::NotANumber));
@@ -61,6 +62,11 @@ fn lookahead_decides_as_the_in_memory_policy() {
          {bound:.3e}; {near_differ} of them differ), {outside} outside G, {nan} non-finite"
     );
     assert!(same + tied > STATES / 2 && outside > 1000 && nan > 50);
+    // A full battery and tank at rest, SOC = SOC_max = 0.8 (0.800000012 as f32), is in G.
+    for w in 0..setup.cells.len() {
+        let x = [c.g_hi[3 * w], c.g_hi[3 * w + 1], 0.0];
+        assert!(l.control(&x, w).is_ok(), "w {w}: {:?}", l.control(&x, w));
+    }
     assert!(near * 10 < STATES, "{near} near ties");
 }
 
@@ -168,7 +174,7 @@ fn generated_c_lookahead_is_the_rust_evaluator() {
         assert_eq!((g[2] as i8, g[3] as i8), want_d, "record {k}: decide {s:?}");
         if want_c.0 == 0 {
             ok += 1;
-            let x: Vec<f64> = s.x.iter().map(|&v| f64::from(v)).collect();
+            let x: Vec<f64> = l.state_of(&s.x, s.w)[..3].to_vec();
             let mut q = [0.0; 3];
             l.q_values(&x, s.w, &mut q).unwrap();
             for (u, qu) in q.iter().enumerate() {

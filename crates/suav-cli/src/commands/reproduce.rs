@@ -228,6 +228,7 @@ fn scenario_part(
                     replay: false,
                     warnings: &[],
                     mission: None,
+                    policy: "in-memory",
                 },
             )?;
             write_bands(&sdir, &c, &run.result)?;

@@ -93,6 +93,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             replay: a.replay,
             warnings: &warnings,
             mission: other_mission.as_ref(),
+            policy: &policy_name(a.policy),
         },
     )?;
     crate::io::commit(st)?;
@@ -371,6 +372,8 @@ pub struct Flight<'a> {
     pub warnings: &'a [String],
     /// The mission of `--mission`, when one was given.
     pub mission: Option<&'a MissionFlown>,
+    /// The controller flown (`--policy`'s name).
+    pub policy: &'a str,
 }
 
 /// Writes `runs.csv`, `trajectory.csv` (first run) and `simulation.json` (with the mission
@@ -387,6 +390,7 @@ pub fn write_simulation(
         replay,
         warnings,
         mission,
+        policy,
     } = *flight;
     let mut runs = csv::Writer::from_writer(Vec::new());
     runs.write_record(["run", "exit_s", "cause"])?;
@@ -421,7 +425,14 @@ pub fn write_simulation(
         solution_verified: l.manifest.unverified.is_empty(),
         solution_fingerprint: l.manifest.fingerprint.clone(),
         mission: mission.cloned(),
+        policy: policy.to_string(),
     };
     write_atomic(&out.join("simulation.json"), &json_bytes(&doc)?)?;
     Ok(())
+}
+
+/// The name of `--policy` as given on the command line (`in-memory`, `table`, ...).
+fn policy_name(p: crate::commands::export::PolicyArg) -> String {
+    clap::ValueEnum::to_possible_value(&p)
+        .map_or_else(|| format!("{p:?}"), |v| v.get_name().to_string())
 }

@@ -557,6 +557,16 @@ static int step(const double x[{up}_DIM], uint32_t u, uint16_t w, double next[{u
     return 1;
 }}
 
+/* Coordinate a of a float measurement v in w: the float rounding of a bound of G is that bound
+   (SOC = SOC_MAX = 0.8 reads 0.800000012 as a float), any other value widened exactly. */
+static double widen(uint32_t a, float v, uint16_t w) {{
+    double lo = a == 0u ? SOC_MIN : (a == 1u ? M_MIN : 0.0);
+    double hi = a == 0u ? SOC_MAX : (a == 1u ? M_MAX : fc_max_w[w]);
+    if (v == (float)lo) {{ return lo; }}
+    if (v == (float)hi) {{ return hi; }}
+    return (double)v;
+}}
+
 /* Whether (x, w) is in G. */
 static int admissible(const double x[{up}_DIM], uint16_t w) {{
     if (!finite_d(x[0]) || !finite_d(x[1]) || !finite_d(x[2])) {{ return 0; }}
@@ -647,7 +657,7 @@ int {p}_q_values(const float x[{up}_DIM], uint16_t w, double q[{up}_N_CONTROLS])
     uint32_t a;
     if (x == NULL || q == NULL || w >= {up}_N_W) {{ return {up}_ERR_ARGUMENT; }}
     for (a = 0u; a < {up}_DIM; ++a) {{ if (!finite_f(x[a])) {{ return {up}_ERR_NAN; }} }}
-    for (a = 0u; a < {up}_DIM; ++a) {{ xd[a] = (double)x[a]; }}
+    for (a = 0u; a < {up}_DIM; ++a) {{ xd[a] = widen(a, x[a], w); }}
     if (!admissible(xd, w)) {{ return {up}_ERR_OUTSIDE_G; }}
     return q_values_d(xd, w, q);
 }}
