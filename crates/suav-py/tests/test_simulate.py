@@ -103,13 +103,14 @@ def test_reproduce_table2_is_the_cli_solve_and_simulate_in_level_flight(small_co
         # SOC_0 = 0.2 as printed sits on the bound: no control flies it beyond its first second.
         assert r["mean_exit_soc0_0_2_as_printed_s"] == 1.0
         assert r["mean_exit_soc0_0_8_s"] > r["mean_exit_soc0_0_2_s"] > 1.0
-    # The row of delta = 0.95 is the CLI's solve of the level-flight configuration, flown from
-    # SOC_0 = 0.8 with the configuration's runs and seed.
+    # The row of delta = 0.95 is the CLI's solve of the level-flight configuration by plain
+    # value iteration (Table 2's method below delta = 1), flown from SOC_0 = 0.8 with the
+    # configuration's runs and seed.
     level = small_config.copy()
     level.set("mission.gamma_zero", True)
     path = tmp_path / "level.toml"
     level.save(path)
-    run_cli("solve", "--config", path, "--delta", 0.95, "--quiet", "--out", tmp_path / "sol")
+    run_cli("solve", "--config", path, "--delta", 0.95, "--method", "fast", "--quiet", "--out", tmp_path / "sol")
     run_cli("simulate", "--solution", tmp_path / "sol", "--soc0", 0.8, "--out", tmp_path / "sim")
     doc = json.loads((tmp_path / "sim" / "simulation.json").read_text())
     row = next(r for r in rows if r["delta"] == 0.95)
