@@ -5,7 +5,7 @@
 //! two threads.
 
 use super::anderson::Anderson;
-use super::helper::{Helper, Job, Mailbox, SetOnDrop, serve};
+use super::helper::{Helper, Job, Mailbox, Pace, SetOnDrop, serve};
 use super::parts::{PartBuf, Parts, PassKind, PassSpec, Step, Work};
 use super::plan::GaussSeidelPlan;
 use crate::{Error, Result};
@@ -221,6 +221,7 @@ impl GaussSeidelPlan {
                 to: &to_helper,
                 from: &from_helper,
                 dead: &dead,
+                pace: Pace::default(),
             };
             self.solve_layers_with(settings, v, pi, Some(&helper), on_pass, ckpt)
         })

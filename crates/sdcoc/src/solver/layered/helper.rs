@@ -4,13 +4,20 @@
 //! A waiting thread first spins (a pass of half a layer is short, and waking a parked thread
 //! costs about as much; see docs/performance.md), then parks on a condition variable with a
 //! timeout, so an idle helper does not hold a core.
+//!
+//! The helper pays only when both threads run at once. On a machine whose cores are taken by
+//! other work (a second solve, a build), every hand-over waits for a descheduled thread, so
+//! [`Pace`] chooses per pass, by measured wall time, whether the two parts run on both
+//! threads or one after the other on the calling thread. The parts of a pass are independent,
+//! so both ways give the same numbers to the bit; only the time differs.
 
-use super::parts::{PartBuf, Parts, Work};
-use super::plan::GaussSeidelPlan;
+use super::parts::{PartBuf, Parts, PassKind, Work};
+use super::plan::{Block, GaussSeidelPlan};
 use crate::solver::fast::nan_max;
+use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Condvar, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Work of part 1 for the helper thread: the block, the work, and the part's buffers (moved
 /// there and back, so that each thread owns what it writes).
@@ -99,6 +106,124 @@ pub(super) struct Helper<'a> {
     pub(super) from: &'a Mailbox<(f64, PartBuf)>,
     /// Set when the helper has stopped.
     pub(super) dead: &'a AtomicBool,
+    /// Whether the next pass runs on both threads.
+    pub(super) pace: Pace,
+}
+
+/// Passes between two probes of the other way of running the parts, at first.
+const PROBE_EVERY: u32 = 64;
+
+/// The longest interval between probes (it doubles each time a probe loses).
+const PROBE_EVERY_MAX: u32 = 4096;
+
+/// Passes of a probe; the first is not measured (it wakes a parked helper or leaves it idle).
+const PROBE_PASSES: u32 = 8;
+
+/// A probe wins when its time per node is below this fraction of the current way's.
+const SWITCH_BELOW: f64 = 0.9;
+
+/// Chooses, pass by pass, whether the two parts of a split pass run on both threads or one
+/// after the other on the calling thread, by the measured wall time per node of each way: the
+/// current way's recent passes (an exponential mean per kind of pass, since a max backup costs
+/// about as many evaluations as there are controls), against a short probe of the other way
+/// every [`PROBE_EVERY`] passes, backing off to [`PROBE_EVERY_MAX`] while the probes lose. On
+/// an idle machine the helper wins and the probes cost under 1% of the passes; with the cores
+/// shared, one thread doing both parts does not wait for a descheduled partner on every pass.
+/// Only the time depends on the choice, never the result.
+#[derive(Debug, Default)]
+pub(super) struct Pace(Cell<PaceState>);
+
+/// The state of a [`Pace`].
+#[derive(Debug, Clone, Copy)]
+struct PaceState {
+    serial: bool,
+    /// Seconds per node of recent passes of the current way, per kind (max, evaluate); NaN
+    /// while none was measured.
+    cost: [f64; 2],
+    /// Passes until the next probe.
+    countdown: u32,
+    /// The current interval between probes.
+    interval: u32,
+    /// Passes of the running probe still to run (0: no probe).
+    probe_left: u32,
+    /// Seconds and nodes of the running probe's measured passes, per kind.
+    probe: [(f64, f64); 2],
+}
+
+impl Default for PaceState {
+    fn default() -> Self {
+        Self {
+            serial: false,
+            cost: [f64::NAN; 2],
+            countdown: PROBE_EVERY,
+            interval: PROBE_EVERY,
+            probe_left: 0,
+            probe: [(0.0, 0.0); 2],
+        }
+    }
+}
+
+impl Pace {
+    /// Whether work of this kind (`pass`: a pass, else an Anderson step) runs on both threads.
+    pub(super) fn parallel(&self, pass: bool) -> bool {
+        let s = self.0.get();
+        let probing = pass && s.probe_left > 0;
+        s.serial == probing
+    }
+
+    /// Records a pass of kind `kind` over `nodes` nodes that took `secs`.
+    pub(super) fn record(&self, kind: PassKind, secs: f64, nodes: usize) {
+        let k = usize::from(kind == PassKind::Evaluate);
+        let mut s = self.0.get();
+        if s.probe_left > 0 {
+            if s.probe_left < PROBE_PASSES {
+                s.probe[k].0 += secs;
+                s.probe[k].1 += nodes as f64;
+            }
+            s.probe_left -= 1;
+            if s.probe_left == 0 {
+                s.decide();
+            }
+        } else {
+            let per = secs / nodes.max(1) as f64;
+            s.cost[k] = if s.cost[k].is_nan() {
+                per
+            } else {
+                s.cost[k] + (per - s.cost[k]) / 8.0
+            };
+            s.countdown = s.countdown.saturating_sub(1);
+            if s.countdown == 0 {
+                s.probe_left = PROBE_PASSES;
+                s.probe = [(0.0, 0.0); 2];
+            }
+        }
+        self.0.set(s);
+    }
+
+    /// Whether the parts now run one after the other on the calling thread.
+    #[cfg(test)]
+    fn serial(&self) -> bool {
+        self.0.get().serial
+    }
+}
+
+impl PaceState {
+    /// After a probe: switch if the probed way was faster on the kind it measured most.
+    fn decide(&mut self) {
+        let k = usize::from(self.probe[1].1 > self.probe[0].1);
+        let (secs, nodes) = self.probe[k];
+        let ratio = (secs / nodes) / self.cost[k];
+        if ratio.is_finite() && ratio < SWITCH_BELOW {
+            self.serial = !self.serial;
+            self.cost = self
+                .probe
+                .map(|(t, n)| if n > 0.0 { t / n } else { f64::NAN });
+            self.interval = PROBE_EVERY;
+        } else if ratio.is_finite() {
+            self.interval = (2 * self.interval).min(PROBE_EVERY_MAX);
+        }
+        self.countdown = self.interval;
+    }
 }
 
 /// The helper thread's loop: runs part 1 of every job from `to` and returns it on `from`,
@@ -140,16 +265,53 @@ impl GaussSeidelPlan {
         helper: Option<&Helper<'_>>,
     ) -> Option<f64> {
         let blk = &self.blocks[bi];
-        if let Work::Pass(_) = work {
-            parts.copy_ghosts(&blk.here, false);
-        }
+        let kind = match work {
+            Work::Pass(spec) => {
+                parts.copy_ghosts(&blk.here, false);
+                Some(spec.kind)
+            }
+            Work::Anderson(_) => None,
+        };
         let Some(h) = helper.filter(|_| parts.bufs.len() == 2) else {
-            let mut res: f64 = 0.0;
-            for (p, buf) in parts.bufs.iter_mut().enumerate() {
-                res = nan_max(res, self.run_work(blk, p, work, buf));
+            return Some(self.run_here(blk, work, parts));
+        };
+        if !h.pace.parallel(kind.is_some()) {
+            let start = Instant::now();
+            let res = self.run_here(blk, work, parts);
+            if let Some(k) = kind {
+                h.pace
+                    .record(k, start.elapsed().as_secs_f64(), blk.order[0].len());
             }
             return Some(res);
-        };
+        }
+        let start = Instant::now();
+        let res = self.run_on_both(blk, bi, work, parts, h);
+        if let (Some(k), Some(_)) = (kind, res) {
+            h.pace
+                .record(k, start.elapsed().as_secs_f64(), blk.order[0].len());
+        }
+        res
+    }
+
+    /// `work` on every part of `blk`, one after the other on this thread.
+    fn run_here(&self, blk: &Block, work: Work, parts: &mut Parts) -> f64 {
+        let mut res: f64 = 0.0;
+        for (p, buf) in parts.bufs.iter_mut().enumerate() {
+            res = nan_max(res, self.run_work(blk, p, work, buf));
+        }
+        res
+    }
+
+    /// `work` on part 0 of block `bi` on this thread and on part 1 by the helper, at once;
+    /// `None` if the helper stopped.
+    fn run_on_both(
+        &self,
+        blk: &Block,
+        bi: usize,
+        work: Work,
+        parts: &mut Parts,
+        h: &Helper<'_>,
+    ) -> Option<f64> {
         let mut second = parts.bufs.pop();
         if let Some(buf) = second.take() {
             h.to.put(Job {
@@ -171,7 +333,86 @@ mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
-    use std::time::Instant;
+
+    /// Feeds `n` passes of `kind` over 100 nodes, each taking `serial` or `parallel` seconds
+    /// per node depending on the way the pace chooses for it.
+    fn feed(pace: &Pace, n: u32, kind: PassKind, serial: f64, parallel: f64) {
+        for _ in 0..n {
+            let per = if pace.parallel(true) {
+                parallel
+            } else {
+                serial
+            };
+            pace.record(kind, per * 100.0, 100);
+        }
+    }
+
+    #[test]
+    fn the_pace_stays_on_both_threads_while_they_are_faster() {
+        let pace = Pace::default();
+        feed(&pace, 20_000, PassKind::Improve, 2.0, 1.1);
+        assert!(!pace.serial());
+        // The probes backed off to the longest interval.
+        assert_eq!(pace.0.get().interval, PROBE_EVERY_MAX);
+    }
+
+    #[test]
+    fn the_pace_goes_serial_when_the_helper_waits_and_back_when_it_pays_again() {
+        let pace = Pace::default();
+        // Another job takes the cores: a pass on both threads now costs four times a pass
+        // on one.
+        feed(
+            &pace,
+            PROBE_EVERY + PROBE_PASSES,
+            PassKind::Evaluate,
+            1.0,
+            4.0,
+        );
+        assert!(pace.serial(), "{:?}", pace.0.get());
+        feed(&pace, 5_000, PassKind::Evaluate, 1.0, 4.0);
+        assert!(pace.serial());
+        // The other job ends: the next probe of the helper wins within the longest interval.
+        feed(
+            &pace,
+            PROBE_EVERY_MAX + PROBE_PASSES,
+            PassKind::Evaluate,
+            1.0,
+            0.55,
+        );
+        assert!(!pace.serial(), "{:?}", pace.0.get());
+    }
+
+    #[test]
+    fn the_pace_compares_like_with_like() {
+        // Max passes cost three times evaluation passes on either way; the helper halves
+        // both. Alternating kinds never makes the serial way look faster.
+        let pace = Pace::default();
+        for i in 0..10_000 {
+            let max = i % 4 == 0;
+            let kind = if max {
+                PassKind::Improve
+            } else {
+                PassKind::Evaluate
+            };
+            let base = if max { 3.0 } else { 1.0 };
+            let per = if pace.parallel(true) {
+                0.55 * base
+            } else {
+                base
+            };
+            pace.record(kind, per * 100.0, 100);
+            assert!(!pace.serial(), "pass {i}: {:?}", pace.0.get());
+        }
+    }
+
+    #[test]
+    fn anderson_steps_run_the_current_way_even_during_a_probe() {
+        let pace = Pace::default();
+        feed(&pace, PROBE_EVERY, PassKind::Evaluate, 2.0, 1.0);
+        // A probe of the serial way has started.
+        assert!(!pace.parallel(true));
+        assert!(pace.parallel(false));
+    }
 
     #[test]
     fn put_then_take() {
