@@ -11,7 +11,7 @@
 //! threads or one after the other on the calling thread. The parts of a pass are independent,
 //! so both ways give the same numbers to the bit; only the time differs.
 
-use super::parts::{PartBuf, Parts, PassKind, Work};
+use super::parts::{PartBuf, Parts, PassKind, PassSpec, Work};
 use super::plan::{Block, GaussSeidelPlan};
 use crate::solver::fast::nan_max;
 use std::cell::Cell;
@@ -119,17 +119,34 @@ const PROBE_EVERY_MAX: u32 = 4096;
 /// Passes of a probe; the first is not measured (it wakes a parked helper or leaves it idle).
 const PROBE_PASSES: u32 = 8;
 
-/// A probe wins when its time per node is below this fraction of the current way's.
-const SWITCH_BELOW: f64 = 0.9;
+/// A probe wins when its passes took less than this fraction of the time the current way's
+/// recent passes of the same shapes predict for them.
+const SWITCH_BELOW: f64 = 0.8;
+
+/// Shapes of pass told apart by [`Pace`] (see [`shape`]).
+const SHAPES: usize = 32;
+
+/// The shape of a pass, for [`Pace`]: passes of one shape cost about the same per node (the
+/// kind, the direction, whether expectations are re-summed or evaluation records compiled
+/// first, whether an Anderson step follows).
+pub(super) fn shape(spec: &PassSpec) -> usize {
+    usize::from(spec.kind == PassKind::Evaluate)
+        | usize::from(spec.dir != 0) << 1
+        | usize::from(spec.resum) << 2
+        | usize::from(spec.compile) << 3
+        | usize::from(spec.anderson.is_some()) << 4
+}
 
 /// Chooses, pass by pass, whether the two parts of a split pass run on both threads or one
-/// after the other on the calling thread, by the measured wall time per node of each way: the
-/// current way's recent passes (an exponential mean per kind of pass, since a max backup costs
-/// about as many evaluations as there are controls), against a short probe of the other way
-/// every [`PROBE_EVERY`] passes, backing off to [`PROBE_EVERY_MAX`] while the probes lose. On
-/// an idle machine the helper wins and the probes cost under 1% of the passes; with the cores
-/// shared, one thread doing both parts does not wait for a descheduled partner on every pass.
-/// Only the time depends on the choice, never the result.
+/// after the other on the calling thread, by measured wall time per node: a short probe of
+/// the other way every [`PROBE_EVERY`] passes is compared with what the current way's recent
+/// passes of the same shapes predict for the probe's passes (an exponential mean per
+/// [`shape`]: a max backup costs about as many evaluations as there are controls, and a pass
+/// that compiles records or re-sums expectations costs more), backing off to
+/// [`PROBE_EVERY_MAX`] while the probes lose. On an idle machine the helper wins and the
+/// probes cost under 1% of the passes; with the cores shared, one thread doing both parts does
+/// not wait for a descheduled partner on every pass. Only the time depends on the choice,
+/// never the result.
 #[derive(Debug, Default)]
 pub(super) struct Pace(Cell<PaceState>);
 
@@ -137,28 +154,29 @@ pub(super) struct Pace(Cell<PaceState>);
 #[derive(Debug, Clone, Copy)]
 struct PaceState {
     serial: bool,
-    /// Seconds per node of recent passes of the current way, per kind (max, evaluate); NaN
-    /// while none was measured.
-    cost: [f64; 2],
+    /// Seconds per node of recent passes of the current way, per [`shape`]; NaN while none
+    /// was measured.
+    cost: [f64; SHAPES],
     /// Passes until the next probe.
     countdown: u32,
     /// The current interval between probes.
     interval: u32,
     /// Passes of the running probe still to run (0: no probe).
     probe_left: u32,
-    /// Seconds and nodes of the running probe's measured passes, per kind.
-    probe: [(f64, f64); 2],
+    /// The running probe's measured passes whose shape the current way has measured: their
+    /// seconds, and the seconds the current way's costs predict for them.
+    probe: (f64, f64),
 }
 
 impl Default for PaceState {
     fn default() -> Self {
         Self {
             serial: false,
-            cost: [f64::NAN; 2],
+            cost: [f64::NAN; SHAPES],
             countdown: PROBE_EVERY,
             interval: PROBE_EVERY,
             probe_left: 0,
-            probe: [(0.0, 0.0); 2],
+            probe: (0.0, 0.0),
         }
     }
 }
@@ -171,21 +189,22 @@ impl Pace {
         s.serial == probing
     }
 
-    /// Records a pass of kind `kind` over `nodes` nodes that took `secs`.
-    pub(super) fn record(&self, kind: PassKind, secs: f64, nodes: usize) {
-        let k = usize::from(kind == PassKind::Evaluate);
+    /// Records a pass of shape `shape` ([`shape`]) over `nodes` nodes that took `secs`.
+    pub(super) fn record(&self, shape: usize, secs: f64, nodes: usize) {
+        let k = shape % SHAPES;
+        let nodes = nodes.max(1) as f64;
         let mut s = self.0.get();
         if s.probe_left > 0 {
-            if s.probe_left < PROBE_PASSES {
-                s.probe[k].0 += secs;
-                s.probe[k].1 += nodes as f64;
+            if s.probe_left < PROBE_PASSES && !s.cost[k].is_nan() {
+                s.probe.0 += secs;
+                s.probe.1 += s.cost[k] * nodes;
             }
             s.probe_left -= 1;
             if s.probe_left == 0 {
                 s.decide();
             }
         } else {
-            let per = secs / nodes.max(1) as f64;
+            let per = secs / nodes;
             s.cost[k] = if s.cost[k].is_nan() {
                 per
             } else {
@@ -194,7 +213,7 @@ impl Pace {
             s.countdown = s.countdown.saturating_sub(1);
             if s.countdown == 0 {
                 s.probe_left = PROBE_PASSES;
-                s.probe = [(0.0, 0.0); 2];
+                s.probe = (0.0, 0.0);
             }
         }
         self.0.set(s);
@@ -208,16 +227,15 @@ impl Pace {
 }
 
 impl PaceState {
-    /// After a probe: switch if the probed way was faster on the kind it measured most.
+    /// After a probe: switch if the probed way took less time than the current way predicts
+    /// for the same passes.
     fn decide(&mut self) {
-        let k = usize::from(self.probe[1].1 > self.probe[0].1);
-        let (secs, nodes) = self.probe[k];
-        let ratio = (secs / nodes) / self.cost[k];
+        let (took, predicted) = self.probe;
+        let ratio = took / predicted;
         if ratio.is_finite() && ratio < SWITCH_BELOW {
             self.serial = !self.serial;
-            self.cost = self
-                .probe
-                .map(|(t, n)| if n > 0.0 { t / n } else { f64::NAN });
+            // The new way's costs are learnt afresh.
+            self.cost = [f64::NAN; SHAPES];
             self.interval = PROBE_EVERY;
         } else if ratio.is_finite() {
             self.interval = (2 * self.interval).min(PROBE_EVERY_MAX);
@@ -268,7 +286,7 @@ impl GaussSeidelPlan {
         let kind = match work {
             Work::Pass(spec) => {
                 parts.copy_ghosts(&blk.here, false);
-                Some(spec.kind)
+                Some(shape(&spec))
             }
             Work::Anderson(_) => None,
         };
@@ -334,23 +352,23 @@ mod tests {
 
     use super::*;
 
-    /// Feeds `n` passes of `kind` over 100 nodes, each taking `serial` or `parallel` seconds
-    /// per node depending on the way the pace chooses for it.
-    fn feed(pace: &Pace, n: u32, kind: PassKind, serial: f64, parallel: f64) {
+    /// Feeds `n` passes of shape `shape` over 100 nodes, each taking `serial` or `parallel`
+    /// seconds per node depending on the way the pace chooses for it.
+    fn feed(pace: &Pace, n: u32, shape: usize, serial: f64, parallel: f64) {
         for _ in 0..n {
             let per = if pace.parallel(true) {
                 parallel
             } else {
                 serial
             };
-            pace.record(kind, per * 100.0, 100);
+            pace.record(shape, per * 100.0, 100);
         }
     }
 
     #[test]
     fn the_pace_stays_on_both_threads_while_they_are_faster() {
         let pace = Pace::default();
-        feed(&pace, 20_000, PassKind::Improve, 2.0, 1.1);
+        feed(&pace, 20_000, 0, 2.0, 1.1);
         assert!(!pace.serial());
         // The probes backed off to the longest interval.
         assert_eq!(pace.0.get().interval, PROBE_EVERY_MAX);
@@ -361,54 +379,87 @@ mod tests {
         let pace = Pace::default();
         // Another job takes the cores: a pass on both threads now costs four times a pass
         // on one.
-        feed(
-            &pace,
-            PROBE_EVERY + PROBE_PASSES,
-            PassKind::Evaluate,
-            1.0,
-            4.0,
-        );
+        feed(&pace, PROBE_EVERY + PROBE_PASSES, 1, 1.0, 4.0);
         assert!(pace.serial(), "{:?}", pace.0.get());
-        feed(&pace, 5_000, PassKind::Evaluate, 1.0, 4.0);
+        feed(&pace, 5_000, 1, 1.0, 4.0);
         assert!(pace.serial());
         // The other job ends: the next probe of the helper wins within the longest interval.
-        feed(
-            &pace,
-            PROBE_EVERY_MAX + PROBE_PASSES,
-            PassKind::Evaluate,
-            1.0,
-            0.55,
-        );
+        feed(&pace, PROBE_EVERY_MAX + PROBE_PASSES, 1, 1.0, 0.55);
         assert!(!pace.serial(), "{:?}", pace.0.get());
     }
 
     #[test]
     fn the_pace_compares_like_with_like() {
-        // Max passes cost three times evaluation passes on either way; the helper halves
-        // both. Alternating kinds never makes the serial way look faster.
+        // Outside the probes, passes that compile records first (ten times the cost) alternate
+        // with plain ones of the same kind; the probes happen to see only plain ones. The
+        // helper halves every pass. Compared by kind alone, the serial probe would look three
+        // times faster than the parallel passes' mean; compared shape by shape it never does.
         let pace = Pace::default();
-        for i in 0..10_000 {
-            let max = i % 4 == 0;
-            let kind = if max {
-                PassKind::Improve
+        for i in 0u32..20_000 {
+            let probing = pace.parallel(true) != pace.parallel(false);
+            let (shape, base) = if probing || i % 2 == 0 {
+                (0, 1.0)
             } else {
-                PassKind::Evaluate
+                (8, 10.0)
             };
-            let base = if max { 3.0 } else { 1.0 };
             let per = if pace.parallel(true) {
                 0.55 * base
             } else {
                 base
             };
-            pace.record(kind, per * 100.0, 100);
+            pace.record(shape, per * 100.0, 100);
             assert!(!pace.serial(), "pass {i}: {:?}", pace.0.get());
         }
     }
 
     #[test]
+    fn every_flag_of_a_pass_changes_its_shape() {
+        use super::super::parts::Step;
+        let base = PassSpec {
+            dir: 0,
+            delta: 1.0,
+            kind: PassKind::Improve,
+            resum: false,
+            anderson: None,
+            compile: false,
+        };
+        let variants = [
+            PassSpec {
+                kind: PassKind::Evaluate,
+                ..base
+            },
+            PassSpec { dir: 1, ..base },
+            PassSpec {
+                resum: true,
+                ..base
+            },
+            PassSpec {
+                compile: true,
+                ..base
+            },
+            PassSpec {
+                anderson: Some(Step::Start),
+                ..base
+            },
+        ];
+        let mut seen = vec![shape(&base)];
+        for v in &variants {
+            let k = shape(v);
+            assert!(k < SHAPES && !seen.contains(&k), "{v:?}");
+            seen.push(k);
+        }
+        // Max and Improve passes cost the same per node.
+        let max = PassSpec {
+            kind: PassKind::Max,
+            ..base
+        };
+        assert_eq!(shape(&max), shape(&base));
+    }
+
+    #[test]
     fn anderson_steps_run_the_current_way_even_during_a_probe() {
         let pace = Pace::default();
-        feed(&pace, PROBE_EVERY, PassKind::Evaluate, 2.0, 1.0);
+        feed(&pace, PROBE_EVERY, 1, 2.0, 1.0);
         // A probe of the serial way has started.
         assert!(!pace.parallel(true));
         assert!(pace.parallel(false));
