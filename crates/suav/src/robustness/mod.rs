@@ -24,21 +24,21 @@
 //! interval from the paired runs, and whether the promise lies below the flown mean's lower
 //! 95% limit (the promise covers).
 
-use crate::experiment::{self, Setup};
-use crate::hybrid::Operating;
+use crate::experiment::Setup;
 use crate::{Config, Error, Result};
 use rand::{RngExt, SeedableRng};
 use sdcoc::markov::{Binning, EstimatedChain, Prior, SequenceEnd};
-use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
 use sdcoc::robust::Confidence;
 use serde::Serialize;
 
+mod flights;
 mod solve;
+use flights::Reference;
+use solve::solve_variant;
 pub use solve::{
     RobustRecord, RobustSolve, RobustStart, solve_for_folder, solve_robust, solve_robust_with,
     uncertain_chain, uncertain_chain_with,
 };
-use solve::{Solved, solve_nominal};
 
 /// The settings of the study.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -267,80 +267,6 @@ pub struct Study {
     pub summary: Vec<SummaryRow>,
 }
 
-/// Exit times \[s\] of `runs` flights of `solution` (a policy of `sub`) in the chain of
-/// `full`, from `x0`; the runs' streams depend on the seed only.
-fn fly(
-    sub: &Setup,
-    solution: &sdcoc::Solution,
-    full: &Setup,
-    x0: [f64; 3],
-    cfg: &Config,
-    study: &StudyConfig,
-) -> Result<Vec<f64>> {
-    let policy = sdcoc::policy::Policy::from_solution(&sub.problem, solution)?;
-    let points: Vec<Operating> = (0..full.cells.len())
-        .map(|w| full.problem.operating(w))
-        .collect();
-    let map = experiment::states_of_samples(&sub.chain, &sub.cells, &points);
-    let init = InitialDisturbance::Distribution(full.initial_distribution());
-    let controller = |x: &[f64], w: usize, _t: usize| policy.control(x, map[w]);
-    let mc = simulate(
-        &full.problem,
-        &controller,
-        Disturbance::Chain {
-            chain: &full.transitions,
-            initial: &init,
-        },
-        &x0,
-        &MonteCarloConfig {
-            runs: study.runs,
-            seed: study.seed,
-            max_steps: cfg.simulation.max_steps,
-            record_trajectories: false,
-        },
-    )?;
-    let dt = cfg.params.limits.time_step_s;
-    Ok(mc.runs.iter().map(|r| r.exit_time as f64 * dt).collect())
-}
-
-/// The measured sequences of the held-out blocks (those not in `picked`): per held-out block,
-/// its samples and then those of the other held-out blocks in turn, repeated to `max_steps`.
-fn held_out_sequences(
-    samples: &[Operating],
-    block: usize,
-    blocks: usize,
-    picked: &[usize],
-    max_steps: usize,
-) -> Vec<Vec<Operating>> {
-    let out: Vec<usize> = (0..blocks).filter(|b| !picked.contains(b)).collect();
-    (0..out.len())
-        .map(|s| {
-            let one: Vec<Operating> = (0..out.len())
-                .flat_map(|t| {
-                    let b = out[(s + t) % out.len()];
-                    samples[b * block..(b + 1) * block].iter().copied()
-                })
-                .collect();
-            experiment::repeated_samples(&one, max_steps)
-        })
-        .collect()
-}
-
-/// Mean flight time \[s\] of `solution` (a policy of `sub`) replayed on each sequence.
-fn replay_mean(
-    sub: &Setup,
-    solution: &sdcoc::Solution,
-    x0: [f64; 3],
-    sequences: &[Vec<Operating>],
-) -> Result<f64> {
-    let mut sum = 0.0;
-    for seq in sequences {
-        let states = experiment::states_of_samples(&sub.chain, &sub.cells, seq);
-        sum += experiment::replay(&sub.problem, solution, x0, seq, &states)?.mean_exit_s;
-    }
-    Ok(sum / sequences.len() as f64)
-}
-
 /// Mean and 95% interval of the mean (normal approximation).
 fn mean_ci(x: &[f64]) -> (f64, [f64; 2]) {
     let n = x.len() as f64;
@@ -371,64 +297,17 @@ fn chain_of(
 pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) -> Result<Study> {
     let full = Setup::build(cfg)?;
     let blocks = cfg.mission.repetitions;
-    if full.mission.segments.len() > 1 {
-        return Err(bad(
-            "mission",
-            full.mission.segments.len(),
-            "one mission source (its repetitions are the blocks)",
-        ));
-    }
-    study.check(blocks)?;
-    let n = full.mission.len();
-    let block = (n - 1) / blocks;
-    if block < 2 {
-        return Err(bad("mission", n, "at least 2 samples per repetition"));
-    }
-    let samples: Vec<Vec<f64>> = full
-        .mission_samples()
-        .iter()
-        .map(|o| {
-            if full.chain.grid().n_axes() == 1 {
-                vec![o.p_m_w]
-            } else {
-                vec![o.p_m_w, o.gamma_deg]
-            }
-        })
-        .collect();
-    let axes: Vec<(&str, Binning)> = full
-        .chain
-        .grid()
-        .axes()
-        .iter()
-        .map(|a| (a.name(), Binning::Edges(a.edges().to_vec())))
-        .collect();
-    let x0 = |soc: f64| [soc, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w];
+    let block = block_length(&full, study, blocks)?;
+    let samples = chain_coordinates(&full);
+    let axes = cells_of(&full);
     let operating = full.mission_samples();
     progress("full-data policy");
-    let full_sol = solve_nominal(&full, cfg)?;
-    let mut full_runs = Vec::new();
-    for &soc in &study.starts {
-        full_runs.push(fly(&full, &full_sol.solution, &full, x0(soc), cfg, study)?);
-    }
+    let reference = Reference::fly(&full, cfg, study)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(study.seed);
     let mut cases = Vec::new();
     for &amount in &study.amounts {
-        let mut draws: Vec<(Option<usize>, Vec<usize>)> = vec![(None, (0..amount).collect())];
-        for r in 0..study.resamples {
-            draws.push((
-                Some(r),
-                (0..amount).map(|_| rng.random_range(0..blocks)).collect(),
-            ));
-        }
-        for (resample, picked) in draws {
-            let held_out =
-                held_out_sequences(&operating, block, blocks, &picked, cfg.simulation.max_steps);
-            let mut full_replay = Vec::new();
-            if !held_out.is_empty() {
-                for &soc in &study.starts {
-                    full_replay.push(replay_mean(&full, &full_sol.solution, x0(soc), &held_out)?);
-                }
-            }
+        for (resample, picked) in draws(amount, study.resamples, blocks, &mut rng) {
+            let held_out = reference.held_out(&operating, block, blocks, &picked)?;
             let plain = chain_of(&samples, block, &picked, &axes, &Prior::default())?;
             let smoothed = chain_of(&samples, block, &picked, &axes, &study.prior)?;
             let plain = Setup::from_chain(cfg, full.mission.clone(), plain)?;
@@ -445,84 +324,7 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
                 } else {
                     &smoothed
                 };
-                let solved = match variant {
-                    Variant::Nominal | Variant::Prior => {
-                        let s = solve_nominal(setup, cfg)?;
-                        if variant == Variant::Prior {
-                            prior_value = Some(s.solution.value.clone());
-                        }
-                        s
-                    }
-                    Variant::Robust | Variant::RobustRow => {
-                        let statement = variant.confidence().unwrap_or_default();
-                        let rep = solve_robust_with(
-                            setup,
-                            cfg,
-                            (study.confidence, statement),
-                            study.robust_epsilon,
-                            study.robust_max_sweeps,
-                            prior_value.as_deref(),
-                        )?;
-                        Solved {
-                            converged: rep.solution.termination == sdcoc::Termination::Converged,
-                            seconds: rep.solve_seconds,
-                            sweeps: rep.sweep_equivalents,
-                            bounds: rep.bounds,
-                            solution: rep.solution,
-                        }
-                    }
-                };
-                let init = setup.initial_distribution();
-                let mut starts = Vec::new();
-                for (s, &soc) in study.starts.iter().enumerate() {
-                    let exits = fly(setup, &solved.solution, &full, x0(soc), cfg, study)?;
-                    let predicted = experiment::predicted_value_s(
-                        &setup.problem,
-                        &solved.solution,
-                        x0(soc),
-                        &init,
-                    );
-                    let bound = variant
-                        .confidence()
-                        .is_some()
-                        .then(|| {
-                            solved
-                                .bounds
-                                .filter(|b| b.verified)
-                                .map(|b| b.lower(predicted))
-                        })
-                        .flatten();
-                    let (m, ci) = mean_ci(&exits);
-                    let (fm, _) = mean_ci(&full_runs[s]);
-                    let diffs: Vec<f64> = full_runs[s]
-                        .iter()
-                        .zip(&exits)
-                        .map(|(a, b)| (a - b) / fm)
-                        .collect();
-                    let (loss, loss_ci) = mean_ci(&diffs);
-                    let promise = bound.unwrap_or(predicted);
-                    let replay = if held_out.is_empty() {
-                        None
-                    } else {
-                        Some(replay_mean(setup, &solved.solution, x0(soc), &held_out)?)
-                    };
-                    let replay_full = full_replay.get(s).copied();
-                    starts.push(StartResult {
-                        soc0: soc,
-                        predicted_s: predicted,
-                        bound_s: bound,
-                        promise_s: promise,
-                        flown_mean_s: m,
-                        flown_ci95_s: ci,
-                        full_mean_s: fm,
-                        loss,
-                        loss_ci95: loss_ci,
-                        covered: promise <= ci[0],
-                        replay_mean_s: replay,
-                        replay_full_mean_s: replay_full,
-                        replay_loss: replay.zip(replay_full).map(|(r, f)| 1.0 - r / f),
-                    });
-                }
+                let solved = solve_variant(variant, setup, cfg, study, &mut prior_value)?;
                 cases.push(Case {
                     amount,
                     resample,
@@ -533,31 +335,84 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
                     solve_seconds: solved.seconds,
                     sweeps: solved.sweeps,
                     converged: solved.converged,
-                    starts,
+                    starts: reference.measure(setup, &solved, variant, &held_out)?,
                 });
             }
         }
     }
     let dt = cfg.params.limits.time_step_s;
     let summary = summarize(&cases, study, block as f64 * dt / 60.0);
-    let full = study
-        .starts
-        .iter()
-        .zip(&full_runs)
-        .map(|(&soc, r)| {
-            let (m, ci) = mean_ci(r);
-            (soc, m, ci)
-        })
-        .collect();
     Ok(Study {
         config: study.clone(),
         blocks,
         block_samples: block,
         time_step_s: dt,
-        full,
+        full: reference.means(),
         cases,
         summary,
     })
+}
+
+/// The samples per block of the mission of `full` cut into `blocks` repetitions, after
+/// checking the study's settings against it (one source, at least 2 samples per block).
+fn block_length(full: &Setup, study: &StudyConfig, blocks: usize) -> Result<usize> {
+    if full.mission.segments.len() > 1 {
+        return Err(bad(
+            "mission",
+            full.mission.segments.len(),
+            "one mission source (its repetitions are the blocks)",
+        ));
+    }
+    study.check(blocks)?;
+    let n = full.mission.len();
+    let block = (n - 1) / blocks;
+    if block < 2 {
+        return Err(bad("mission", n, "at least 2 samples per repetition"));
+    }
+    Ok(block)
+}
+
+/// The mission's samples as the coordinates of the chain of `full` (`P_M`, and `gamma` when
+/// the chain has two axes).
+fn chain_coordinates(full: &Setup) -> Vec<Vec<f64>> {
+    full.mission_samples()
+        .iter()
+        .map(|o| {
+            if full.chain.grid().n_axes() == 1 {
+                vec![o.p_m_w]
+            } else {
+                vec![o.p_m_w, o.gamma_deg]
+            }
+        })
+        .collect()
+}
+
+/// The cells of the full-data chain, as the binning every case's chain is counted on.
+fn cells_of(full: &Setup) -> Vec<(&str, Binning)> {
+    full.chain
+        .grid()
+        .axes()
+        .iter()
+        .map(|a| (a.name(), Binning::Edges(a.edges().to_vec())))
+        .collect()
+}
+
+/// The blocks of each chain of one amount: the first `amount` blocks (`None`), then
+/// `resamples` block-bootstrap draws of `amount` blocks from `rng`.
+fn draws(
+    amount: usize,
+    resamples: usize,
+    blocks: usize,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Vec<(Option<usize>, Vec<usize>)> {
+    let mut draws: Vec<(Option<usize>, Vec<usize>)> = vec![(None, (0..amount).collect())];
+    for r in 0..resamples {
+        draws.push((
+            Some(r),
+            (0..amount).map(|_| rng.random_range(0..blocks)).collect(),
+        ));
+    }
+    draws
 }
 
 fn summarize(cases: &[Case], study: &StudyConfig, block_minutes: f64) -> Vec<SummaryRow> {

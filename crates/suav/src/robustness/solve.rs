@@ -1,8 +1,8 @@
 //! The robust solve of the study and of `suav solve --robust`: the chain's robust sets, the
 //! nominal and robust solves, and what `solve.json` records about them.
 
-use super::StudyConfig;
 use super::bad;
+use super::{StudyConfig, Variant};
 use crate::experiment::{self, Setup};
 use crate::{Config, Result};
 use sdcoc::robust::{Confidence, UncertainChain};
@@ -118,6 +118,44 @@ pub fn solve_robust_with(
         start,
         &mut NoObserver,
     )?)
+}
+
+/// The study's solve of one variant on `setup` (the case's plain chain for
+/// [`Variant::Nominal`], its prior-smoothed chain otherwise) at `delta = 1`. The prior's value
+/// is kept in `prior_value` and starts the robust solves that follow it.
+pub(super) fn solve_variant(
+    variant: Variant,
+    setup: &Setup,
+    cfg: &Config,
+    study: &StudyConfig,
+    prior_value: &mut Option<Vec<f64>>,
+) -> Result<Solved> {
+    match variant.confidence() {
+        None => {
+            let s = solve_nominal(setup, cfg)?;
+            if variant == Variant::Prior {
+                *prior_value = Some(s.solution.value.clone());
+            }
+            Ok(s)
+        }
+        Some(statement) => {
+            let rep = solve_robust_with(
+                setup,
+                cfg,
+                (study.confidence, statement),
+                study.robust_epsilon,
+                study.robust_max_sweeps,
+                prior_value.as_deref(),
+            )?;
+            Ok(Solved {
+                converged: rep.solution.termination == sdcoc::Termination::Converged,
+                seconds: rep.solve_seconds,
+                sweeps: rep.sweep_equivalents,
+                bounds: rep.bounds,
+                solution: rep.solution,
+            })
+        }
+    }
 }
 
 /// What `suav solve --robust` records in `solve.json` (key `robust`).

@@ -1,0 +1,230 @@
+//! The study's flights: a policy flown in the full-data chain (the same Monte Carlo streams
+//! for every policy) and replayed on the held-out blocks, measured against the full-data
+//! policy.
+
+use super::solve::{Solved, solve_nominal};
+use super::{StartResult, StudyConfig, Variant, mean_ci};
+use crate::experiment::{self, Setup};
+use crate::hybrid::Operating;
+use crate::{Config, Result};
+use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
+
+/// Exit times \[s\] of `runs` flights of `solution` (a policy of `sub`) in the chain of
+/// `full`, from `x0`; the runs' streams depend on the seed only.
+fn fly(
+    sub: &Setup,
+    solution: &sdcoc::Solution,
+    full: &Setup,
+    x0: [f64; 3],
+    cfg: &Config,
+    study: &StudyConfig,
+) -> Result<Vec<f64>> {
+    let policy = sdcoc::policy::Policy::from_solution(&sub.problem, solution)?;
+    let points: Vec<Operating> = (0..full.cells.len())
+        .map(|w| full.problem.operating(w))
+        .collect();
+    let map = experiment::states_of_samples(&sub.chain, &sub.cells, &points);
+    let init = InitialDisturbance::Distribution(full.initial_distribution());
+    let controller = |x: &[f64], w: usize, _t: usize| policy.control(x, map[w]);
+    let mc = simulate(
+        &full.problem,
+        &controller,
+        Disturbance::Chain {
+            chain: &full.transitions,
+            initial: &init,
+        },
+        &x0,
+        &MonteCarloConfig {
+            runs: study.runs,
+            seed: study.seed,
+            max_steps: cfg.simulation.max_steps,
+            record_trajectories: false,
+        },
+    )?;
+    let dt = cfg.params.limits.time_step_s;
+    Ok(mc.runs.iter().map(|r| r.exit_time as f64 * dt).collect())
+}
+
+/// The measured sequences of the held-out blocks (those not in `picked`): per held-out block,
+/// its samples and then those of the other held-out blocks in turn, repeated to `max_steps`.
+fn held_out_sequences(
+    samples: &[Operating],
+    block: usize,
+    blocks: usize,
+    picked: &[usize],
+    max_steps: usize,
+) -> Vec<Vec<Operating>> {
+    let out: Vec<usize> = (0..blocks).filter(|b| !picked.contains(b)).collect();
+    (0..out.len())
+        .map(|s| {
+            let one: Vec<Operating> = (0..out.len())
+                .flat_map(|t| {
+                    let b = out[(s + t) % out.len()];
+                    samples[b * block..(b + 1) * block].iter().copied()
+                })
+                .collect();
+            experiment::repeated_samples(&one, max_steps)
+        })
+        .collect()
+}
+
+/// Mean flight time \[s\] of `solution` (a policy of `sub`) replayed on each sequence.
+fn replay_mean(
+    sub: &Setup,
+    solution: &sdcoc::Solution,
+    x0: [f64; 3],
+    sequences: &[Vec<Operating>],
+) -> Result<f64> {
+    let mut sum = 0.0;
+    for seq in sequences {
+        let states = experiment::states_of_samples(&sub.chain, &sub.cells, seq);
+        sum += experiment::replay(&sub.problem, solution, x0, seq, &states)?.mean_exit_s;
+    }
+    Ok(sum / sequences.len() as f64)
+}
+
+/// What every case is measured against: the full-data chain, its policy, and that policy's
+/// flights from each start.
+pub(super) struct Reference<'a> {
+    full: &'a Setup,
+    cfg: &'a Config,
+    study: &'a StudyConfig,
+    solution: sdcoc::Solution,
+    /// Per start, the exit times of the full-data policy's runs \[s\].
+    runs: Vec<Vec<f64>>,
+}
+
+/// The held-out blocks of one case: their measured sequences and the full-data policy's mean
+/// replay on them per start (both empty when no block is left out).
+pub(super) struct HeldOut {
+    sequences: Vec<Vec<Operating>>,
+    full_means: Vec<f64>,
+}
+
+impl<'a> Reference<'a> {
+    /// Solves the full-data chain and flies its policy from every start.
+    pub(super) fn fly(full: &'a Setup, cfg: &'a Config, study: &'a StudyConfig) -> Result<Self> {
+        let solution = solve_nominal(full, cfg)?.solution;
+        let mut runs = Vec::new();
+        for &soc in &study.starts {
+            runs.push(fly(full, &solution, full, x0(cfg, soc), cfg, study)?);
+        }
+        Ok(Self {
+            full,
+            cfg,
+            study,
+            solution,
+            runs,
+        })
+    }
+
+    /// The held-out blocks of a case that counts the blocks `picked`.
+    pub(super) fn held_out(
+        &self,
+        operating: &[Operating],
+        block: usize,
+        blocks: usize,
+        picked: &[usize],
+    ) -> Result<HeldOut> {
+        let max_steps = self.cfg.simulation.max_steps;
+        let sequences = held_out_sequences(operating, block, blocks, picked, max_steps);
+        let mut full_means = Vec::new();
+        if !sequences.is_empty() {
+            for &soc in &self.study.starts {
+                let x = x0(self.cfg, soc);
+                full_means.push(replay_mean(self.full, &self.solution, x, &sequences)?);
+            }
+        }
+        Ok(HeldOut {
+            sequences,
+            full_means,
+        })
+    }
+
+    /// The policy `solved` of `setup` (a case's chain) flown in the full-data chain from each
+    /// start and replayed on the held-out blocks, against the full-data policy.
+    pub(super) fn measure(
+        &self,
+        setup: &Setup,
+        solved: &Solved,
+        variant: Variant,
+        held_out: &HeldOut,
+    ) -> Result<Vec<StartResult>> {
+        let (cfg, study) = (self.cfg, self.study);
+        let init = setup.initial_distribution();
+        let mut starts = Vec::new();
+        for (s, &soc) in study.starts.iter().enumerate() {
+            let exits = fly(setup, &solved.solution, self.full, x0(cfg, soc), cfg, study)?;
+            let predicted = experiment::predicted_value_s(
+                &setup.problem,
+                &solved.solution,
+                x0(cfg, soc),
+                &init,
+            );
+            let bound = variant
+                .confidence()
+                .is_some()
+                .then(|| {
+                    solved
+                        .bounds
+                        .filter(|b| b.verified)
+                        .map(|b| b.lower(predicted))
+                })
+                .flatten();
+            let (m, ci) = mean_ci(&exits);
+            let (fm, _) = mean_ci(&self.runs[s]);
+            let diffs: Vec<f64> = self.runs[s]
+                .iter()
+                .zip(&exits)
+                .map(|(a, b)| (a - b) / fm)
+                .collect();
+            let (loss, loss_ci) = mean_ci(&diffs);
+            let promise = bound.unwrap_or(predicted);
+            let replay = if held_out.sequences.is_empty() {
+                None
+            } else {
+                Some(replay_mean(
+                    setup,
+                    &solved.solution,
+                    x0(cfg, soc),
+                    &held_out.sequences,
+                )?)
+            };
+            let replay_full = held_out.full_means.get(s).copied();
+            starts.push(StartResult {
+                soc0: soc,
+                predicted_s: predicted,
+                bound_s: bound,
+                promise_s: promise,
+                flown_mean_s: m,
+                flown_ci95_s: ci,
+                full_mean_s: fm,
+                loss,
+                loss_ci95: loss_ci,
+                covered: promise <= ci[0],
+                replay_mean_s: replay,
+                replay_full_mean_s: replay_full,
+                replay_loss: replay.zip(replay_full).map(|(r, f)| 1.0 - r / f),
+            });
+        }
+        Ok(starts)
+    }
+
+    /// Per start, SOC_0 and the full-data policy's mean flight with its 95% interval.
+    pub(super) fn means(&self) -> Vec<(f64, f64, [f64; 2])> {
+        self.study
+            .starts
+            .iter()
+            .zip(&self.runs)
+            .map(|(&soc, r)| {
+                let (m, ci) = mean_ci(r);
+                (soc, m, ci)
+            })
+            .collect()
+    }
+}
+
+/// The start of a flight from SOC_0 `soc` (`M_FR,0` and `P_FC,0` from `[simulation]`).
+fn x0(cfg: &Config, soc: f64) -> [f64; 3] {
+    [soc, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w]
+}
