@@ -1,8 +1,9 @@
 //! Output files and folders: files written atomically (a temporary file in the same folder,
 //! then a rename), and output folders opened and committed through [`suav::output::Staging`]
-//! (every file staged, then committed with `manifest.json` last), with the `--force` flag every
-//! writing command shares, and the exit status of an unverified solve.
+//! (every file staged, then committed with `manifest.json` last), and the exit status of an
+//! unverified solve.
 
+use crate::args::{AcceptArg, ForceArg};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
@@ -37,30 +38,6 @@ pub fn load_config(path: Option<&Path>) -> Result<suav::Config> {
         }
         None => Ok(suav::Config::default()),
     }
-}
-
-/// The flag every command that writes an output folder shares.
-#[derive(Debug, Clone, Copy, Default, clap::Args)]
-pub struct ForceArg {
-    /// Overwrite files in the output folder that no earlier run of suav wrote there (files not
-    /// listed in its manifest.json). The run's own inputs are never overwritten.
-    #[arg(long)]
-    pub force: bool,
-}
-
-/// The output flags of a command that writes one folder: `--quiet`, `--out DIR`, `--force`
-/// (flattened into the command's arguments).
-#[derive(Debug, Clone, clap::Args)]
-pub struct OutputArgs {
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
-    /// Output folder (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Overwriting files of the output folder that suav did not write.
-    #[command(flatten)]
-    pub force: ForceArg,
 }
 
 /// The input files of a run with configuration `cfg` (read from `config`, if given): the
@@ -145,17 +122,6 @@ impl std::fmt::Display for Unverified {
 }
 
 impl std::error::Error for Unverified {}
-
-/// The `--accept-unconverged` flag of the commands that solve on the way (compare, accuracy,
-/// reproduce), with the same meaning as `suav solve`'s.
-#[derive(Debug, Clone, Copy, clap::Args)]
-pub struct AcceptArg {
-    /// Exit 0 even when a solve on the way did not converge or its bounds are not certified
-    /// (without it the command finishes and writes everything, then exits with code 3,
-    /// naming the solution folders marked unverified).
-    #[arg(long)]
-    pub accept_unconverged: bool,
-}
 
 /// After a run that wrote solution folders under `out` (each with its own `manifest.json`):
 /// an [`Unverified`] error naming every one whose manifest marks it unverified, unless

@@ -1,6 +1,7 @@
 //! The `suav` command-line tool: models, missions, solves, simulations and reports of the
 //! fuel-cell hybrid sUAV endurance problem.
 
+mod args;
 mod commands;
 mod figures;
 mod folder;

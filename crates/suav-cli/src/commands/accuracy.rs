@@ -11,45 +11,44 @@ use crate::io::{load_config, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use suav::accuracy::{AccuracyReport, AccuracySettings, grid_accuracy};
 use suav::experiment::Setup;
 use suav::grid::GridConfig;
 
 /// Arguments of `suav accuracy`.
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("config", |a| a.help("Configuration file (default: the tool's defaults). Its grid \
+        is the one studied beside the paper's uniform grid")),
+    mut_arg("quick", |a| a.help("Coarser grids, 20 runs and 4 random starts (for tests)")),
+)]
 pub struct AccuracyArgs {
-    /// Configuration file (default: the tool's defaults). Its grid is the one studied beside
-    /// the paper's uniform grid.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// `--config`: its grid is the one studied beside the paper's uniform grid.
+    #[command(flatten)]
+    pub config: crate::args::ConfigArg,
+    // `--runs` defaults to 200 per start, not the configuration's: not `crate::args::RunsArg`.
     /// Monte Carlo runs per start (default 200).
     #[arg(long, default_value_t = 200)]
     pub runs: usize,
-    /// Seed of the random streams (default: the configuration's).
-    #[arg(long)]
-    pub seed: Option<u64>,
+    /// `--seed`.
+    #[command(flatten)]
+    pub seed: crate::args::SeedArg,
     /// Number of random starts over G, besides the listed SOCs (default 20).
     #[arg(long, default_value_t = 20)]
     pub random_starts: usize,
-    /// Coarser grids, 20 runs and 4 random starts (for tests).
-    #[arg(long)]
-    pub quick: bool,
+    /// `--quick`: coarser grids, 20 runs and 4 random starts (for tests).
+    #[command(flatten)]
+    pub quick: crate::args::QuickArg,
     /// Where the mission comes from (default: the configuration's sources).
     #[command(flatten)]
     pub source: super::source::SourceArgs,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
     /// Exit status of unverified solves on the way.
     #[command(flatten)]
-    pub accept: crate::io::AcceptArg,
-    /// Output folder (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Overwriting files of the output folder that suav did not write.
+    pub accept: crate::args::AcceptArg,
+    /// `--quiet`, `--out DIR`, `--force`.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub output: crate::args::OutputArgs,
 }
 
 /// The grids compared: the paper's uniform grid and the configuration's (when they differ),
@@ -271,36 +270,46 @@ pub fn settings(quick: bool, random: usize) -> AccuracySettings {
 /// Runs `suav accuracy`.
 pub fn run(a: AccuracyArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
-    let mut cfg = load_config(a.config.as_deref())?;
+    let mut cfg = load_config(a.config.path())?;
     a.source.apply(&mut cfg);
-    cfg.simulation.runs = if a.quick { a.runs.min(20) } else { a.runs };
-    if let Some(s) = a.seed {
+    cfg.simulation.runs = if a.quick.quick {
+        a.runs.min(20)
+    } else {
+        a.runs
+    };
+    if let Some(s) = a.seed.seed {
         cfg.simulation.seed = s;
     }
     cfg.validate().context("checking the settings")?;
-    let settings = settings(a.quick, a.random_starts);
+    let settings = settings(a.quick.quick, a.random_starts);
     settings.check()?;
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
-    let st = crate::io::open_out_of(&a.out, "accuracy", a.force, &cfg, a.config.as_deref())?;
+    let st = crate::io::open_out_of(
+        a.output.out(),
+        "accuracy",
+        a.output.force(),
+        &cfg,
+        a.config.path(),
+    )?;
     let report = study(
         &cfg,
         &setup,
-        &grids(&cfg, a.quick),
+        &grids(&cfg, a.quick.quick),
         &[],
         &settings,
         st.path(),
-        a.quiet,
+        a.output.quiet(),
     )?;
     let md = write_report(st.path(), &report)?;
     crate::figures::render_accuracy(st.path()).context("drawing the figure")?;
     crate::io::commit(st)?;
-    if !a.quiet {
+    if !a.output.quiet() {
         println!("{md}");
         eprintln!(
             "accuracy: {:.1} s; wrote {}",
             t0.elapsed().as_secs_f64(),
-            a.out.display()
+            a.output.out().display()
         );
     }
-    crate::io::check_solutions(&a.out, a.accept)
+    crate::io::check_solutions(a.output.out(), a.accept)
 }

@@ -33,13 +33,16 @@ use suav::experiment::Setup;
 
 /// Arguments of `suav bench`.
 #[derive(Debug, Args)]
+#[command(mut_arg("quick", |a| a.help("Fewer repetitions of the sweep timing, and plain value \
+    iteration at delta = 0.95 only")))]
 pub struct BenchArgs {
-    /// Print one JSON object instead of a table.
-    #[arg(long)]
-    pub json: bool,
-    /// Fewer repetitions of the sweep timing, and plain value iteration at delta = 0.95 only.
-    #[arg(long)]
-    pub quick: bool,
+    /// `--json`.
+    #[command(flatten)]
+    pub json: crate::args::JsonArg,
+    /// `--quick`: fewer repetitions of the sweep timing, and plain value iteration at
+    /// delta = 0.95 only.
+    #[command(flatten)]
+    pub quick: crate::args::QuickArg,
     /// Also run plain value iteration at delta = 1 (slow: about 20 000 sweeps, many minutes).
     #[arg(long)]
     pub vi_delta_one: bool,
@@ -117,7 +120,7 @@ fn bench(a: BenchArgs) -> Result<()> {
     let (grid, chain) = (&setup.grid, &setup.transitions);
     let (n, nw) = (grid.n_nodes(), chain.n_states());
     let say = |s: String| {
-        if !a.json {
+        if !a.json.json {
             eprintln!("{s}");
         }
     };
@@ -135,7 +138,7 @@ fn bench(a: BenchArgs) -> Result<()> {
     } else {
         solve_rows(&a, &setup, &say)?
     };
-    if !a.sweep_only && !a.quick {
+    if !a.sweep_only && !a.quick.quick {
         solves.push(robust_row(&setup, &cfg, &say)?);
     }
     let default_grid_row =
@@ -160,7 +163,7 @@ fn bench(a: BenchArgs) -> Result<()> {
         None
     };
     let refine = refine_rows(&a, &say)?;
-    if a.json {
+    if a.json.json {
         let obj = json!({
             "sweep": sweep,
             "solves": solves,
@@ -200,7 +203,7 @@ fn plan_timings(a: &BenchArgs, setup: &Setup) -> Result<Value> {
     let undeclared = Redeclared::undeclared(problem);
     let mut t_plan = [(); 7].map(|_| Vec::new());
     let st = Stencils::Stored;
-    for _ in 0..if a.quick { 2 } else { 3 } {
+    for _ in 0..if a.quick.quick { 2 } else { 3 } {
         t_plan[0].push(time(&mut || {
             FastBellman::with_stencils(&undeclared, grid, chain, kind, 0.95, st).map(drop)?;
             Ok(())
@@ -256,7 +259,7 @@ fn sweep_timings(a: &BenchArgs, setup: &Setup, say: &dyn Fn(String)) -> Result<V
     // From a non-trivial value.
     let v: Vec<f64> = (0..size).map(|s| 1.0 + (s % 97) as f64).collect();
     let mut out = vec![vec![0.0; size]; 3];
-    let reps_ref = if a.quick { 1 } else { 3 };
+    let reps_ref = if a.quick.quick { 1 } else { 3 };
     let mut t_ref = Vec::new();
     for _ in 0..reps_ref {
         let t = Instant::now();
@@ -271,7 +274,7 @@ fn sweep_timings(a: &BenchArgs, setup: &Setup, say: &dyn Fn(String)) -> Result<V
         FastBellman::with_stencils(problem, grid, chain, kind, 0.95, Stencils::Separable)?,
     ];
     let mut t = [(); 3].map(|_| Vec::new());
-    for _ in 0..if a.quick { 7 } else { 21 } {
+    for _ in 0..if a.quick.quick { 7 } else { 21 } {
         for (k, op) in ops.iter().enumerate() {
             t[k].push(time(&mut || {
                 op.apply(&v, &mut out[k])?;
@@ -346,7 +349,7 @@ fn solve_rows(a: &BenchArgs, setup: &Setup, say: &dyn Fn(String)) -> Result<Vec<
         (Method::PolicyIteration, f64s, 1.0, eps),
         (Method::PolicyIteration, f64s, 1.0, 1e-7),
     ];
-    if !a.quick {
+    if !a.quick.quick {
         runs.insert(3, (Method::Fast, f64s, 0.99, eps));
     }
     if a.vi_delta_one {

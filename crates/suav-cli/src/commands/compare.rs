@@ -10,7 +10,7 @@ use crate::io::{json_number, load_config, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use suav::compare::{CompareDocument, CompareSettings, GridDpSummary, StrategySummary};
 use suav::experiment::Setup;
 use suav::protocol::{CompareEntry, quick};
@@ -18,17 +18,21 @@ use suav::solution_dir::json_bytes;
 
 /// Arguments of `suav compare`.
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("runs", |a| a.help("Runs (disturbance sequences) per scenario (default: the \
+        configuration's, 100)")),
+    mut_arg("quick", |a| a.help("The coarse grid and 20 runs of `suav reproduce --quick`")),
+)]
 pub struct CompareArgs {
-    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC and
-    /// fuel grids graded toward SOC_min and M_FR,min).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Runs (disturbance sequences) per scenario (default: the configuration's, 100).
-    #[arg(long)]
-    pub runs: Option<usize>,
-    /// Seed of the random streams (default: the configuration's).
-    #[arg(long)]
-    pub seed: Option<u64>,
+    /// `--config`.
+    #[command(flatten)]
+    pub config: crate::args::ConfigArg,
+    /// `--runs`: runs (disturbance sequences) per scenario.
+    #[command(flatten)]
+    pub runs: crate::args::RunsArg,
+    /// `--seed`.
+    #[command(flatten)]
+    pub seed: crate::args::SeedArg,
     /// Also run the finite-horizon dynamic programme on the solver's grid for the first N
     /// sequences (an estimate beside the bound, about 1 s per sequence on the paper's grid;
     /// docs/compare.md).
@@ -37,21 +41,15 @@ pub struct CompareArgs {
     /// Where the mission comes from (default: the configuration's sources).
     #[command(flatten)]
     pub source: super::source::SourceArgs,
-    /// The coarse grid and 20 runs of `suav reproduce --quick`.
-    #[arg(long)]
-    pub quick: bool,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `--quick`: the coarse grid and 20 runs of `suav reproduce --quick`.
+    #[command(flatten)]
+    pub quick: crate::args::QuickArg,
     /// Exit status of unverified solves on the way.
     #[command(flatten)]
-    pub accept: crate::io::AcceptArg,
-    /// Output folder (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Overwriting files of the output folder that suav did not write.
+    pub accept: crate::args::AcceptArg,
+    /// `--quiet`, `--out DIR`, `--force`.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub output: crate::args::OutputArgs,
 }
 
 /// Runs every strategy on the scenarios ([`suav::protocol::comparison`]) and writes
@@ -272,20 +270,26 @@ fn why_not_first(
 /// Runs `suav compare`.
 pub fn run(a: CompareArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
-    let mut cfg = load_config(a.config.as_deref())?;
-    if a.quick {
+    let mut cfg = load_config(a.config.path())?;
+    if a.quick.quick {
         quick(&mut cfg);
     }
-    if let Some(r) = a.runs {
+    if let Some(r) = a.runs.runs {
         cfg.simulation.runs = r;
     }
-    if let Some(s) = a.seed {
+    if let Some(s) = a.seed.seed {
         cfg.simulation.seed = s;
     }
     a.source.apply(&mut cfg);
     cfg.validate().context("checking the settings")?;
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
-    let st = crate::io::open_out_of(&a.out, "compare", a.force, &cfg, a.config.as_deref())?;
+    let st = crate::io::open_out_of(
+        a.output.out(),
+        "compare",
+        a.output.force(),
+        &cfg,
+        a.config.path(),
+    )?;
     let out = st.path();
     let mut solved = Vec::new();
     for delta in [1.0, 0.95] {
@@ -299,7 +303,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
             &dir,
             false,
             &format!("solve delta={delta}"),
-            a.quiet,
+            a.output.quiet(),
         )?;
         write_solution_dir(&dir, &c, &setup, &report)?;
         solved.push((delta, report.solution));
@@ -308,14 +312,14 @@ pub fn run(a: CompareArgs) -> Result<()> {
     let (_, markdown) = write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
     let figures = crate::figures::render_compare(out).context("drawing the figures")?;
     crate::io::commit(st)?;
-    if !a.quiet {
+    if !a.output.quiet() {
         println!("{markdown}");
         eprintln!(
             "compare: {:.1} s; wrote {} ({} figure files)",
             t0.elapsed().as_secs_f64(),
-            a.out.display(),
+            a.output.out().display(),
             figures.iter().map(|f| f.files.len()).sum::<usize>()
         );
     }
-    crate::io::check_solutions(&a.out, a.accept)
+    crate::io::check_solutions(a.output.out(), a.accept)
 }

@@ -8,7 +8,7 @@ use crate::io::write_atomic;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use serde_json::json;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use suav::export::flight::{Exported, ExportedController, SensorNoise, same_sequences};
 use suav::export::lookahead::LookaheadExport;
 use suav::export::{ExportOptions, Format, Packing, PolicyExport, Rule};
@@ -122,13 +122,17 @@ pub enum RuleArg {
 
 /// Arguments of `suav export`.
 #[derive(Debug, Args)]
+#[command(mut_arg("runs", |a| {
+    a.help("Runs per scenario of --fly (default: the configuration's)")
+        .requires("fly")
+}))]
 pub struct ExportArgs {
-    /// A folder written by `suav solve`.
-    #[arg(long)]
-    pub solution: PathBuf,
-    /// Output folder (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
+    /// `--solution`: the folder exported.
+    #[command(flatten)]
+    pub solution: crate::args::SolutionArg,
+    /// `--out DIR`, `--force`.
+    #[command(flatten)]
+    pub output: crate::args::OutArgs,
     /// What to write.
     #[arg(long, value_enum, default_value_t = FormatArg::Both)]
     pub format: FormatArg,
@@ -157,9 +161,9 @@ pub struct ExportArgs {
     /// closed_loop.json.
     #[arg(long)]
     pub fly: bool,
-    /// Runs per scenario of --fly (default: the configuration's).
-    #[arg(long, requires = "fly")]
-    pub runs: Option<usize>,
+    /// `--runs`: runs per scenario of --fly (only with it).
+    #[command(flatten)]
+    pub runs: crate::args::RunsArg,
     /// Sensor noise of --fly: standard deviation of the measured motor power [W].
     #[arg(long, default_value_t = 0.0, requires = "fly")]
     pub noise_pm_w: f64,
@@ -172,9 +176,6 @@ pub struct ExportArgs {
     /// Sensor noise of --fly: standard deviation of the measured hydrogen mass [g].
     #[arg(long, default_value_t = 0.0, requires = "fly")]
     pub noise_mfr_g: f64,
-    /// Overwriting files of the output folder that suav did not write.
-    #[command(flatten)]
-    pub force: crate::io::ForceArg,
 }
 
 /// The export built, of either mode.
@@ -201,8 +202,8 @@ pub fn run(a: ExportArgs) -> Result<()> {
     {
         bail!("--prefix {p:?}: expected a C identifier (letters, digits, '_', not a digit first)");
     }
-    let mut l = load_solution_dir(&a.solution)?;
-    let unverified = warn_unverified(&a.solution, &l);
+    let mut l = load_solution_dir(&a.solution.solution)?;
+    let unverified = warn_unverified(&a.solution.solution, &l);
     let opts = ExportOptions {
         packing: match a.packing {
             PackingArg::Base3 => Packing::Base3,
@@ -233,20 +234,20 @@ pub fn run(a: ExportArgs) -> Result<()> {
     };
     let provenance = format!(
         "From the solution folder {} (delta {}, {} grid nodes, {} disturbance states).",
-        a.solution.display(),
+        a.solution.solution.display(),
         l.solution.config.delta,
         l.solution.grid.n_nodes(),
         l.cells.len()
     );
     let st = crate::io::open_out(
-        &a.out,
+        &a.output.out,
         "export",
-        a.force,
-        vec![(a.solution.clone(), "--solution".to_string())],
+        a.output.force,
+        vec![(a.solution.solution.clone(), "--solution".to_string())],
     )?;
     let files = write_formats(&a, &built, &provenance, st.path())?;
     if a.fly {
-        if let Some(r) = a.runs {
+        if let Some(r) = a.runs.runs {
             l.cfg.simulation.runs = r;
         }
         fly(&a, &l, &built, st.path())?;
@@ -279,7 +280,7 @@ pub fn run(a: ExportArgs) -> Result<()> {
     meta["decision_ns_this_build"] = json!(ns);
     meta["formats"] = json!(a.format.formats());
     meta["files"] = json!(files);
-    meta["solution"] = json!(a.solution.display().to_string());
+    meta["solution"] = json!(a.solution.solution.display().to_string());
     meta["unverified"] = json!(unverified);
     write_atomic(
         &st.path().join("export.json"),
@@ -327,8 +328,8 @@ fn write_formats(
                 files.push(name);
             }
             (Format::Mat, _) => {
-                let run = suav::solution_dir::load_run(&a.solution)
-                    .with_context(|| format!("reading {}", a.solution.display()))?;
+                let run = suav::solution_dir::load_run(&a.solution.solution)
+                    .with_context(|| format!("reading {}", a.solution.solution.display()))?;
                 let path = dir.join("solution.mat");
                 suav::matfile::write_mat(&path, &run.setup, &run.report)
                     .context("writing solution.mat")?;

@@ -7,28 +7,31 @@ use anyhow::{Context, Result};
 use clap::Args;
 use sdcoc::markov::EstimatedChain;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use suav::mission::Mission;
 use suav::mission::flight::PowerCheck;
 
 /// Arguments of `suav mission`.
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("config", |a| a.help("Configuration file (default: the paper's parameters and the \
+        default mission)")),
+    mut_arg("out", |a| a.help("Output folder for `mission.csv` and `chain.json` (created if \
+        needed)")),
+)]
 pub struct MissionArgs {
-    /// Configuration file (default: the paper's parameters and the default mission).
-    #[arg(long)]
-    config: Option<PathBuf>,
+    /// `--config`.
+    #[command(flatten)]
+    config: crate::args::ConfigArg,
     /// Where the mission comes from (default: the configuration's sources).
     #[command(flatten)]
     source: super::source::SourceArgs,
-    /// Level flight (gamma = 0): motor power the only operating variable (Table 2 variant).
-    #[arg(long)]
-    gamma_zero: bool,
-    /// Output folder for `mission.csv` and `chain.json` (created if needed).
-    #[arg(long)]
-    out: PathBuf,
-    /// Overwriting files of the output folder that suav did not write.
+    /// `--gamma-zero`.
     #[command(flatten)]
-    force: crate::io::ForceArg,
+    gamma_zero: crate::args::GammaZeroArg,
+    /// `--out DIR` (for `mission.csv` and `chain.json`), `--force`.
+    #[command(flatten)]
+    output: crate::args::OutArgs,
 }
 
 pub use suav::solution_dir::mission_files;
@@ -36,8 +39,8 @@ pub use suav::solution_dir::mission_files;
 /// Runs `suav mission`. Everything is read and computed before the output folder is touched,
 /// so bad input leaves it as it was.
 pub fn run(a: MissionArgs) -> Result<()> {
-    let mut cfg = load_config(a.config.as_deref())?;
-    if a.gamma_zero {
+    let mut cfg = load_config(a.config.path())?;
+    if a.gamma_zero.gamma_zero {
         cfg.mission.gamma_zero = true;
     }
     a.source.apply(&mut cfg);
@@ -52,7 +55,13 @@ pub fn run(a: MissionArgs) -> Result<()> {
     let (csv_bytes, json, warnings) = mission_files(&cfg, &mission, &chain)?;
     let checks = power_checks(&cfg)?;
 
-    let st = crate::io::open_out_of(&a.out, "mission", a.force, &cfg, a.config.as_deref())?;
+    let st = crate::io::open_out_of(
+        &a.output.out,
+        "mission",
+        a.output.force,
+        &cfg,
+        a.config.path(),
+    )?;
     let w = st.path();
     write_atomic(&w.join("mission.csv"), &csv_bytes)?;
     write_atomic(&w.join("chain.json"), &json)?;
@@ -190,8 +199,8 @@ fn print_summary(
     writeln!(
         o,
         "wrote {} and {}",
-        a.out.join("mission.csv").display(),
-        a.out.join("chain.json").display()
+        a.output.out.join("mission.csv").display(),
+        a.output.out.join("chain.json").display()
     )?;
     Ok(())
 }

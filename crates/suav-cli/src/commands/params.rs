@@ -4,19 +4,19 @@ use crate::io::load_config;
 use anyhow::Result;
 use clap::Args;
 use std::io::Write;
-use std::path::PathBuf;
 use suav::components::fuel_cell;
 use suav::derived::DerivedFigures;
 
 /// Arguments of `suav params`.
 #[derive(Debug, Args)]
+#[command(mut_arg("config", |a| a.help("Configuration file (default: the paper's parameters)")))]
 pub struct ParamsArgs {
-    /// Configuration file (default: the paper's parameters).
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Print one JSON object instead of a table.
-    #[arg(long)]
-    json: bool,
+    /// `--config`.
+    #[command(flatten)]
+    config: crate::args::ConfigArg,
+    /// `--json`.
+    #[command(flatten)]
+    json: crate::args::JsonArg,
     /// Print the polarization curve as CSV instead.
     #[arg(long)]
     polarization: bool,
@@ -24,7 +24,7 @@ pub struct ParamsArgs {
 
 /// Runs `suav params`.
 pub fn run(args: ParamsArgs) -> Result<()> {
-    let cfg = load_config(args.config.as_deref())?;
+    let cfg = load_config(args.config.path())?;
     let p = &cfg.params;
     let mut out = std::io::stdout().lock();
     if args.polarization {
@@ -36,7 +36,7 @@ pub fn run(args: ParamsArgs) -> Result<()> {
         return Ok(());
     }
     let d = DerivedFigures::of(p);
-    if args.json {
+    if args.json.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&d)?)?;
         return Ok(());
     }

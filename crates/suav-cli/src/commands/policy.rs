@@ -5,15 +5,15 @@ use crate::folder::load_solution_dir;
 use anyhow::{Result, bail};
 use clap::Args;
 use std::io::Write;
-use std::path::PathBuf;
 use suav::hybrid::Operating;
 
 /// Arguments of `suav policy`.
 #[derive(Debug, Args)]
+#[command(mut_arg("json", |a| a.help("Print one JSON object instead of text")))]
 pub struct PolicyArgs {
-    /// A folder written by `suav solve`.
-    #[arg(long)]
-    pub solution: PathBuf,
+    /// `--solution`.
+    #[command(flatten)]
+    pub solution: crate::args::SolutionArg,
     /// State of charge SOC [-].
     #[arg(long, allow_negative_numbers = true)]
     pub soc: f64,
@@ -29,9 +29,9 @@ pub struct PolicyArgs {
     /// Measured climb angle [deg].
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub climb_deg: f64,
-    /// Print one JSON object instead of text.
-    #[arg(long)]
-    pub json: bool,
+    /// `--json` (instead of text).
+    #[command(flatten)]
+    pub json: crate::args::JsonArg,
 }
 
 /// Runs `suav policy`.
@@ -47,7 +47,7 @@ pub fn run(a: PolicyArgs) -> Result<()> {
             bail!("{name} {v}: expected a finite number");
         }
     }
-    let l = load_solution_dir(&a.solution)?;
+    let l = load_solution_dir(&a.solution.solution)?;
     let d = suav::export::decision::decide(
         &l.problem,
         &l.solution,
@@ -60,7 +60,7 @@ pub fn run(a: PolicyArgs) -> Result<()> {
         },
     )?;
     let mut out = std::io::stdout().lock();
-    if a.json {
+    if a.json.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&d)?)?;
         return Ok(());
     }

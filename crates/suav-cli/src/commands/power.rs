@@ -4,11 +4,11 @@ use crate::io::load_config;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::io::Write;
-use std::path::PathBuf;
 use suav::components::powertrain::{FlightCondition, motor_operating_point};
 
 /// Arguments of `suav power`.
 #[derive(Debug, Args)]
+#[command(mut_arg("config", |a| a.help("Configuration file (default: the paper's parameters)")))]
 pub struct PowerArgs {
     /// Airspeed v [m/s] (a negative one is read as a number, and refused by the model).
     #[arg(long, allow_negative_numbers = true)]
@@ -25,17 +25,17 @@ pub struct PowerArgs {
     /// Altitude above sea level [m] (ISA air density).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     altitude_m: f64,
-    /// Configuration file (default: the paper's parameters).
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Print one JSON object instead of a table.
-    #[arg(long)]
-    json: bool,
+    /// `--config`.
+    #[command(flatten)]
+    config: crate::args::ConfigArg,
+    /// `--json`.
+    #[command(flatten)]
+    json: crate::args::JsonArg,
 }
 
 /// Runs `suav power`.
 pub fn run(a: PowerArgs) -> Result<()> {
-    let cfg = load_config(a.config.as_deref())?;
+    let cfg = load_config(a.config.path())?;
     let c = FlightCondition {
         speed_mps: a.speed_mps,
         accel_mps2: a.accel_mps2,
@@ -51,7 +51,7 @@ pub fn run(a: PowerArgs) -> Result<()> {
         )
     })?;
     let mut out = std::io::stdout().lock();
-    if a.json {
+    if a.json.json {
         let mut v = serde_json::to_value(pt)?;
         v["condition"] = serde_json::to_value(c)?;
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;

@@ -9,16 +9,17 @@ use std::path::PathBuf;
 
 /// Arguments of `suav report`.
 #[derive(Debug, Args)]
+#[command(mut_arg("quiet", |a| a.help("No summary on standard error")))]
 pub struct ReportArgs {
     /// The run folder (written by `suav reproduce`).
     #[arg(long)]
     pub from: PathBuf,
-    /// No summary on standard error.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `--quiet`: no summary on standard error.
+    #[command(flatten)]
+    pub quiet: crate::args::QuietArg,
     /// Overwriting files of the folder that suav did not write.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub force: crate::args::ForceArg,
 }
 
 /// Runs `suav report`.
@@ -75,7 +76,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     let figures = crate::figures::render_all(st.path())?;
     crate::report::write_report(st.path(), &figures)?;
     crate::io::commit(st)?;
-    if !a.quiet {
+    if !a.quiet.quiet {
         let drawn = figures.iter().filter(|f| f.missing.is_none()).count();
         let missing: Vec<&str> = figures
             .iter()

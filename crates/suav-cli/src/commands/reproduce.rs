@@ -35,7 +35,7 @@ use crate::io::{load_config, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use suav::compare::CompareDocument;
 use suav::experiment::{self, ClosedLoop, Setup};
 use suav::protocol::{
@@ -47,29 +47,30 @@ use suav::solution_dir::json_bytes;
 
 /// Arguments of `suav reproduce`.
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("config", |a| a.help("Configuration file (default: the paper's setup, \
+        configs/paper.toml)")),
+    mut_arg("quick", |a| a.help("Coarser grids and fewer runs (about a minute; for tests and \
+        CI)")),
+)]
 pub struct ReproduceArgs {
-    /// Configuration file (default: the paper's setup, configs/paper.toml).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Coarser grids and fewer runs (about a minute; for tests and CI).
-    #[arg(long)]
-    pub quick: bool,
+    /// `--config`: the default is the paper's setup (`suav::Config::paper()`), not the tool's
+    /// defaults.
+    #[command(flatten)]
+    pub config: crate::args::ConfigArg,
+    /// `--quick`: coarser grids and fewer runs (about a minute; for tests and CI).
+    #[command(flatten)]
+    pub quick: crate::args::QuickArg,
     /// Where the mission comes from (default: the configuration's sources, the paper's
     /// mission).
     #[command(flatten)]
     pub source: super::source::SourceArgs,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
     /// Exit status of unverified solves on the way.
     #[command(flatten)]
-    pub accept: crate::io::AcceptArg,
-    /// Output folder (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Overwriting files of the output folder that suav did not write.
+    pub accept: crate::args::AcceptArg,
+    /// `--quiet`, `--out DIR`, `--force`.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub output: crate::args::OutputArgs,
 }
 
 fn tag(delta: f64) -> String {
@@ -112,7 +113,7 @@ impl protocol::Observer for Progress {
 
 /// The configurations of the paper part and of the default-grid part.
 fn configs(a: &ReproduceArgs) -> Result<(suav::Config, suav::Config)> {
-    let mut cfg = match a.config.as_deref() {
+    let mut cfg = match a.config.path() {
         Some(p) => load_config(Some(p))?,
         None => suav::Config::paper(),
     };
@@ -122,7 +123,7 @@ fn configs(a: &ReproduceArgs) -> Result<(suav::Config, suav::Config)> {
         ..cfg.clone()
     };
     default_cfg.simulation.runs = DEFAULT_GRID_RUNS;
-    if a.quick {
+    if a.quick.quick {
         quick(&mut default_cfg);
         quick(&mut cfg);
     }
@@ -267,10 +268,18 @@ fn table2_part(
 pub fn run(a: ReproduceArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
     let (cfg, default_cfg) = configs(&a)?;
-    let mut progress = Progress { quiet: a.quiet };
+    let mut progress = Progress {
+        quiet: a.output.quiet(),
+    };
 
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
-    let st = crate::io::open_out_of(&a.out, "reproduce", a.force, &cfg, a.config.as_deref())?;
+    let st = crate::io::open_out_of(
+        a.output.out(),
+        "reproduce",
+        a.output.force(),
+        &cfg,
+        a.config.path(),
+    )?;
     let out = st.path();
     let warnings = write_mission(out, &cfg, &setup, &progress)?;
     let part = scenario_part(out, &cfg, &setup, &mut progress)?;
@@ -293,7 +302,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             &default_cfg,
             &setup,
             part.delta1.as_ref(),
-            a.quiet,
+            a.output.quiet(),
         )?)
     } else {
         None
@@ -308,7 +317,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         compare: CompareEntry::of(&compared, "compare"),
         paper: paper_numbers(),
         settings: SummarySettings {
-            quick: a.quick,
+            quick: a.quick.quick,
             grid: cfg.grid.clone(),
             solver: cfg.solver.clone(),
             simulation: cfg.simulation.clone(),
@@ -317,6 +326,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         provenance: Provenance {
             tool: format!("suav {}", env!("CARGO_PKG_VERSION")),
             config: a
+                .config
                 .config
                 .as_ref()
                 .map_or("the paper's setup (configs/paper.toml)".to_string(), |p| {
@@ -328,8 +338,8 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             seconds: t0.elapsed().as_secs_f64(),
         },
     };
-    finish(st, &summary, a.quiet, t0)?;
-    crate::io::check_solutions(&a.out, a.accept)
+    finish(st, &summary, a.output.quiet(), t0)?;
+    crate::io::check_solutions(a.output.out(), a.accept)
 }
 
 /// Writes `summary.json` and `summary.md`, draws the figures and writes the report (as

@@ -6,16 +6,18 @@
 use crate::io::{load_config, write_atomic};
 use anyhow::{Context, Result};
 use clap::Args;
-use std::path::PathBuf;
 use suav::robustness::{StudyConfig, markdown, run as run_study};
 
 /// Arguments of `suav robustness`.
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("config", |a| a.help("Configuration file (default: the tool's defaults; \
+        `configs/paper.toml` for the paper's grid)")),
+)]
 pub struct RobustnessArgs {
-    /// Configuration file (default: the tool's defaults; `configs/paper.toml` for the paper's
-    /// grid).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// `--config`.
+    #[command(flatten)]
+    pub config: crate::args::ConfigArg,
     /// The amounts of data, in cycles of the mission (comma-separated; default 1,3,9).
     #[arg(long, value_delimiter = ',', default_values_t = [1usize, 3, 9])]
     pub cycles: Vec<usize>,
@@ -28,6 +30,8 @@ pub struct RobustnessArgs {
     /// Confidence 1 - alpha of the robust sets (default 0.95).
     #[arg(long, default_value_t = 0.95)]
     pub confidence: f64,
+    // `--runs` and `--seed` have defaults of the study's own (`StudyConfig::default()`), not
+    // the configuration's: not `crate::args::{RunsArg, SeedArg}`.
     /// Monte Carlo runs per flight (default 300).
     #[arg(long, default_value_t = 300)]
     pub runs: usize,
@@ -39,13 +43,13 @@ pub struct RobustnessArgs {
     pub source: super::source::SourceArgs,
     /// `--quiet`, `--out DIR`, `--force`.
     #[command(flatten)]
-    pub output: crate::io::OutputArgs,
+    pub output: crate::args::OutputArgs,
 }
 
 /// Runs `suav robustness`.
 pub fn run(a: RobustnessArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
-    let mut cfg = load_config(a.config.as_deref())?;
+    let mut cfg = load_config(a.config.path())?;
     a.source.apply(&mut cfg);
     cfg.validate().context("checking the settings")?;
     let study = StudyConfig {
@@ -61,8 +65,8 @@ pub fn run(a: RobustnessArgs) -> Result<()> {
         .check(cfg.mission.repetitions)
         .context("checking the study's settings")?;
     let out = &a.output;
-    let st = crate::io::open_out_of(&out.out, "robustness", out.force, &cfg, a.config.as_deref())?;
-    let quiet = out.quiet;
+    let st = crate::io::open_out_of(out.out(), "robustness", out.force(), &cfg, a.config.path())?;
+    let quiet = out.quiet();
     let mut progress = |s: &str| {
         if !quiet {
             eprintln!("  [{:6.1} s] {s}", t0.elapsed().as_secs_f64());
@@ -82,7 +86,7 @@ pub fn run(a: RobustnessArgs) -> Result<()> {
         eprintln!(
             "robustness: {:.1} s; wrote {}",
             t0.elapsed().as_secs_f64(),
-            out.out.display()
+            out.out().display()
         );
     }
     Ok(())

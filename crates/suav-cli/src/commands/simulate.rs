@@ -15,10 +15,13 @@ use suav::solution_dir::json_bytes;
 
 /// Arguments of `suav simulate`.
 #[derive(Debug, Args)]
+#[command(mut_arg("config", |a| a.help("A configuration whose `[simulation]` settings to fly \
+    with; refused unless its parameters, grid, chain (its mission) and solver settings are \
+    those the solution was computed with (default: the solution folder's own configuration)")))]
 pub struct SimulateArgs {
-    /// A folder written by `suav solve`.
-    #[arg(long)]
-    pub solution: PathBuf,
+    /// `--solution`: the folder flown.
+    #[command(flatten)]
+    pub solution: crate::args::SolutionArg,
     /// Initial SOC (default 0.8, scenario I).
     #[arg(long, default_value_t = 0.8, allow_negative_numbers = true)]
     pub soc0: f64,
@@ -28,21 +31,20 @@ pub struct SimulateArgs {
     /// Initial fuel cell power [W] (default: the configuration's, 0 W).
     #[arg(long, allow_negative_numbers = true)]
     pub pfc0: Option<f64>,
-    /// Number of runs (default: the configuration's, 100).
-    #[arg(long)]
-    pub runs: Option<usize>,
-    /// Seed of the random streams (default: the configuration's).
-    #[arg(long)]
-    pub seed: Option<u64>,
+    /// `--runs`.
+    #[command(flatten)]
+    pub runs: crate::args::RunsArg,
+    /// `--seed`.
+    #[command(flatten)]
+    pub seed: crate::args::SeedArg,
     /// Replay the mission's own (P_M, gamma) samples (from its start, repeated if the flight
     /// outlasts it) instead of drawing w from the chain: one deterministic run.
     #[arg(long)]
     pub replay: bool,
-    /// A configuration whose `[simulation]` settings to fly with; refused unless its
-    /// parameters, grid, chain (its mission) and solver settings are those the solution was
-    /// computed with (default: the solution folder's own configuration).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// `--config`: a configuration whose `[simulation]` settings to fly with (default: the
+    /// solution folder's own configuration).
+    #[command(flatten)]
+    pub config: crate::args::ConfigArg,
     /// Fly in the mission of this folder (written by `suav mission`) instead of the solution's
     /// own: its samples with --replay, else w drawn from its chain (the policy sees the cell of
     /// its own chain each drawn representative falls in); refused unless its chain is the
@@ -53,30 +55,27 @@ pub struct SimulateArgs {
     /// solution was computed for (a robustness study); recorded in simulation.json.
     #[arg(long, requires = "mission")]
     pub other_mission: bool,
-    /// Output folder (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
     /// The controller flown (not with --replay): the in-memory lookahead or an export of it.
     #[arg(long, value_enum, default_value_t, conflicts_with = "replay")]
     pub policy: crate::commands::export::PolicyArg,
-    /// Overwriting files of the output folder that suav did not write.
+    /// `--out DIR`, `--force`.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub output: crate::args::OutArgs,
 }
 
 /// Runs `suav simulate`.
 pub fn run(a: SimulateArgs) -> Result<()> {
-    let mut l = load_solution_dir(&a.solution)?;
-    let unverified = warn_unverified(&a.solution, &l);
+    let mut l = load_solution_dir(&a.solution.solution)?;
+    let unverified = warn_unverified(&a.solution.solution, &l);
     let (other_mission, other_chain) = apply_settings(&a, &mut l)?;
     let x0 = start_state(&a, &l)?;
     let mission_csv = match &a.mission {
         Some(dir) => dir.join("mission.csv"),
-        None => a.solution.join("mission.csv"),
+        None => a.solution.solution.join("mission.csv"),
     };
     let init = experiment::initial_distribution(&l.chain, &l.cells);
     let result = fly(&a, &l, x0, &init, &mission_csv, other_chain.as_ref())?;
-    let st = crate::io::open_out(&a.out, "simulate", a.force, inputs(&a))?;
+    let st = crate::io::open_out(&a.output.out, "simulate", a.output.force, inputs(&a))?;
     // A replay starts from the mission's first sample, not from the chain's occupancy: the
     // solver's prediction for that start is not computed.
     let predicted =
@@ -109,23 +108,23 @@ fn apply_settings(
     a: &SimulateArgs,
     l: &mut Loaded,
 ) -> Result<(Option<MissionFlown>, Option<sdcoc::markov::EstimatedChain>)> {
-    if let Some(path) = &a.config {
+    if let Some(path) = &a.config.config {
         let c = crate::io::load_config(Some(path))?;
-        check_config(l, &a.solution, &c, path)?;
+        check_config(l, &a.solution.solution, &c, path)?;
         l.cfg.simulation = c.simulation;
     }
     let (other_mission, other_chain) = match &a.mission {
         Some(dir) => {
-            let (m, chain) = check_mission(l, &a.solution, dir, a.other_mission)?;
+            let (m, chain) = check_mission(l, &a.solution.solution, dir, a.other_mission)?;
             (Some(m), Some(chain))
         }
         None => (None, None),
     };
     let sim = &mut l.cfg.simulation;
-    if let Some(r) = a.runs {
+    if let Some(r) = a.runs.runs {
         sim.runs = r;
     }
-    if let Some(s) = a.seed {
+    if let Some(s) = a.seed.seed {
         sim.seed = s;
     }
     if let Some(m) = a.mfr0 {
@@ -193,8 +192,13 @@ fn fly(
 
 /// The folders a simulation reads, which its output may not overwrite.
 fn inputs(a: &SimulateArgs) -> Vec<(PathBuf, String)> {
-    let mut inputs = vec![(a.solution.clone(), "--solution".to_string())];
-    inputs.extend(a.config.iter().map(|p| (p.clone(), "--config".to_string())));
+    let mut inputs = vec![(a.solution.solution.clone(), "--solution".to_string())];
+    inputs.extend(
+        a.config
+            .config
+            .iter()
+            .map(|p| (p.clone(), "--config".to_string())),
+    );
     inputs.extend(
         a.mission
             .iter()
@@ -282,7 +286,7 @@ fn print_result(
     for w in warnings {
         println!("  warning: {w}");
     }
-    println!("wrote {}", a.out.display());
+    println!("wrote {}", a.output.out.display());
 }
 
 /// Refuses a `--config` whose parameters, grid, chain (its mission) or solver settings are not

@@ -18,11 +18,13 @@ use suav::experiment::Setup;
 
 /// Arguments of `suav solve`.
 #[derive(Debug, Args)]
+#[command(mut_arg("accept_unconverged", |a| a.help("Exit 0 even when the solve did not \
+    converge or its bounds are not certified (without it such a solve exits with code 3, after \
+    writing the solution, marked unverified)")))]
 pub struct SolveArgs {
-    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC and
-    /// fuel grids graded toward SOC_min and M_FR,min).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// `--config`.
+    #[command(flatten)]
+    pub config: crate::args::ConfigArg,
     /// Discount factor delta in (0, 1] (default: the configuration's, 0.95).
     #[arg(long, allow_negative_numbers = true)]
     pub delta: Option<f64>,
@@ -41,9 +43,9 @@ pub struct SolveArgs {
     /// Iteration cap (default: the configuration's).
     #[arg(long)]
     pub max_iterations: Option<usize>,
-    /// Level flight (gamma = 0): motor power the only operating variable (Table 2 variant).
-    #[arg(long)]
-    pub gamma_zero: bool,
+    /// `--gamma-zero`.
+    #[command(flatten)]
+    pub gamma_zero: crate::args::GammaZeroArg,
     /// Where the mission comes from (default: the configuration's sources).
     #[command(flatten)]
     pub source: super::source::SourceArgs,
@@ -96,19 +98,13 @@ pub struct SolveArgs {
     /// `checkpoint.json` beside it records them).
     #[arg(long)]
     pub resume: bool,
-    /// Exit 0 even when the solve did not converge or its bounds are not certified (without
-    /// it such a solve exits with code 3, after writing the solution, marked unverified).
-    #[arg(long)]
-    pub accept_unconverged: bool,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
-    /// Output folder (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Overwriting files of the output folder that suav did not write.
+    /// `--accept-unconverged`: exit 0 even when the solve did not converge or its bounds are
+    /// not certified.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub accept: crate::args::AcceptArg,
+    /// `--quiet`, `--out DIR`, `--force`.
+    #[command(flatten)]
+    pub output: crate::args::OutputArgs,
     /// The robust solve (`--robust`, `--robust-confidence`, `--robust-per-row`).
     #[command(flatten)]
     pub robust: super::robustness::RobustSolveArgs,
@@ -208,7 +204,7 @@ pub fn parse_precision(s: &str) -> Result<Precision, String> {
 
 /// Runs `suav solve`.
 pub fn run(a: SolveArgs) -> Result<()> {
-    let mut cfg = load_config(a.config.as_deref())?;
+    let mut cfg = load_config(a.config.path())?;
     if let Some(d) = a.delta {
         cfg.solver.delta = d;
     }
@@ -225,7 +221,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
     if let Some(n) = a.max_iterations {
         cfg.solver.max_iterations = n;
     }
-    if a.gamma_zero {
+    if a.gamma_zero.gamma_zero {
         cfg.mission.gamma_zero = true;
     }
     a.source.apply(&mut cfg);
@@ -243,17 +239,17 @@ pub fn run(a: SolveArgs) -> Result<()> {
         }
     };
     for w in suav::mission::thin_chain_warnings(&setup.mission, &setup.chain, None) {
-        if !a.quiet {
+        if !a.output.quiet() {
             eprintln!("warning: {w}");
         }
     }
-    let mut inputs = crate::io::inputs_of(&cfg, a.config.as_deref());
+    let mut inputs = crate::io::inputs_of(&cfg, a.config.path());
     inputs.extend(
         a.mission
             .iter()
             .map(|d| (d.clone(), "--mission".to_string())),
     );
-    let st = crate::io::open_out(&a.out, "solve", a.force, inputs)?;
+    let st = crate::io::open_out(a.output.out(), "solve", a.output.force(), inputs)?;
     st.check(&SOLUTION_FILES)?;
     let label = format!("solve delta={}", cfg.solver.delta);
     let robust = a.robust.solve(&cfg, &setup)?;
@@ -275,7 +271,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
             refine_axes: refine_axes(&a.adapt_axes)?,
             ..sdcoc::refine::RefineConfig::default()
         };
-        let (report, doc) = adapt(&cfg, &setup, &rcfg, &label, a.quiet)?;
+        let (report, doc) = adapt(&cfg, &setup, &rcfg, &label, a.output.quiet())?;
         let axes = report.solution.grid.axes();
         cfg.grid = suav::grid::GridConfig::from_nodes(
             axes[0].points().to_vec(),
@@ -289,16 +285,23 @@ pub fn run(a: SolveArgs) -> Result<()> {
         )?;
         report
     } else {
-        crate::folder::guard_checkpoint(&cfg, &setup, &a.out, a.resume)?;
-        solve_setup(&cfg, &setup, &a.out, a.resume, &label, a.quiet)?
+        crate::folder::guard_checkpoint(&cfg, &setup, a.output.out(), a.resume)?;
+        solve_setup(
+            &cfg,
+            &setup,
+            a.output.out(),
+            a.resume,
+            &label,
+            a.output.quiet(),
+        )?
     };
     let extra = super::robustness::record_of(&robust)?;
     let written = write_solution_dir_with(st.path(), &cfg, &setup, &report, extra)?;
     let unverified = written.unverified.clone();
     st.commit(written.fingerprint, written.unverified)
-        .with_context(|| format!("writing output folder {}", a.out.display()))?;
+        .with_context(|| format!("writing output folder {}", a.output.out().display()))?;
     let sol = &report.solution;
-    if !a.quiet {
+    if !a.output.quiet() {
         eprintln!(
             "{}: {} after {} iterations, residual {:.3e}, {:.2} s{}; wrote {}",
             label,
@@ -311,15 +314,15 @@ pub fn run(a: SolveArgs) -> Result<()> {
                 b.rel_gap,
                 if b.verified { "" } else { " (NOT verified)" }
             )),
-            a.out.display()
+            a.output.out().display()
         );
     }
-    if !unverified.is_empty() && !a.accept_unconverged {
+    if !unverified.is_empty() && !a.accept.accept_unconverged {
         return Err(crate::io::Unverified(format!(
             "{label}: {}; the solution was written to {}, marked unverified (pass \
              --accept-unconverged to exit 0 with it)",
             unverified.join(", "),
-            a.out.display()
+            a.output.out().display()
         ))
         .into());
     }

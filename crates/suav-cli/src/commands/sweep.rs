@@ -28,7 +28,7 @@ pub enum SweepCommand {
     /// Write the sbatch script of a Slurm job array running the shards; submit it.
     Slurm(SlurmArgs),
     /// How many points are done, failed (with the reasons) and missing.
-    Status(DirArgs),
+    Status(crate::args::SweepDirArg),
     /// One table (CSV, JSON), a summary and the figure of a sweep's results.
     Collect(CollectArgs),
     /// Print one point's full configuration (TOML), to run it by hand with `suav solve`.
@@ -39,7 +39,8 @@ pub enum SweepCommand {
 #[derive(Debug, Args)]
 pub struct PointArgs {
     /// The sweep folder.
-    pub dir: PathBuf,
+    #[command(flatten)]
+    pub dir: crate::args::SweepDirArg,
     /// The point's index.
     #[arg(long)]
     pub index: usize,
@@ -47,22 +48,21 @@ pub struct PointArgs {
 
 /// Arguments of `suav sweep plan`.
 #[derive(Debug, Args)]
+#[command(mut_arg("out", |a| a.help("The sweep folder (created)")))]
 pub struct PlanArgs {
     /// The sweep file (TOML, docs/sweep.md).
     pub sweep: PathBuf,
-    /// The sweep folder (created).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Overwriting files of the sweep folder that suav did not write.
+    /// `--out DIR` (the sweep folder, created), `--force`.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub output: crate::args::OutArgs,
 }
 
 /// Arguments of `suav sweep run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// The sweep folder.
-    pub dir: PathBuf,
+    #[command(flatten)]
+    pub dir: crate::args::SweepDirArg,
     /// Run shard K of N (0 <= K < N; contiguous blocks of points).
     #[arg(long, value_parser = parse_shard, conflicts_with = "index")]
     pub shard: Option<(usize, usize)>,
@@ -75,16 +75,17 @@ pub struct RunArgs {
     /// Run failed points again (by default a rerun skips them with the finished ones).
     #[arg(long)]
     pub retry_failed: bool,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `--quiet`.
+    #[command(flatten)]
+    pub quiet: crate::args::QuietArg,
 }
 
 /// Arguments of `suav sweep slurm`.
 #[derive(Debug, Args)]
 pub struct SlurmArgs {
     /// The sweep folder.
-    pub dir: PathBuf,
+    #[command(flatten)]
+    pub dir: crate::args::SweepDirArg,
     /// Array tasks (shards; default 4, at most the number of points).
     #[arg(long, default_value_t = 4)]
     pub tasks: usize,
@@ -105,30 +106,24 @@ pub struct SlurmArgs {
     pub submit: bool,
     /// Overwriting a `sweep.sbatch` of the sweep folder that suav did not write.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub force: crate::args::ForceArg,
     /// With --submit: wait until every task has ended (sbatch --wait).
     #[arg(long, requires = "submit")]
     pub wait: bool,
-}
-
-/// A sweep folder.
-#[derive(Debug, Args)]
-pub struct DirArgs {
-    /// The sweep folder.
-    pub dir: PathBuf,
 }
 
 /// Arguments of `suav sweep collect`.
 #[derive(Debug, Args)]
 pub struct CollectArgs {
     /// The sweep folder.
-    pub dir: PathBuf,
+    #[command(flatten)]
+    pub dir: crate::args::SweepDirArg,
     /// Write the table and the summary only.
     #[arg(long)]
     pub no_figures: bool,
     /// Overwriting files of the sweep folder that suav did not write.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub force: crate::args::ForceArg,
 }
 
 /// Parses `K/N`.
@@ -159,12 +154,12 @@ pub fn run(c: SweepCommand) -> Result<()> {
         SweepCommand::Status(a) => status(&a.dir),
         SweepCommand::Collect(a) => collect(a),
         SweepCommand::Config(a) => {
-            let plan = Plan::read(&a.dir)?;
+            let plan = Plan::read(&a.dir.dir)?;
             let cfg = plan.config(a.index)?;
             print!(
                 "# Point {} of the sweep {} ({}).\n{}",
                 a.index,
-                a.dir.display(),
+                a.dir.dir.display(),
                 plan.assignments(&plan.points[a.index].values),
                 toml::to_string(&cfg).context("serialising the configuration")?
             );
@@ -179,18 +174,18 @@ fn plan(a: PlanArgs) -> Result<()> {
     let spec = SweepSpec::from_toml_str(&text, &a.sweep.display().to_string())?;
     let plan = Plan::new(spec, &a.sweep).context("planning the sweep")?;
     plan.write(
-        &a.out,
+        &a.output.out,
         &text,
-        a.force.force,
+        a.output.force.force,
         vec![(a.sweep.clone(), "the sweep file".to_string())],
     )
-    .with_context(|| format!("writing the plan into {}", a.out.display()))?;
+    .with_context(|| format!("writing the plan into {}", a.output.out.display()))?;
     eprintln!(
         "planned {} points ({} axes, {:?} design), every configuration valid; wrote {}",
         plan.points.len(),
         plan.spec.axes.len(),
         plan.spec.design.kind,
-        a.out.join(suav::sweep::plan::PLAN_FILE).display()
+        a.output.out.join(suav::sweep::plan::PLAN_FILE).display()
     );
     Ok(())
 }
@@ -295,19 +290,25 @@ fn run_points(a: RunArgs) -> Result<()> {
     let threads = threads(a.jobs)?;
     let mut progress = Progress {
         bar: None,
-        quiet: a.quiet,
+        quiet: a.quiet.quiet,
         total: 0,
         finished: 0,
         failed: 0,
         started: Instant::now(),
     };
     let t0 = Instant::now();
-    let summary = suav::sweep::run::run(&a.dir, selection, threads, a.retry_failed, &mut progress)
-        .with_context(|| format!("running the sweep {}", a.dir.display()))?;
+    let summary = suav::sweep::run::run(
+        &a.dir.dir,
+        selection,
+        threads,
+        a.retry_failed,
+        &mut progress,
+    )
+    .with_context(|| format!("running the sweep {}", a.dir.dir.display()))?;
     if let Some(b) = &progress.bar {
         b.finish_and_clear();
     }
-    if !a.quiet {
+    if !a.quiet.quiet {
         eprintln!(
             "{} done, {} failed, {} skipped (finished before) in {:.1} s",
             summary.done,
@@ -320,13 +321,13 @@ fn run_points(a: RunArgs) -> Result<()> {
 }
 
 fn slurm(a: SlurmArgs) -> Result<()> {
-    let plan = Plan::read(&a.dir)?;
+    let plan = Plan::read(&a.dir.dir)?;
     if a.tasks == 0 {
         bail!("--tasks 0: expected at least 1");
     }
     let tasks = a.tasks.min(plan.points.len().max(1));
-    let dir =
-        std::fs::canonicalize(&a.dir).with_context(|| format!("resolving {}", a.dir.display()))?;
+    let dir = std::fs::canonicalize(&a.dir.dir)
+        .with_context(|| format!("resolving {}", a.dir.dir.display()))?;
     let exe = std::env::current_exe().context("finding the suav binary")?;
     let script = suav::sweep::slurm::sbatch_script(
         &dir,
@@ -340,7 +341,7 @@ fn slurm(a: SlurmArgs) -> Result<()> {
             job_name: "suav-sweep".into(),
         },
     );
-    let st = suav::sweep::update(&a.dir, a.force.force, &["sweep.sbatch"])?;
+    let st = suav::sweep::update(&a.dir.dir, a.force.force, &["sweep.sbatch"])?;
     crate::io::write_atomic(&st.path().join("sweep.sbatch"), script.as_bytes())?;
     crate::io::commit(st)?;
     std::fs::create_dir_all(dir.join("logs"))
@@ -401,8 +402,8 @@ fn status(dir: &Path) -> Result<()> {
 }
 
 fn collect(a: CollectArgs) -> Result<()> {
-    let (c, st) = suav::sweep::collect::collect(&a.dir, a.force.force)
-        .with_context(|| format!("collecting {}", a.dir.display()))?;
+    let (c, st) = suav::sweep::collect::collect(&a.dir.dir, a.force.force)
+        .with_context(|| format!("collecting {}", a.dir.dir.display()))?;
     if !a.no_figures {
         crate::figures::sweep::render_sweep(st.path(), &c.plan, &c.table, &c.status)
             .context("drawing the sweep's figure")?;
@@ -411,7 +412,7 @@ fn collect(a: CollectArgs) -> Result<()> {
     print!("{}", c.summary);
     eprintln!(
         "wrote {}, table.json and summary.md",
-        a.dir.join("table.csv").display()
+        a.dir.dir.join("table.csv").display()
     );
     Ok(())
 }
