@@ -184,7 +184,7 @@ pub fn read_chain_json(path: &Path) -> Result<sdcoc::markov::EstimatedChain> {
 }
 
 /// Reads a folder written by `suav mission` (or `suav solve`): the `[mission]` settings it was
-/// built with (from `chain.json`'s generator), its mission (`mission.csv`) and its chain as
+/// built with (from `chain.json`'s generator, [`suav::mission::ChainGenerator`]), its mission (`mission.csv`) and its chain as
 /// built (`chain.json`, used as it is: not recounted from the printed samples).
 pub fn read_mission_dir(
     dir: &Path,
@@ -195,27 +195,14 @@ pub fn read_mission_dir(
 )> {
     read_manifest(dir)?;
     let chain_path = dir.join("chain.json");
-    let text = std::fs::read_to_string(&chain_path)
-        .with_context(|| format!("reading {}", chain_path.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("parsing {}", chain_path.display()))?;
-    let mission_cfg: suav::mission::MissionConfig = serde_json::from_value(
-        v["generator"]["config"]["mission"].clone(),
-    )
-    .with_context(|| {
-        format!(
-            "{}: no `generator.config.mission` block (expected a folder written by `suav mission`)",
-            chain_path.display()
-        )
-    })?;
+    let generator = suav::mission::ChainGenerator::read(&chain_path)?;
     let chain = read_chain_json(&chain_path)?;
     let mut mission = Mission::from_mission_csv(&dir.join("mission.csv"))
         .context("reading the mission's samples")?;
-    if let Ok(segs) =
-        serde_json::from_value::<Vec<suav::mission::Segment>>(v["generator"]["segments"].clone())
+    if let Some(segs) = generator.segments
         && segs.iter().map(|s| s.len).sum::<usize>() == mission.len()
     {
         mission.segments = segs;
     }
-    Ok((mission_cfg, mission, chain))
+    Ok((generator.mission, mission, chain))
 }

@@ -29,6 +29,7 @@ pub mod output;
 pub mod params;
 pub mod problem;
 pub mod protocol;
+pub mod refinement;
 pub mod robustness;
 pub mod settings;
 pub mod sizing;

@@ -12,9 +12,9 @@ use anyhow::{Context, Result};
 use clap::Args;
 use sdcoc::ValueIteration;
 use sdcoc::solver::{Method, Precision};
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use suav::experiment::Setup;
+use suav::refinement::RefinementDocument;
 
 /// Arguments of `suav solve`.
 #[derive(Debug, Args)]
@@ -204,6 +204,7 @@ pub fn parse_precision(s: &str) -> Result<Precision, String> {
 
 /// Runs `suav solve`.
 pub fn run(a: SolveArgs) -> Result<()> {
+    let (out, quiet) = (a.output.out(), a.output.quiet());
     let mut cfg = load_config(a.config.path())?;
     if let Some(d) = a.delta {
         cfg.solver.delta = d;
@@ -239,7 +240,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
         }
     };
     for w in suav::mission::thin_chain_warnings(&setup.mission, &setup.chain, None) {
-        if !a.output.quiet() {
+        if !quiet {
             eprintln!("warning: {w}");
         }
     }
@@ -249,7 +250,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
             .iter()
             .map(|d| (d.clone(), "--mission".to_string())),
     );
-    let st = crate::io::open_out(a.output.out(), "solve", a.output.force(), inputs)?;
+    let st = crate::io::open_out(out, "solve", a.output.force(), inputs)?;
     st.check(&SOLUTION_FILES)?;
     let label = format!("solve delta={}", cfg.solver.delta);
     let robust = a.robust.solve(&cfg, &setup)?;
@@ -271,7 +272,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
             refine_axes: refine_axes(&a.adapt_axes)?,
             ..sdcoc::refine::RefineConfig::default()
         };
-        let (report, doc) = adapt(&cfg, &setup, &rcfg, &label, a.output.quiet())?;
+        let (report, doc) = adapt(&cfg, &setup, &rcfg, &label, quiet)?;
         let axes = report.solution.grid.axes();
         cfg.grid = suav::grid::GridConfig::from_nodes(
             axes[0].points().to_vec(),
@@ -280,28 +281,21 @@ pub fn run(a: SolveArgs) -> Result<()> {
         );
         setup.grid = report.solution.grid.clone();
         write_atomic(
-            &st.path().join("refinement.json"),
-            &serde_json::to_vec_pretty(&doc).context("serialising refinement.json")?,
+            &st.path().join(suav::refinement::REFINEMENT_FILE),
+            &doc.to_bytes()?,
         )?;
         report
     } else {
-        crate::folder::guard_checkpoint(&cfg, &setup, a.output.out(), a.resume)?;
-        solve_setup(
-            &cfg,
-            &setup,
-            a.output.out(),
-            a.resume,
-            &label,
-            a.output.quiet(),
-        )?
+        crate::folder::guard_checkpoint(&cfg, &setup, out, a.resume)?;
+        solve_setup(&cfg, &setup, out, a.resume, &label, quiet)?
     };
     let extra = super::robustness::record_of(&robust)?;
     let written = write_solution_dir_with(st.path(), &cfg, &setup, &report, extra)?;
     let unverified = written.unverified.clone();
     st.commit(written.fingerprint, written.unverified)
-        .with_context(|| format!("writing output folder {}", a.output.out().display()))?;
+        .with_context(|| format!("writing output folder {}", out.display()))?;
     let sol = &report.solution;
-    if !a.output.quiet() {
+    if !quiet {
         eprintln!(
             "{}: {} after {} iterations, residual {:.3e}, {:.2} s{}; wrote {}",
             label,
@@ -314,7 +308,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
                 b.rel_gap,
                 if b.verified { "" } else { " (NOT verified)" }
             )),
-            a.output.out().display()
+            out.display()
         );
     }
     if !unverified.is_empty() && !a.accept.accept_unconverged {
@@ -322,7 +316,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
             "{label}: {}; the solution was written to {}, marked unverified (pass \
              --accept-unconverged to exit 0 with it)",
             unverified.join(", "),
-            a.output.out().display()
+            out.display()
         ))
         .into());
     }
@@ -446,15 +440,15 @@ pub fn solve_setup(
 }
 
 /// Solves `setup` on a grid refined automatically from its own ([`sdcoc::refine::refine`]);
-/// returns the last solve's report and the `refinement.json` document (the rounds, why it
-/// stopped, the settings and the total seconds).
+/// returns the last solve's report and the `refinement.json` document
+/// ([`RefinementDocument`]: the rounds, why it stopped, the settings and the total seconds).
 pub fn adapt(
     cfg: &suav::Config,
     setup: &Setup,
     rcfg: &sdcoc::refine::RefineConfig,
     label: &str,
     quiet: bool,
-) -> Result<(sdcoc::solver::Report, serde_json::Value)> {
+) -> Result<(sdcoc::solver::Report, RefinementDocument)> {
     let t0 = std::time::Instant::now();
     let vi = ValueIteration::new(
         cfg.solver
@@ -491,14 +485,7 @@ pub fn adapt(
         }
         eprintln!("  refinement stopped: {:?}, {seconds:.1} s in all", r.stop);
     }
-    let doc = json!({
-        "settings": rcfg,
-        "rounds": r.rounds,
-        "stop": r.stop,
-        "seconds": seconds,
-        "initial_shape": setup.grid.shape(),
-        "final_shape": r.report.solution.grid.shape(),
-    });
+    let doc = RefinementDocument::of(rcfg, &r, setup.grid.shape(), seconds);
     Ok((r.report, doc))
 }
 

@@ -12,6 +12,7 @@ use sdcoc::{Grid, TransitionMatrix};
 use serde::Serialize;
 
 mod record;
+pub(crate) use record::read_document;
 pub use record::{MissionFlown, SimulationRecord, StartRecord};
 
 pub use crate::grid::{AxisSpec, GridConfig};

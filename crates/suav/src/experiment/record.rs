@@ -92,14 +92,23 @@ fn in_memory() -> String {
 impl SimulationRecord {
     /// Reads a `simulation.json`.
     pub fn read(path: &std::path::Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        serde_json::from_str(&text).map_err(|e| Error::Input {
-            file: path.to_path_buf(),
-            line: None,
-            reason: format!("not a simulation.json: {e}"),
-        })
+        read_document(path, "a simulation.json")
     }
+}
+
+/// Reads the JSON document at `path` as a `T`; an error names the file and, where it does not
+/// read as one, says it is not `what` (`a simulation.json`).
+pub(crate) fn read_document<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    what: &str,
+) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| Error::Input {
+        file: path.to_path_buf(),
+        line: None,
+        reason: format!("not {what}: {e}"),
+    })
 }

@@ -45,8 +45,8 @@ pub use profile::{
     APPALACHIAN_CSV, EARTH_RADIUS_M, ElevationProfile, FOLD_TOLERANCE, SmoothedProfile, haversine_m,
 };
 pub use record::{
-    MISSION_CSV_COLUMNS, THIN_CELL_SAMPLES, THIN_ROW_TRANSITIONS, thin_chain_warnings,
-    unflyable_warning,
+    ChainGenerator, MISSION_CSV_COLUMNS, THIN_CELL_SAMPLES, THIN_ROW_TRANSITIONS,
+    thin_chain_warnings, unflyable_warning,
 };
 pub use sdcoc::markov::SequenceEnd;
 pub use source::{OperatingTrace, SourceSpec, read_gpx_track, read_gpx_track_from};

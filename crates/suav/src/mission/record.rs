@@ -162,3 +162,85 @@ pub fn thin_chain_warnings(
     }
     out
 }
+
+/// What the `generator` block of a `chain.json` (written by `suav mission` and `suav solve`)
+/// says about the mission its chain was counted from, as a folder of `suav mission` is read
+/// back (`solve --mission`, `simulate --mission`). The rest of the block (the tool, sources,
+/// summary, fingerprint and the other configuration tables) is not read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainGenerator {
+    /// The `[mission]` settings the chain was built with (`generator.config.mission`).
+    pub mission: super::MissionConfig,
+    /// The missions pooled in it (`generator.segments`); `None` where the block has none or
+    /// they do not read as segments (the samples are then one mission).
+    pub segments: Option<Vec<Segment>>,
+}
+
+/// `chain.json` as [`ChainGenerator`] reads it.
+#[derive(serde::Deserialize)]
+struct GeneratedChain {
+    generator: GeneratorBlock,
+}
+
+#[derive(serde::Deserialize)]
+struct GeneratorBlock {
+    config: GeneratorConfig,
+    #[serde(default)]
+    segments: serde_json::Value,
+}
+
+#[derive(serde::Deserialize)]
+struct GeneratorConfig {
+    mission: super::MissionConfig,
+}
+
+impl ChainGenerator {
+    /// Reads the generator block of the `chain.json` at `path`; an error names the file and
+    /// says that a folder written by `suav mission` was expected.
+    pub fn read(path: &Path) -> Result<Self> {
+        let doc: GeneratedChain = crate::experiment::read_document(
+            path,
+            "a chain.json with a `generator.config.mission` block (expected a folder written by \
+             `suav mission`)",
+        )?;
+        Ok(Self {
+            mission: doc.generator.config.mission,
+            segments: serde_json::from_value(doc.generator.segments).ok(),
+        })
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_generator_block_is_read_and_a_missing_one_named() {
+        let t = tempfile::tempdir().unwrap();
+        let path = t.path().join("chain.json");
+        let read = |text: String| {
+            std::fs::write(&path, text).unwrap();
+            ChainGenerator::read(&path)
+        };
+        let mission = serde_json::to_value(super::super::MissionConfig::default()).unwrap();
+        let seg = serde_json::json!([{"start": 0, "len": 3, "source": "a", "end": "stop"}]);
+        let text = serde_json::json!({
+            "states": [],
+            "generator": {"tool": "suav", "segments": seg, "config": {"mission": mission, "grid": {}}},
+        });
+        let g = read(text.to_string()).unwrap();
+        assert_eq!(g.mission, super::super::MissionConfig::default());
+        assert_eq!(g.segments.unwrap()[0].len, 3);
+        // Segments that do not read are left out; a missing mission block is an error.
+        let text =
+            serde_json::json!({"generator": {"segments": 1, "config": {"mission": mission}}});
+        assert!(read(text.to_string()).unwrap().segments.is_none());
+        let e = read("{\"states\": []}".into()).unwrap_err().to_string();
+        assert!(
+            e.contains("chain.json") && e.contains("generator.config.mission"),
+            "{e}"
+        );
+        assert!(read("{".into()).is_err());
+    }
+}
