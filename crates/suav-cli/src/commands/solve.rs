@@ -12,17 +12,19 @@ use anyhow::{Context, Result};
 use clap::Args;
 use sdcoc::ValueIteration;
 use sdcoc::solver::{Method, Precision};
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use suav::experiment::Setup;
+use suav::refinement::RefinementDocument;
 
 /// Arguments of `suav solve`.
 #[derive(Debug, Args)]
+#[command(mut_arg("accept_unconverged", |a| a.help("Exit 0 even when the solve did not \
+    converge or its bounds are not certified (without it such a solve exits with code 3, after \
+    writing the solution, marked unverified)")))]
 pub struct SolveArgs {
-    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC and
-    /// fuel grids graded toward SOC_min and M_FR,min).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// `--config`.
+    #[command(flatten)]
+    pub config: crate::args::ConfigArg,
     /// Discount factor delta in (0, 1] (default: the configuration's, 0.95).
     #[arg(long, allow_negative_numbers = true)]
     pub delta: Option<f64>,
@@ -41,9 +43,9 @@ pub struct SolveArgs {
     /// Iteration cap (default: the configuration's).
     #[arg(long)]
     pub max_iterations: Option<usize>,
-    /// Level flight (gamma = 0): motor power the only operating variable (Table 2 variant).
-    #[arg(long)]
-    pub gamma_zero: bool,
+    /// `--gamma-zero`.
+    #[command(flatten)]
+    pub gamma_zero: crate::args::GammaZeroArg,
     /// Where the mission comes from (default: the configuration's sources).
     #[command(flatten)]
     pub source: super::source::SourceArgs,
@@ -96,19 +98,13 @@ pub struct SolveArgs {
     /// `checkpoint.json` beside it records them).
     #[arg(long)]
     pub resume: bool,
-    /// Exit 0 even when the solve did not converge or its bounds are not certified (without
-    /// it such a solve exits with code 3, after writing the solution, marked unverified).
-    #[arg(long)]
-    pub accept_unconverged: bool,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
-    /// Output folder (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Overwriting files of the output folder that suav did not write.
+    /// `--accept-unconverged`: exit 0 even when the solve did not converge or its bounds are
+    /// not certified.
     #[command(flatten)]
-    pub force: crate::io::ForceArg,
+    pub accept: crate::args::AcceptArg,
+    /// `--quiet`, `--out DIR`, `--force`.
+    #[command(flatten)]
+    pub output: crate::args::OutputArgs,
     /// The robust solve (`--robust`, `--robust-confidence`, `--robust-per-row`).
     #[command(flatten)]
     pub robust: super::robustness::RobustSolveArgs,
@@ -208,7 +204,8 @@ pub fn parse_precision(s: &str) -> Result<Precision, String> {
 
 /// Runs `suav solve`.
 pub fn run(a: SolveArgs) -> Result<()> {
-    let mut cfg = load_config(a.config.as_deref())?;
+    let (out, quiet) = (a.output.out(), a.output.quiet());
+    let mut cfg = load_config(a.config.path())?;
     if let Some(d) = a.delta {
         cfg.solver.delta = d;
     }
@@ -225,7 +222,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
     if let Some(n) = a.max_iterations {
         cfg.solver.max_iterations = n;
     }
-    if a.gamma_zero {
+    if a.gamma_zero.gamma_zero {
         cfg.mission.gamma_zero = true;
     }
     a.source.apply(&mut cfg);
@@ -243,17 +240,17 @@ pub fn run(a: SolveArgs) -> Result<()> {
         }
     };
     for w in suav::mission::thin_chain_warnings(&setup.mission, &setup.chain, None) {
-        if !a.quiet {
+        if !quiet {
             eprintln!("warning: {w}");
         }
     }
-    let mut inputs = crate::io::inputs_of(&cfg, a.config.as_deref());
+    let mut inputs = crate::io::inputs_of(&cfg, a.config.path());
     inputs.extend(
         a.mission
             .iter()
             .map(|d| (d.clone(), "--mission".to_string())),
     );
-    let st = crate::io::open_out(&a.out, "solve", a.force, inputs)?;
+    let st = crate::io::open_out(out, "solve", a.output.force(), inputs)?;
     st.check(&SOLUTION_FILES)?;
     let label = format!("solve delta={}", cfg.solver.delta);
     let robust = a.robust.solve(&cfg, &setup)?;
@@ -275,7 +272,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
             refine_axes: refine_axes(&a.adapt_axes)?,
             ..sdcoc::refine::RefineConfig::default()
         };
-        let (report, doc) = adapt(&cfg, &setup, &rcfg, &label, a.quiet)?;
+        let (report, doc) = adapt(&cfg, &setup, &rcfg, &label, quiet)?;
         let axes = report.solution.grid.axes();
         cfg.grid = suav::grid::GridConfig::from_nodes(
             axes[0].points().to_vec(),
@@ -284,21 +281,21 @@ pub fn run(a: SolveArgs) -> Result<()> {
         );
         setup.grid = report.solution.grid.clone();
         write_atomic(
-            &st.path().join("refinement.json"),
-            &serde_json::to_vec_pretty(&doc).context("serialising refinement.json")?,
+            &st.path().join(suav::refinement::REFINEMENT_FILE),
+            &doc.to_bytes()?,
         )?;
         report
     } else {
-        crate::folder::guard_checkpoint(&cfg, &setup, &a.out, a.resume)?;
-        solve_setup(&cfg, &setup, &a.out, a.resume, &label, a.quiet)?
+        crate::folder::guard_checkpoint(&cfg, &setup, out, a.resume)?;
+        solve_setup(&cfg, &setup, out, a.resume, &label, quiet)?
     };
     let extra = super::robustness::record_of(&robust)?;
     let written = write_solution_dir_with(st.path(), &cfg, &setup, &report, extra)?;
     let unverified = written.unverified.clone();
     st.commit(written.fingerprint, written.unverified)
-        .with_context(|| format!("writing output folder {}", a.out.display()))?;
+        .with_context(|| format!("writing output folder {}", out.display()))?;
     let sol = &report.solution;
-    if !a.quiet {
+    if !quiet {
         eprintln!(
             "{}: {} after {} iterations, residual {:.3e}, {:.2} s{}; wrote {}",
             label,
@@ -311,15 +308,15 @@ pub fn run(a: SolveArgs) -> Result<()> {
                 b.rel_gap,
                 if b.verified { "" } else { " (NOT verified)" }
             )),
-            a.out.display()
+            out.display()
         );
     }
-    if !unverified.is_empty() && !a.accept_unconverged {
+    if !unverified.is_empty() && !a.accept.accept_unconverged {
         return Err(crate::io::Unverified(format!(
             "{label}: {}; the solution was written to {}, marked unverified (pass \
              --accept-unconverged to exit 0 with it)",
             unverified.join(", "),
-            a.out.display()
+            out.display()
         ))
         .into());
     }
@@ -443,15 +440,15 @@ pub fn solve_setup(
 }
 
 /// Solves `setup` on a grid refined automatically from its own ([`sdcoc::refine::refine`]);
-/// returns the last solve's report and the `refinement.json` document (the rounds, why it
-/// stopped, the settings and the total seconds).
+/// returns the last solve's report and the `refinement.json` document
+/// ([`RefinementDocument`]: the rounds, why it stopped, the settings and the total seconds).
 pub fn adapt(
     cfg: &suav::Config,
     setup: &Setup,
     rcfg: &sdcoc::refine::RefineConfig,
     label: &str,
     quiet: bool,
-) -> Result<(sdcoc::solver::Report, serde_json::Value)> {
+) -> Result<(sdcoc::solver::Report, RefinementDocument)> {
     let t0 = std::time::Instant::now();
     let vi = ValueIteration::new(
         cfg.solver
@@ -488,14 +485,7 @@ pub fn adapt(
         }
         eprintln!("  refinement stopped: {:?}, {seconds:.1} s in all", r.stop);
     }
-    let doc = json!({
-        "settings": rcfg,
-        "rounds": r.rounds,
-        "stop": r.stop,
-        "seconds": seconds,
-        "initial_shape": setup.grid.shape(),
-        "final_shape": r.report.solution.grid.shape(),
-    });
+    let doc = RefinementDocument::of(rcfg, &r, setup.grid.shape(), seconds);
     Ok((r.report, doc))
 }
 
