@@ -144,3 +144,87 @@ fn samples_no_control_can_fly_are_said_so() {
             "5 of 50 samples need more motor power",
         ));
 }
+
+/// A solve whose estimated time (`suav::limits`) is beyond `solver.max_estimated_hours` is
+/// refused before anything is written, with the estimate, the limit and the key; the same
+/// request with the limit raised runs (and, here, converges in seconds: the estimate at
+/// `delta = 1` is what the iteration cap allows).
+#[test]
+fn solves_estimated_too_long_are_refused_with_the_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let small = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/small.toml"),
+    )
+    .unwrap();
+    let solve = |extra: &str| {
+        // small.toml's [solver] table at delta = 1, with the extra keys
+        let text = small.replace(
+            "[solver]\ndelta = 0.95\n",
+            &format!("[solver]\ndelta = 1.0\n{extra}"),
+        );
+        let cfg = write(dir.path(), "t.toml", &text);
+        let out = dir.path().join("sol");
+        let _ = std::fs::remove_dir_all(&out);
+        let mut cmd = suav();
+        cmd.args(["solve", "--config"])
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out)
+            .arg("--accept-unconverged");
+        (cmd, out)
+    };
+    let refused = |extra: &str, args: &[&str], needles: &[&str]| {
+        let (mut cmd, out) = solve(extra);
+        let o = cmd.args(args).output().unwrap();
+        assert!(!o.status.success(), "{extra}: accepted");
+        common::has_all(&o.stderr, needles);
+        assert!(
+            !out.exists(),
+            "{extra}: a refused solve created its output folder"
+        );
+    };
+    // a cap of 1e11 passes at delta = 1: the cap is the only bound, about 10^3 hours
+    refused(
+        "max_iterations = 100000000000\n",
+        &[],
+        &[
+            "`solver.max_estimated_hours`: 24",
+            "estimate, at most",
+            " h (",
+            "by the cap solver.max_iterations",
+            "larger solver.max_estimated_hours",
+        ],
+    );
+    // the same on the command line, plain value iteration
+    let (mut cmd, out) = solve("");
+    cmd.args(["--method", "fast", "--max-iterations", "100000000000"])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("solver.max_estimated_hours"));
+    assert!(!out.exists());
+    // a discounted solve beyond a small limit names epsilon and delta as what to change
+    refused(
+        "max_estimated_hours = 1e-9\n",
+        &["--delta", "0.95"],
+        &[
+            "`solver.max_estimated_hours`: 0.000000001",
+            "by the contraction rule",
+            "solver.epsilon",
+        ],
+    );
+    // raised, the first request runs and prints its estimate
+    let (mut cmd, out) = solve("max_iterations = 100000000000\nmax_estimated_hours = 1e6\n");
+    let o = cmd.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::has_all(
+        &o.stderr,
+        &["estimated at most", "by the cap solver.max_iterations"],
+    );
+    assert!(out.join("manifest.json").exists());
+    // a limit that is not a positive number is refused by its name
+    refused(
+        "max_estimated_hours = 0\n",
+        &[],
+        &["`solver.max_estimated_hours`: 0"],
+    );
+}

@@ -23,6 +23,7 @@ pub mod experiment;
 pub mod export;
 pub mod grid;
 pub mod hybrid;
+pub mod limits;
 pub mod matfile;
 pub mod mission;
 pub mod output;

@@ -36,6 +36,12 @@ pub struct SolverConfig {
     /// see [`sdcoc::solver::Precision`]). `f32` needs the method `fast` for the delta solved
     /// (set it explicitly: the default method is `policy_iteration`).
     pub precision: Precision,
+    /// The longest a solve may be estimated to take, in hours (default
+    /// [`crate::limits::DEFAULT_MAX_ESTIMATED_HOURS`]): a solve whose estimate
+    /// ([`crate::limits::estimate_solve`]) is longer is refused before it starts, with the
+    /// estimate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_estimated_hours: Option<f64>,
 }
 
 impl Default for SolverConfig {
@@ -49,6 +55,7 @@ impl Default for SolverConfig {
             policy_epsilon: 1e-9,
             checkpoint_every: 0,
             precision: Precision::F64,
+            max_estimated_hours: None,
         }
     }
 }
@@ -132,6 +139,15 @@ impl SolverConfig {
             } => bad(&format!("solver.{name}"), value, &reason),
             other => Error::Solver(other),
         })?;
+        if let Some(h) = self.max_estimated_hours
+            && !(h.is_finite() && h > 0.0)
+        {
+            return Err(bad(
+                "solver.max_estimated_hours",
+                h,
+                "a finite number of hours > 0",
+            ));
+        }
         Ok(())
     }
 }

@@ -247,6 +247,8 @@ pub fn run(a: SolveArgs) -> Result<()> {
             eprintln!("warning: {w}");
         }
     }
+    // A solve estimated beyond `solver.max_estimated_hours` is refused before its folder.
+    suav::limits::check_solve(&setup, &cfg.solver).context("checking the solve's size")?;
     let mut inputs = crate::io::inputs_of(&cfg, a.config.as_deref());
     inputs.extend(
         a.mission
@@ -400,6 +402,11 @@ pub fn solve_setup(
     scfg.clone()
         .check()
         .context("checking the solver settings")?;
+    let estimate =
+        suav::limits::check_solve(setup, &cfg.solver).context("checking the solve's size")?;
+    if !quiet {
+        eprintln!("{label}: estimated {estimate}");
+    }
     let instance = setup.instance().context("value iteration")?;
     if cfg.solver.checkpoint_every > 0 {
         say_resumable_on_interrupt(&checkpoint, label);
