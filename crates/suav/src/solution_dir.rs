@@ -632,3 +632,120 @@ pub fn load_run(dir: &Path) -> Result<LoadedRun> {
         manifest: l.manifest,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{AxisSpec, GridConfig};
+
+    /// A tiny configuration: one HWFET cycle, a 4 x 3 x 5 grid, a coarse chain.
+    fn tiny(power_bins: usize) -> Config {
+        let mut cfg = Config::default();
+        cfg.mission.repetitions = 1;
+        cfg.mission.chain.power_bins = power_bins;
+        cfg.mission.chain.gamma_bins = 2;
+        cfg.grid = GridConfig {
+            soc: AxisSpec::uniform(0.2, 0.8, 4),
+            fuel_g: AxisSpec::uniform(2.0, 9.0, 3),
+            p_fc: AxisSpec {
+                points: Some(5),
+                ..AxisSpec::default()
+            },
+            ..GridConfig::paper()
+        };
+        cfg.solver.epsilon = 1e-6;
+        cfg
+    }
+
+    /// Solves `cfg` and saves its solution folder into `dir`.
+    fn solved(cfg: &Config, dir: &Path) {
+        let setup = Setup::build(cfg).unwrap();
+        let instance = setup.instance().unwrap();
+        let report = sdcoc::solver::Executor::new(&instance, cfg.solver.to_sdcoc())
+            .certified_bounds()
+            .run()
+            .unwrap();
+        save(dir, cfg, &setup, &report, false).unwrap();
+    }
+
+    /// Hashes the folder's files again into its manifest, keeping the recorded fingerprint:
+    /// the manifest then vouches for every byte, and only recomputing the fingerprint from
+    /// the files can tell that they are not the solve's.
+    fn rehash(dir: &Path) {
+        let old = Manifest::read(dir).unwrap();
+        let mut m = Manifest::of_tree(dir, &old.command).unwrap();
+        m.fingerprint = old.fingerprint;
+        m.unverified = old.unverified;
+        m.write(dir).unwrap();
+        Manifest::read_verified(dir).unwrap();
+    }
+
+    /// The folder's `config.toml` with `edit` applied, written back and re-hashed.
+    fn with_config(dir: &Path, edit: impl Fn(&mut Config)) {
+        let path = dir.join("config.toml");
+        let mut cfg = Config::from_file(&path).unwrap();
+        edit(&mut cfg);
+        std::fs::write(&path, toml::to_string(&cfg).unwrap()).unwrap();
+        rehash(dir);
+    }
+
+    fn refusal(dir: &Path) -> String {
+        load(dir).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn files_changed_and_rehashed_are_caught_by_the_fingerprint_naming_the_part() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (base, other) = (tmp.path().join("base"), tmp.path().join("other"));
+        solved(&tiny(4), &base);
+        solved(&tiny(3), &other);
+        load(&base).unwrap();
+        let copy = |name: &str| {
+            let d = tmp.path().join(name);
+            std::fs::create_dir_all(&d).unwrap();
+            for e in std::fs::read_dir(&base).unwrap() {
+                let e = e.unwrap();
+                if e.file_type().unwrap().is_file() {
+                    std::fs::copy(e.path(), d.join(e.file_name())).unwrap();
+                }
+            }
+            load(&d).unwrap();
+            d
+        };
+        // the parts the refusal names (exactly those)
+        let says = |dir: &Path, parts: &str| {
+            let msg = refusal(dir);
+            let tail = " of config.toml and chain.json differ from the solution's fingerprint \
+                        in its manifest";
+            let named = msg
+                .split_once(tail)
+                .and_then(|(head, _)| head.rsplit_once("the "))
+                .map(|(_, p)| p.to_string());
+            assert_eq!(named.as_deref(), Some(parts), "{msg}");
+        };
+        // the parameters: another battery capacity
+        let d = copy("params");
+        with_config(&d, |c| c.params.battery.capacity_c = 10_000.0);
+        says(&d, "parameters");
+        // the grid: another SOC axis
+        let d = copy("grid");
+        with_config(&d, |c| c.grid.soc = AxisSpec::uniform(0.2, 0.8, 5));
+        says(&d, "grid");
+        // the solver settings: another delta
+        let d = copy("solver");
+        with_config(&d, |c| c.solver.delta = 0.9);
+        says(&d, "solver");
+        // the chain: another solve's chain.json
+        let d = copy("chain");
+        std::fs::copy(other.join("chain.json"), d.join("chain.json")).unwrap();
+        rehash(&d);
+        says(&d, "chain");
+        // two parts at once are both named
+        let d = copy("two");
+        with_config(&d, |c| {
+            c.params.battery.capacity_c = 10_000.0;
+            c.solver.delta = 0.9;
+        });
+        says(&d, "parameters, solver");
+    }
+}
