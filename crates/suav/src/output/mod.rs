@@ -29,7 +29,9 @@ use std::path::{Path, PathBuf};
 mod fingerprint;
 mod staging;
 
-pub use fingerprint::{FINGERPRINT_PARTS, Fingerprint, SolverPart, differing_keys};
+pub use fingerprint::{
+    CheckpointRecord, FINGERPRINT_PARTS, Fingerprint, SolverPart, differing_keys,
+};
 pub use staging::{StageOptions, Staging};
 
 /// The manifest's file name, in the folder's root.
@@ -215,6 +217,19 @@ pub fn hash_file(path: &Path) -> Result<FileEntry> {
     })
 }
 
+/// Whether `rel` is a path inside a folder as a manifest lists it: `/`-separated names, none
+/// empty, `.` or `..`, not absolute, no NUL.
+pub fn is_folder_path(rel: &str) -> bool {
+    !rel.is_empty()
+        && !rel.contains('\0')
+        && rel
+            .split('/')
+            .all(|c| !c.is_empty() && c != "." && c != "..")
+        && Path::new(rel)
+            .components()
+            .all(|c| matches!(c, std::path::Component::Normal(_)))
+}
+
 pub(crate) fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
@@ -288,16 +303,45 @@ impl Manifest {
             }
             std::cmp::Ordering::Equal => {}
         }
-        serde_json::from_value(v).map_err(|e| OutputError::BadManifest {
-            path,
+        let m: Self = serde_json::from_value(v).map_err(|e| OutputError::BadManifest {
+            path: path.clone(),
             reason: e.to_string(),
-        })
+        })?;
+        for (rel, entry) in &m.files {
+            let bad = |reason: String| OutputError::BadManifest {
+                path: path.clone(),
+                reason,
+            };
+            if !is_folder_path(rel) {
+                // A run removes the files of the earlier run that it does not write again, and
+                // readers hash every listed file: an entry outside the folder (`../x`, `/x`)
+                // would be removed or read (`/dev/zero`) by the next run.
+                return Err(bad(format!(
+                    "the listed file `{}` is not a path inside the folder",
+                    crate::error::truncate_lines(rel, 240)
+                )));
+            }
+            if !(entry.sha256.len() == 64 && entry.sha256.bytes().all(|b| b.is_ascii_hexdigit())) {
+                return Err(bad(format!(
+                    "the SHA-256 of `{}` is not 64 hexadecimal digits",
+                    crate::error::truncate_lines(rel, 240)
+                )));
+            }
+        }
+        Ok(m)
     }
 
     /// Checks every listed file of `dir` against its size and hash.
     pub fn verify(&self, dir: &Path) -> Result<()> {
         for (rel, entry) in &self.files {
             let path = dir.join(rel);
+            // A device, a pipe or a folder where a file is listed would be read without end.
+            if std::fs::metadata(&path).is_ok_and(|m| !m.is_file()) {
+                return Err(OutputError::Mismatch {
+                    path,
+                    reason: "not a regular file".into(),
+                });
+            }
             let found = match hash_file(&path) {
                 Ok(f) => f,
                 Err(OutputError::Io { source, .. })
@@ -527,6 +571,65 @@ mod tests {
         let fresh = t.path().join("fresh");
         drop(Staging::begin(&fresh, opts()).unwrap());
         assert!(!fresh.exists());
+    }
+
+    /// A manifest is read as the list of files its run wrote, and the next run removes those it
+    /// does not write again: an entry outside the folder (found by thinking about what the
+    /// manifest fuzz target would reach) would have the next run remove a file there, and
+    /// readers hash it (`/dev/zero`: without end). Such entries, and a hash that is not hex
+    /// (a multi-byte one made `verify` panic slicing it), are refused; the outside file stays.
+    #[test]
+    fn a_manifest_listing_files_outside_its_folder_is_refused_and_removes_nothing() {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("out");
+        staged(&d, &[("a.txt", "1")], StageOptions::default()).unwrap();
+        let victim = t.path().join("victim.txt");
+        std::fs::write(&victim, "the user's").unwrap();
+        let good = std::fs::read_to_string(d.join(MANIFEST_FILE)).unwrap();
+        let entry = r#""a.txt": {"#;
+        assert!(good.contains(entry), "{good}");
+        let hash = Manifest::read(&d).unwrap().files["a.txt"].sha256.clone();
+        for (rel, sha) in [
+            ("../victim.txt", hash.as_str()),
+            (victim.to_str().unwrap(), hash.as_str()),
+            ("/dev/zero", hash.as_str()),
+            ("sub/../../victim.txt", hash.as_str()),
+            ("./a.txt", hash.as_str()),
+            ("", hash.as_str()),
+            ("a.txt", "aéééééééé"),
+            ("a.txt", "abc"),
+        ] {
+            let text = if rel == "a.txt" {
+                good.replace(&hash, sha)
+            } else {
+                good.replace(entry, &format!(r#""{rel}": {{"#))
+            };
+            std::fs::write(d.join(MANIFEST_FILE), &text).unwrap();
+            let e = Manifest::read(&d).unwrap_err();
+            assert!(matches!(e, OutputError::BadManifest { .. }), "{rel}: {e}");
+            // the next run into the folder treats it as no manifest: the outside file stays
+            let r = staged(&d, &[("b.txt", "2")], StageOptions::default());
+            assert!(r.is_ok(), "{rel}: {r:?}");
+            assert_eq!(std::fs::read_to_string(&victim).unwrap(), "the user's");
+            std::fs::remove_file(d.join("b.txt")).unwrap();
+            std::fs::write(d.join(MANIFEST_FILE), &good).unwrap();
+            Manifest::read_verified(&d).unwrap();
+        }
+        assert!(is_folder_path("a/b.txt") && !is_folder_path("a//b") && !is_folder_path("a/"));
+    }
+
+    /// A listed file that is not a regular file (a link to a device, a folder) is refused
+    /// instead of read without end.
+    #[cfg(unix)]
+    #[test]
+    fn a_listed_file_that_is_a_device_is_refused() {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("out");
+        staged(&d, &[("a.txt", "1")], StageOptions::default()).unwrap();
+        std::fs::remove_file(d.join("a.txt")).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", d.join("a.txt")).unwrap();
+        let e = Manifest::read_verified(&d).unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
     }
 
     #[test]
