@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use std::path::Path;
 use suav::hybrid::Operating;
 use suav::mission::Mission;
-use suav::output::{Fingerprint, Manifest, SolverPart, differing_keys};
+use suav::output::{CheckpointRecord, Fingerprint, Manifest, SolverPart, differing_keys};
 
 /// A loaded solution folder ([`suav::solution_dir::LoadedSolution`]).
 pub type Loaded = suav::solution_dir::LoadedSolution;
@@ -78,15 +78,6 @@ pub fn mismatch_text(
             format!(" ({})", keys.join("; "))
         }
     )
-}
-
-/// What `checkpoint.json` records beside a checkpoint: the fingerprint of the run that writes
-/// it, and its parameters and solver settings (to name what differs).
-#[derive(serde::Serialize, serde::Deserialize)]
-struct CheckpointRecord {
-    fingerprint: Fingerprint,
-    params: suav::params::SuavParams,
-    solver: sdcoc::Config,
 }
 
 /// Before a solve into `dir`: with `resume` and a checkpoint there, refuses it unless

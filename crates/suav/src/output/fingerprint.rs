@@ -54,6 +54,19 @@ impl SolverPart {
     }
 }
 
+/// What `checkpoint.json` records beside a solve's checkpoint (`suav solve` with
+/// `solver.checkpoint_every`): the fingerprint of the run that writes it, and its parameters
+/// and solver settings (to name what differs when a resume is refused).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointRecord {
+    /// The fingerprint of the run that wrote the checkpoint.
+    pub fingerprint: Fingerprint,
+    /// Its parameters.
+    pub params: crate::params::SuavParams,
+    /// Its solver settings.
+    pub solver: sdcoc::Config,
+}
+
 /// The name of each part of a [`Fingerprint`], in order.
 pub const FINGERPRINT_PARTS: [&str; 5] = ["folder format", "parameters", "grid", "chain", "solver"];
 
