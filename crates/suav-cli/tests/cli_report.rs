@@ -256,6 +256,68 @@ fn report_of_a_damaged_run_is_refused() {
         );
 }
 
+/// Every file below `dir` with its bytes, by relative path.
+fn tree(dir: &Path) -> std::collections::BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut todo = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                todo.push(p);
+            } else {
+                out.insert(
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// The issue: `report --from` a run with `scenarios/` missing drew 7 of 55 figures beside 158
+/// stale ones. A run with a whole sub-folder removed (`scenarios/`, `table2/`, `mission/`) is
+/// refused naming a file of it, and its earlier figures and report are left as they were: not
+/// redrawn in part, not removed.
+#[test]
+fn report_of_a_run_missing_a_sub_folder_is_refused_and_draws_nothing() {
+    use predicates::prelude::PredicateBooleanExt;
+    let src = run_dir();
+    for sub in ["scenarios", "table2", "mission"] {
+        assert!(src.join(sub).is_dir(), "reproduce --quick wrote no {sub}/");
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        let status = std::process::Command::new("cp")
+            .arg("-r")
+            .arg(src)
+            .arg(&run)
+            .status()
+            .unwrap();
+        assert!(status.success());
+        std::fs::remove_dir_all(run.join(sub)).unwrap();
+        let before = tree(&run);
+        assert!(
+            before.keys().any(|p| p.starts_with("figures")),
+            "no figures to keep"
+        );
+        Command::cargo_bin("suav")
+            .unwrap()
+            .args(["report", "--from"])
+            .arg(&run)
+            .assert()
+            .failure()
+            .stderr(
+                predicates::str::contains(format!("{sub}/"))
+                    .and(predicates::str::contains("missing")),
+            );
+        assert!(
+            tree(&run) == before,
+            "{sub}/ removed: the folder was changed"
+        );
+    }
+}
+
 #[test]
 fn report_of_a_missing_folder_fails() {
     Command::cargo_bin("suav")
