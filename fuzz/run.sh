@@ -3,12 +3,12 @@
 # limit per run, and prints each target's executions and findings. Installs cargo-fuzz when
 # missing. Inputs that crash land in fuzz/artifacts/<target>/; copy the ones worth keeping
 # into fuzz/corpus/<target>/, which the regular test suite replays
-# (crates/suav/tests/fuzz_corpus.rs).
+# (crates/suav/tests/fuzz_corpus.rs). FUZZ_TARGETS="manifest checkpoint" runs only those.
 set -euo pipefail
 cd "$(dirname "$0")"
 secs="${1:-60}"
 command -v cargo-fuzz >/dev/null 2>&1 || cargo install cargo-fuzz --locked
-targets=(config speed_csv elevation_csv power_trace gpx ulog chain_json solution)
+targets=(${FUZZ_TARGETS:-config speed_csv elevation_csv power_trace gpx ulog chain_json solution sweep_spec manifest checkpoint_json checkpoint})
 for t in "${targets[@]}"; do
   mkdir -p "corpus/$t" "work/$t"
   echo "== $t ($secs s)"

@@ -97,3 +97,51 @@ fn file_corpora() {
         let _ = sdcoc::Solution::load(&p);
     }
 }
+
+#[test]
+fn folder_record_corpora() {
+    for (p, b) in corpus("sweep_spec") {
+        if let Ok(text) = std::str::from_utf8(&b) {
+            let _ = suav::sweep::SweepSpec::from_toml_str(text, &p.display().to_string());
+        }
+    }
+    // each manifest against a folder of two files, as the target reads it
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("sub")).unwrap();
+    std::fs::write(dir.path().join("a.txt"), "1").unwrap();
+    std::fs::write(dir.path().join("sub/b.txt"), "2").unwrap();
+    let mut verified = 0;
+    for (_, b) in corpus("manifest") {
+        std::fs::write(dir.path().join("manifest.json"), &b).unwrap();
+        if let Ok(m) = suav::output::Manifest::read(dir.path()) {
+            verified += usize::from(m.verify(dir.path()).is_ok());
+        }
+    }
+    assert!(
+        verified >= 1,
+        "no manifest seed matches the target's folder"
+    );
+    for (_, b) in corpus("checkpoint_json") {
+        if let Ok(r) = serde_json::from_slice::<suav::output::CheckpointRecord>(&b) {
+            assert!(r.fingerprint.differences(&r.fingerprint).is_empty());
+            let _ = r.solver.check();
+        }
+    }
+}
+
+// `resume_checkpoint`, the checkpoint target's body.
+include!("../../../fuzz/fuzz_targets/resume_checkpoint.rs");
+
+/// The checkpoint target's inputs are checkpoints without their trailing CRC-32 (the target
+/// appends it); each is resumed from as the target does.
+#[test]
+fn checkpoint_corpus() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("checkpoint.sdcoc");
+    let mut resumed = 0;
+    for (_, b) in corpus("checkpoint") {
+        resumed += resume_checkpoint(&b, &path);
+    }
+    // the seeds are real checkpoints of the three methods: each resumes with its own
+    assert!(resumed >= 3, "only {resumed} seeds resumed");
+}
