@@ -45,7 +45,13 @@ pub fn resume_checkpoint(data: &[u8], path: &std::path::Path) -> usize {
             ..Config::default()
         };
         if let Ok(cfg) = cfg.check() {
-            let r = ValueIteration::new(cfg).solve(&p, &g, &c, Start::Checkpoint(path), &mut NoObserver);
+            let r = ValueIteration::new(cfg).solve(
+                &p,
+                &g,
+                &c,
+                Start::Checkpoint(path),
+                &mut NoObserver,
+            );
             resumed += usize::from(r.is_ok());
         }
     }

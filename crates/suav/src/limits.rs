@@ -45,8 +45,8 @@ use std::fmt;
 
 /// The default of `solver.max_estimated_hours`: 24 hours. Generous: the default solve
 /// (policy iteration at `delta = 1` on the default grid) is estimated at most 0.23 h (it
-/// takes seconds), and no grid within `grid.max_nodes` with 10 or more fuel nodes reaches it
-/// at the default cap.
+/// takes seconds), and on the default mission's chain no grid within `grid.max_nodes` with 10
+/// or more fuel nodes reaches it at the default cap (21.9 h at 1 000 000 nodes in 10 layers).
 pub const DEFAULT_MAX_ESTIMATED_HOURS: f64 = 24.0;
 
 /// The largest reward per step of the sUAV problem (1: the objective is the time in `G`).
