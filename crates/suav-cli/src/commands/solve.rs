@@ -202,10 +202,8 @@ pub fn parse_precision(s: &str) -> Result<Precision, String> {
     }
 }
 
-/// Runs `suav solve`.
-pub fn run(a: SolveArgs) -> Result<()> {
-    let (out, quiet) = (a.output.out(), a.output.quiet());
-    let mut cfg = load_config(a.config.path())?;
+/// The command line's settings over the configuration's.
+fn apply_flags(a: &SolveArgs, cfg: &mut suav::Config) {
     if let Some(d) = a.delta {
         cfg.solver.delta = d;
     }
@@ -225,7 +223,14 @@ pub fn run(a: SolveArgs) -> Result<()> {
     if a.gamma_zero.gamma_zero {
         cfg.mission.gamma_zero = true;
     }
-    a.source.apply(&mut cfg);
+    a.source.apply(cfg);
+}
+
+/// Runs `suav solve`.
+pub fn run(a: SolveArgs) -> Result<()> {
+    let (out, quiet) = (a.output.out(), a.output.quiet());
+    let mut cfg = load_config(a.config.path())?;
+    apply_flags(&a, &mut cfg);
     let mut setup = match &a.mission {
         Some(dir) => {
             let (mission_cfg, mission, chain) = crate::folder::read_mission_dir(dir)?;
