@@ -37,6 +37,7 @@ pub mod sizing;
 pub mod solution_dir;
 pub mod strategies;
 pub mod sweep;
+pub mod text;
 
 pub use config::Config;
 pub use error::{Error, Result};

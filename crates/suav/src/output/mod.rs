@@ -318,13 +318,13 @@ impl Manifest {
                 // would be removed or read (`/dev/zero`) by the next run.
                 return Err(bad(format!(
                     "the listed file `{}` is not a path inside the folder",
-                    crate::error::truncate_lines(rel, 240)
+                    crate::text::truncate_lines(rel, 240)
                 )));
             }
             if !(entry.sha256.len() == 64 && entry.sha256.bytes().all(|b| b.is_ascii_hexdigit())) {
                 return Err(bad(format!(
                     "the SHA-256 of `{}` is not 64 hexadecimal digits",
-                    crate::error::truncate_lines(rel, 240)
+                    crate::text::truncate_lines(rel, 240)
                 )));
             }
         }
