@@ -26,8 +26,10 @@ use crate::problem::Problem;
 use crate::solver::check::validate;
 use crate::{Error, Result, TransitionMatrix};
 
+mod evaluation;
 mod fast;
 mod layered;
+pub use evaluation::{PolicyEvaluator, PolicyValue, Posterior};
 pub use fast::{RobustBellman, RobustReport, solve};
 pub use layered::solve_policy_iteration;
 

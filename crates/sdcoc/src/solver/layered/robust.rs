@@ -294,6 +294,57 @@ impl<'a> RobustLayered<'a> {
     }
 }
 
+impl RobustLayered<'_> {
+    /// Robust evaluation of the fixed node-major `policy` (the kernel of
+    /// [`crate::robust::PolicyEvaluator`]): on the node-major value `v` (updated in place),
+    /// layer by layer, in-place passes of the robust backup of each state's control
+    /// ([`Self::pass`] without improvement, directions alternating) until a pass changes no
+    /// value by more than `epsilon`, at most `max_sweeps` sweep equivalents in all (one pass
+    /// over a layer counts as one control's share of it). At radius 0 it is the nominal
+    /// evaluation of the policy in the chain of the rows' masses. `policy` is not changed.
+    pub(crate) fn evaluate(
+        &self,
+        v: &mut [f64],
+        policy: &[u32],
+        epsilon: f64,
+        max_sweeps: f64,
+    ) -> Result<RobustOutcome> {
+        let p = self.plan;
+        let mut pol = policy.to_vec();
+        let mut buf = Buffers::default();
+        let mut out = RobustOutcome {
+            passes: 0,
+            improvements: 0,
+            sweeps: 0.0,
+            converged: true,
+        };
+        'blocks: for blk in &p.blocks {
+            let len = blk.order[0].len();
+            let mut dir = 0;
+            loop {
+                let ch = self.pass(&blk.order[dir], v, &mut pol, false, &mut buf);
+                dir ^= 1;
+                out.passes += 1;
+                out.sweeps += len as f64 / p.n as f64 / p.m as f64;
+                if ch.is_nan() {
+                    return Err(Error::Numerical {
+                        iteration: out.passes,
+                        reason: "a policy's robust value is not finite".into(),
+                    });
+                }
+                if ch <= epsilon {
+                    break;
+                }
+                if out.sweeps >= max_sweeps {
+                    out.converged = false;
+                    break 'blocks;
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
 /// Scratch of the backups.
 #[derive(Default)]
 struct Buffers {
