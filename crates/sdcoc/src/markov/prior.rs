@@ -46,7 +46,7 @@ impl Prior {
     }
 
     /// The prior mass `a_i` of a row counted from `m` transitions.
-    fn weight(&self, m: u64) -> f64 {
+    pub fn weight(&self, m: u64) -> f64 {
         self.pseudo_count.max(self.min_count - m as f64)
     }
 

@@ -21,12 +21,15 @@
 //!   `ChaCha8Rng::seed_from_u64(seed)` stream `k`, so the samples are the same on any number of
 //!   threads.
 //!
-//! Both run the evaluation passes of the layered robust solve
+//! The robust value runs the evaluation passes of the layered robust solve
 //! ([`super::solve_policy_iteration`]: the same backup, [`super::worst_of`] over each row's
-//! candidates, the state's own weight removed), on one plan built over the rows' candidates;
-//! a chain of other masses on the same candidates (a posterior sample, or the estimate
-//! itself, [`PolicyEvaluator::nominal`]) is evaluated at radius 0, where the backup is the
-//! nominal expectation.
+//! candidates) on a plan built once over the rows' candidates, each state's own equation solved
+//! exactly (its right side is concave and piecewise affine in the state's value: one Newton
+//! step per backup, as the solve takes, can cycle between two pieces). A chain of other masses
+//! on the same candidates (a posterior sample, or the estimate itself,
+//! [`PolicyEvaluator::nominal`]) is evaluated by the nominal layered evaluation
+//! ([`GaussSeidelPlan::evaluate_policy`]: self-loop removal and Anderson mixing) on a plan of
+//! its own.
 
 use super::UncertainChain;
 use super::fast::support_chain;
@@ -142,25 +145,29 @@ impl Posterior {
 
 /// Evaluates one fixed policy in a chain's sets and posterior (see the module
 /// documentation): the plan is built once over the rows' candidates.
-pub struct PolicyEvaluator<'a> {
+pub struct PolicyEvaluator<'a, P: Problem> {
+    problem: &'a P,
+    grid: &'a Grid,
+    kind: crate::grid::Interpolation,
     chain: &'a UncertainChain,
     plan: GaussSeidelPlan,
     policy: Vec<u32>,
+    policy_w: Vec<u32>,
     delta: f64,
     epsilon: f64,
     max_sweeps: f64,
     pool: Option<rayon::ThreadPool>,
 }
 
-impl<'a> PolicyEvaluator<'a> {
+impl<'a, P: Problem> PolicyEvaluator<'a, P> {
     /// The evaluator of `policy` (`[w][node]`, e.g. [`crate::Solution::policy`]; entries at
     /// inadmissible states are ignored) on `problem`, `grid` and the sets of `chain`, with
     /// `cfg`'s `delta`, `epsilon` (per pass, per layer), `max_iterations` (the cap in sweep
     /// equivalents of each evaluation), interpolation and `threads`. Fails on a policy of the
     /// wrong length or with a control the problem does not have.
-    pub fn new<P: Problem>(
-        problem: &P,
-        grid: &Grid,
+    pub fn new(
+        problem: &'a P,
+        grid: &'a Grid,
         chain: &'a UncertainChain,
         policy: &[u32],
         cfg: &CheckedConfig,
@@ -171,8 +178,13 @@ impl<'a> PolicyEvaluator<'a> {
         let plan = in_pool(&pool, || {
             GaussSeidelPlan::new(problem, grid, &support, c.interpolation)
         })?;
+        let policy_w = policy.to_vec();
         let policy = plan.policy_node_major(policy)?;
         Ok(Self {
+            problem,
+            grid,
+            kind: c.interpolation,
+            policy_w,
             chain,
             plan,
             policy,
@@ -189,7 +201,20 @@ impl<'a> PolicyEvaluator<'a> {
     pub fn robust(&self, start: Option<&[f64]>) -> Result<PolicyValue> {
         let nw = self.chain.nominal().n_states();
         let radii = (0..nw).map(|i| self.chain.radius(i)).collect();
-        self.run(|i| self.chain.nominal().row(i).to_vec(), radii, start)
+        let layered = RobustLayered::new(
+            &self.plan,
+            |i| self.chain.nominal().row(i).to_vec(),
+            radii,
+            self.delta,
+        );
+        let mut v = self.plan.start_node_major(start)?;
+        let out = layered.evaluate(&mut v, &self.policy, self.epsilon, self.max_sweeps)?;
+        Ok(PolicyValue {
+            value: self.plan.to_w_major(&v),
+            converged: out.converged,
+            passes: out.passes,
+            sweep_equivalents: out.sweeps,
+        })
     }
 
     /// The policy's value in the estimated chain (radius 0), from `start` (or zero).
@@ -198,7 +223,8 @@ impl<'a> PolicyEvaluator<'a> {
     }
 
     /// The policy's value in the chain of `rows` (`(j, p_ij)` per row, each successor among
-    /// the row's candidates), from `start` (or zero).
+    /// the row's candidates), from `start` (or zero): [`GaussSeidelPlan::evaluate_policy`] on
+    /// the plan of that chain, at most `max_iterations` passes.
     pub fn with_rows(
         &self,
         rows: &[Vec<(usize, f64)>],
@@ -223,7 +249,21 @@ impl<'a> PolicyEvaluator<'a> {
                 });
             }
         }
-        self.run(|i| rows[i].clone(), vec![0.0; nw], start)
+        let chain = TransitionMatrix::from_rows(rows.to_vec())?;
+        let plan = GaussSeidelPlan::new(self.problem, self.grid, &chain, self.kind)?;
+        let out = plan.evaluate_policy(
+            &self.policy_w,
+            self.delta,
+            self.epsilon,
+            self.max_sweeps as usize,
+            start,
+        )?;
+        Ok(PolicyValue {
+            value: out.value,
+            converged: out.converged,
+            passes: out.residuals.len(),
+            sweep_equivalents: out.sweeps,
+        })
     }
 
     /// The policy's value in each of `samples` chains drawn from `posterior` (its estimate
@@ -254,23 +294,6 @@ impl<'a> PolicyEvaluator<'a> {
                     Ok(reduce(&self.with_rows(&rows, start)?))
                 })
                 .collect()
-        })
-    }
-
-    fn run(
-        &self,
-        rows: impl Fn(usize) -> Vec<(usize, f64)>,
-        radii: Vec<f64>,
-        start: Option<&[f64]>,
-    ) -> Result<PolicyValue> {
-        let layered = RobustLayered::new(&self.plan, rows, radii, self.delta);
-        let mut v = self.plan.start_node_major(start)?;
-        let out = layered.evaluate(&mut v, &self.policy, self.epsilon, self.max_sweeps)?;
-        Ok(PolicyValue {
-            value: self.plan.to_w_major(&v),
-            converged: out.converged,
-            passes: out.passes,
-            sweep_equivalents: out.sweeps,
         })
     }
 }

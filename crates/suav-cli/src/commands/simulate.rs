@@ -11,6 +11,7 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use suav::experiment::{self, ClosedLoop, MissionFlown, SimulationRecord};
 use suav::output::Fingerprint;
+use suav::robustness::PredictionUncertainty;
 use suav::solution_dir::json_bytes;
 
 /// Arguments of `suav simulate`.
@@ -62,6 +63,11 @@ pub struct SimulateArgs {
     /// Overwriting files of the output folder that suav did not write.
     #[command(flatten)]
     pub force: crate::io::ForceArg,
+    /// Leave out the prediction's uncertainty from the chain's counts (the robust lower bound
+    /// and the spread over posterior samples of the chain: one evaluation of the policy per
+    /// sample, docs/robustness.md).
+    #[arg(long)]
+    pub no_uncertainty: bool,
 }
 
 /// Runs `suav simulate`.
@@ -81,9 +87,23 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     // solver's prediction for that start is not computed.
     let predicted =
         (!a.replay).then(|| experiment::predicted_value_s(&l.problem, &l.solution, x0, &init));
+    let uncertainty = match predicted {
+        Some(_) if !a.no_uncertainty => Some(
+            suav::robustness::prediction_uncertainty(
+                &l,
+                x0,
+                &suav::robustness::PredictionSettings {
+                    seed: l.cfg.simulation.seed,
+                    ..Default::default()
+                },
+            )
+            .context("the prediction's uncertainty from the chain's counts")?,
+        ),
+        _ => None,
+    };
     let n_samples = read_mission_samples(&mission_csv)?.len();
     let warnings = flight_warnings(&l, &unverified, other_mission.as_ref(), &result, n_samples);
-    write_simulation(
+    write_simulation_with(
         st.path(),
         &l,
         &result,
@@ -95,9 +115,18 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             mission: other_mission.as_ref(),
             policy: &policy_name(a.policy),
         },
+        uncertainty.as_ref(),
     )?;
     crate::io::commit(st)?;
-    print_result(&a, &l, &result, x0, predicted, &unverified, &warnings);
+    print_result(
+        &a,
+        &l,
+        &result,
+        x0,
+        (predicted, uncertainty.as_ref()),
+        &unverified,
+        &warnings,
+    );
     Ok(())
 }
 
@@ -243,7 +272,7 @@ fn print_result(
     l: &Loaded,
     result: &ClosedLoop,
     x0: [f64; 3],
-    predicted: Option<f64>,
+    (predicted, uncertainty): (Option<f64>, Option<&PredictionUncertainty>),
     unverified: &[String],
     warnings: &[String],
 ) {
@@ -272,6 +301,9 @@ fn print_result(
                 format!(" ({}: not a verified value)", unverified.join(", "))
             }
         );
+    }
+    if let Some(u) = uncertainty {
+        println!("  {}", uncertainty_text(u, Some(result.mean_exit_s)));
     }
     let dt = l.cfg.params.limits.time_step_s;
     if result.exit_s.iter().all(|&t| t <= dt) {
@@ -376,8 +408,39 @@ pub struct Flight<'a> {
     pub policy: &'a str,
 }
 
+/// The prediction's uncertainty in one line: the policy's value, the posterior interval and
+/// mean, the robust lower bound, and beside them the Monte Carlo mean `flown_s` when given;
+/// or why it is unavailable.
+pub fn uncertainty_text(u: &PredictionUncertainty, flown_s: Option<f64>) -> String {
+    match u {
+        PredictionUncertainty::Available(p) => format!(
+            "prediction from the chain's counts ({} posterior samples, {} transitions over {} \
+             rows): policy evaluated {:.1} s, posterior mean {:.1} s, 95% interval [{:.1}, \
+             {:.1}] s; robust lower bound {:.1} s at {:.0}% (all rows at once){}{}",
+            p.samples,
+            p.counts.transitions,
+            p.counts.counted_rows,
+            p.nominal_s,
+            p.posterior_mean_s,
+            p.posterior_q025_s,
+            p.posterior_q975_s,
+            p.robust_lower_s,
+            100.0 * p.confidence,
+            flown_s.map_or_else(String::new, |m| format!("; Monte Carlo mean {m:.1} s")),
+            if p.converged {
+                ""
+            } else {
+                " (an evaluation stopped at the iteration cap)"
+            }
+        ),
+        PredictionUncertainty::Unavailable { reason } => {
+            format!("the prediction's uncertainty is unavailable (not zero): {reason}")
+        }
+    }
+}
+
 /// Writes `runs.csv`, `trajectory.csv` (first run) and `simulation.json` (with the mission
-/// flown, when `--mission` gave one).
+/// flown, when `--mission` gave one), without the prediction's uncertainty.
 pub fn write_simulation(
     out: &Path,
     l: &Loaded,
@@ -385,6 +448,19 @@ pub fn write_simulation(
     x0: [f64; 3],
     predicted: Option<f64>,
     flight: &Flight<'_>,
+) -> Result<()> {
+    write_simulation_with(out, l, r, x0, predicted, flight, None)
+}
+
+/// [`write_simulation`] with the prediction's uncertainty, when it was computed.
+pub fn write_simulation_with(
+    out: &Path,
+    l: &Loaded,
+    r: &ClosedLoop,
+    x0: [f64; 3],
+    predicted: Option<f64>,
+    flight: &Flight<'_>,
+    uncertainty: Option<&PredictionUncertainty>,
 ) -> Result<()> {
     let Flight {
         replay,
@@ -426,6 +502,7 @@ pub fn write_simulation(
         solution_fingerprint: l.manifest.fingerprint.clone(),
         mission: mission.cloned(),
         policy: policy.to_string(),
+        prediction_uncertainty: uncertainty.cloned(),
     };
     write_atomic(&out.join("simulation.json"), &json_bytes(&doc)?)?;
     Ok(())

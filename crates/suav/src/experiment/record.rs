@@ -82,6 +82,12 @@ pub struct SimulationRecord {
     /// exported evaluator (`table`, `table-vote`, `lookahead`; `suav simulate --policy`).
     #[serde(default = "in_memory")]
     pub policy: String,
+    /// The prediction with its uncertainty from the chain's counts (robust lower bound and
+    /// posterior spread, [`crate::robustness::prediction_uncertainty`]); `None` where it was
+    /// not computed (a replay, `--no-uncertainty`, or a record written before it existed),
+    /// `unavailable` with the reason where the chain has no counts.
+    #[serde(default)]
+    pub prediction_uncertainty: Option<crate::robustness::PredictionUncertainty>,
 }
 
 /// The controller of a [`SimulationRecord`] written before it recorded one.

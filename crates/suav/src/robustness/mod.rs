@@ -33,6 +33,11 @@ use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simul
 use sdcoc::robust::Confidence;
 use serde::Serialize;
 
+mod prediction;
+pub use prediction::{
+    DEFAULT_SAMPLES, PredictionInput, PredictionInterval, PredictionSettings,
+    PredictionUncertainty, RowCounts, prediction_uncertainty, predictions, uncertain_chain_of,
+};
 mod solve;
 pub use solve::{
     RobustRecord, RobustSolve, RobustStart, solve_for_folder, solve_robust, solve_robust_with,

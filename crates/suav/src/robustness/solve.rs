@@ -2,7 +2,6 @@
 //! nominal and robust solves, and what `solve.json` records about them.
 
 use super::StudyConfig;
-use super::bad;
 use crate::experiment::{self, Setup};
 use crate::{Config, Result};
 use sdcoc::robust::{Confidence, UncertainChain};
@@ -23,21 +22,13 @@ pub fn uncertain_chain_with(
     confidence: f64,
     statement: Confidence,
 ) -> Result<UncertainChain> {
-    let counts = setup.chain.row_transitions().ok_or_else(|| {
-        bad(
-            "chain",
-            "no counts",
-            "a chain counted from data (one read from a file without counts has no sets)",
-        )
-    })?;
-    let counts: Vec<u64> = setup.cells.iter().map(|&c| counts[c]).collect();
-    Ok(UncertainChain::from_counts_with(
-        setup.transitions.clone(),
-        &counts,
-        1.0 - confidence,
+    super::uncertain_chain_of(
+        &setup.chain,
+        &setup.cells,
+        &setup.transitions,
+        confidence,
         statement,
-        |_| Vec::new(),
-    )?)
+    )
 }
 
 /// A policy, its solve's figures, and the certified lower bound's factors (robust only).

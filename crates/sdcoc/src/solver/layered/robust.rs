@@ -169,14 +169,47 @@ impl<'a> RobustLayered<'a> {
             };
             buf.items.push((val, pj, c as u32));
         }
+        let exact = buf.exact && own_admitted && wk > 0.0;
+        if exact {
+            buf.base.clone_from(&buf.items);
+        }
         let (ex, q_own) = worst_of(&mut buf.items, self.radius[i], self.own[i]);
         let d = self.delta;
         let s = if own_admitted { q_own * wk } else { 0.0 };
-        if s > 0.0 && d * s < 1.0 {
-            (r + d * (ex - s * v[k * nw + i])) / (1.0 - d * s)
-        } else {
-            r + d * ex
+        let old = v[k * nw + i];
+        let newton = |ex: f64, s: f64, x: f64| {
+            if s > 0.0 && d * s < 1.0 {
+                (r + d * (ex - s * x)) / (1.0 - d * s)
+            } else {
+                r + d * ex
+            }
+        };
+        let mut x = newton(ex, s, old);
+        if exact {
+            // The state's own equation `x = r + delta min_q E(x)` solved to round-off: its
+            // right side is concave and piecewise affine in `x` (slope `delta q_own w_k < 1`),
+            // so Newton's steps from the first on approach the root from above and end on
+            // the root's piece.
+            let own = self.own[i];
+            for _ in 0..EXACT_STEPS {
+                buf.items.clear();
+                buf.items.extend(buf.base.iter().map(|&(val, pj, c)| {
+                    if c == own {
+                        (val + wk * (x - old), pj, c)
+                    } else {
+                        (val, pj, c)
+                    }
+                }));
+                let (ex, q_own) = worst_of(&mut buf.items, self.radius[i], own);
+                let next = newton(ex, q_own * wk, x);
+                let done = (next - x).abs() <= 1e-13 * x.abs().max(1.0);
+                x = next;
+                if done {
+                    break;
+                }
+            }
         }
+        x
     }
 
     /// One in-place pass over `nodes`: the max backup recording the policy (`improve`), or
@@ -311,7 +344,10 @@ impl RobustLayered<'_> {
     ) -> Result<RobustOutcome> {
         let p = self.plan;
         let mut pol = policy.to_vec();
-        let mut buf = Buffers::default();
+        let mut buf = Buffers {
+            exact: true,
+            ..Buffers::default()
+        };
         let mut out = RobustOutcome {
             passes: 0,
             improvements: 0,
@@ -352,4 +388,12 @@ struct Buffers {
     corners: Vec<(usize, f64)>,
     /// `(value, nominal mass, candidate)` of the row.
     items: Vec<(f64, f64, u32)>,
+    /// Whether a backup solves the state's own equation exactly (the evaluation of
+    /// [`RobustLayered::evaluate`]), not by one Newton step.
+    exact: bool,
+    /// `items` before the worst case reorders them (for the exact backups).
+    base: Vec<(f64, f64, u32)>,
 }
+
+/// Newton steps at most of an exact backup (the root's piece is reached in a few).
+const EXACT_STEPS: usize = 30;
