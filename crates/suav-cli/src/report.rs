@@ -218,9 +218,22 @@ fn scenario_table(dir: &Path) -> Option<String> {
                     format!("{x:.1}")
                 }
             };
+            let bars = match &sim.prediction_uncertainty {
+                Some(suav::robustness::PredictionUncertainty::Available(p)) => format!(
+                    "{} [{}, {}]; robust {}",
+                    f(p.posterior_mean_s),
+                    f(p.posterior_q025_s),
+                    f(p.posterior_q975_s),
+                    f(p.robust_lower_s)
+                ),
+                Some(suav::robustness::PredictionUncertainty::Unavailable { .. }) => {
+                    "unavailable (no counts)".to_string()
+                }
+                None => "—".to_string(),
+            };
             let _ = writeln!(
                 rows,
-                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>[{}, {}]</td></tr>",
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>[{}, {}]</td><td>{}</td></tr>",
                 escape(&tag),
                 escape(&name),
                 crate::io::json_number(sim.x0.soc),
@@ -228,6 +241,7 @@ fn scenario_table(dir: &Path) -> Option<String> {
                 f(sim.mean_exit_s),
                 f(sim.ci95_s[0]),
                 f(sim.ci95_s[1]),
+                escape(&bars),
             );
         }
     }
@@ -236,7 +250,7 @@ fn scenario_table(dir: &Path) -> Option<String> {
     }
     Some(format!(
         "<table>\n<tr><th>δ</th><th>scenario</th><th>SOC0</th><th>runs</th><th>mean exit [s]</th>\
-         <th>95% CI [s]</th></tr>\n{rows}</table>\n"
+         <th>95% CI [s]</th><th>prediction [s]: posterior mean [95%]; robust bound (95%)</th></tr>\n{rows}</table>\n"
     ))
 }
 

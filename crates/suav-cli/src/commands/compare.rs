@@ -269,6 +269,80 @@ fn why_not_first(
     }
 }
 
+/// The section of compare.md on the SDCOC policy at delta = 1: per scenario its prediction
+/// with the error bars from the chain's counts ([`suav::robustness::predictions`]) beside its
+/// flown mean.
+fn prediction_section(
+    cfg: &suav::Config,
+    setup: &Setup,
+    solution: &sdcoc::Solution,
+    doc: &CompareDocument,
+) -> Result<String> {
+    use suav::robustness::{PredictionInput, PredictionSettings, PredictionUncertainty};
+    let starts: Vec<[f64; 3]> = doc
+        .scenarios
+        .iter()
+        .map(|sc| [sc.soc0, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w])
+        .collect();
+    let settings = PredictionSettings {
+        seed: cfg.simulation.seed,
+        ..PredictionSettings::default()
+    };
+    let input = PredictionInput {
+        cfg,
+        chain: &setup.chain,
+        cells: &setup.cells,
+        problem: &setup.problem,
+        solution,
+    };
+    let preds = suav::robustness::predictions(input, &starts, &settings)
+        .context("the predictions' uncertainty from the chain's counts")?;
+    let mut m = format!(
+        "## The SDCOC policy's prediction with its error bars (delta = 1)\n\n\
+         The policy evaluated in the estimated chain, its mean and 95% interval over {} chains \
+         drawn from the rows' Dirichlet posterior (counts plus prior pseudo-counts), and its \
+         robust value over the rows' L1 balls at 95% for all rows at once (a lower bound on its \
+         expected flight time in the true chain at that confidence); docs/robustness.md.\n\n\
+         | scenario | SOC_0 | prediction [s] | posterior mean [s] | 95% posterior interval [s] | robust lower bound [s] | flown mean [s] |\n\
+         |---|---|---|---|---|---|---|\n",
+        settings.samples
+    );
+    for (sc, u) in doc.scenarios.iter().zip(&preds) {
+        let flown = sc
+            .strategies
+            .iter()
+            .find(|r| r.name == SDCOC_DELTA_1)
+            .map_or(f64::NAN, |r| r.mean_exit_s);
+        match u {
+            PredictionUncertainty::Available(p) => {
+                let _ = writeln!(
+                    m,
+                    "| {} | {} | {:.0} | {:.0} | [{:.0}, {:.0}] | {:.0} | {:.0} |",
+                    sc.name,
+                    json_number(sc.soc0),
+                    p.nominal_s,
+                    p.posterior_mean_s,
+                    p.posterior_q025_s,
+                    p.posterior_q975_s,
+                    p.robust_lower_s,
+                    flown
+                );
+            }
+            PredictionUncertainty::Unavailable { reason } => {
+                let _ = writeln!(
+                    m,
+                    "| {} | {} | unavailable: {reason} | | | | {:.0} |",
+                    sc.name,
+                    json_number(sc.soc0),
+                    flown
+                );
+            }
+        }
+    }
+    m.push('\n');
+    Ok(m)
+}
+
 /// Runs `suav compare`.
 pub fn run(a: CompareArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
@@ -305,7 +379,11 @@ pub fn run(a: CompareArgs) -> Result<()> {
         solved.push((delta, report.solution));
     }
     let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
-    let (_, markdown) = write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
+    let (doc, mut markdown) = write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
+    if let Some((_, sol)) = sols.iter().find(|(d, _)| *d == 1.0) {
+        markdown.push_str(&prediction_section(&cfg, &setup, sol, &doc)?);
+        write_atomic(&out.join("compare.md"), markdown.as_bytes())?;
+    }
     let figures = crate::figures::render_compare(out).context("drawing the figures")?;
     crate::io::commit(st)?;
     if !a.quiet {

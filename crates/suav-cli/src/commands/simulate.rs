@@ -63,11 +63,12 @@ pub struct SimulateArgs {
     /// Overwriting files of the output folder that suav did not write.
     #[command(flatten)]
     pub force: crate::io::ForceArg,
-    /// Leave out the prediction's uncertainty from the chain's counts (the robust lower bound
-    /// and the spread over posterior samples of the chain: one evaluation of the policy per
-    /// sample, docs/robustness.md).
+    /// Also compute the prediction's uncertainty from the chain's counts (a solution at delta =
+    /// 1, runs drawn from the chain): the policy's robust lower bound at 95% and its spread
+    /// over 20 posterior samples of the chain, one evaluation of the policy each (seconds on
+    /// the small grid, more on the paper's: docs/robustness.md).
     #[arg(long)]
-    pub no_uncertainty: bool,
+    pub uncertainty: bool,
 }
 
 /// Runs `suav simulate`.
@@ -87,8 +88,9 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     // solver's prediction for that start is not computed.
     let predicted =
         (!a.replay).then(|| experiment::predicted_value_s(&l.problem, &l.solution, x0, &init));
+    // The error bars are on the expected flight time: a solution at delta = 1 only.
     let uncertainty = match predicted {
-        Some(_) if !a.no_uncertainty => Some(
+        Some(_) if a.uncertainty && l.solution.config.delta == 1.0 => Some(
             suav::robustness::prediction_uncertainty(
                 &l,
                 x0,

@@ -84,7 +84,7 @@ pub struct SimulationRecord {
     pub policy: String,
     /// The prediction with its uncertainty from the chain's counts (robust lower bound and
     /// posterior spread, [`crate::robustness::prediction_uncertainty`]); `None` where it was
-    /// not computed (a replay, `--no-uncertainty`, or a record written before it existed),
+    /// not computed (a replay, `simulate` without `--uncertainty`, or a record written before it existed),
     /// `unavailable` with the reason where the chain has no counts.
     #[serde(default)]
     pub prediction_uncertainty: Option<crate::robustness::PredictionUncertainty>,

@@ -32,6 +32,10 @@ pub struct PredictionSettings {
     pub samples: usize,
     /// Seed of the samples' streams (sample `k` draws from stream `k`).
     pub seed: u64,
+    /// Stopping tolerance of every evaluation: a layer ends when a pass changes no value by
+    /// more than this \[steps\]. Default 1e-3 (as the study's robust solve). The robust
+    /// evaluation rises from zero, so a looser tolerance only lowers its bound.
+    pub epsilon: f64,
 }
 
 impl Default for PredictionSettings {
@@ -40,6 +44,7 @@ impl Default for PredictionSettings {
             confidence: 0.95,
             samples: DEFAULT_SAMPLES,
             seed: 0,
+            epsilon: 1e-3,
         }
     }
 }
@@ -98,8 +103,10 @@ pub struct PredictionInterval {
     pub converged: bool,
     /// The counts it rests on.
     pub counts: RowCounts,
-    /// Seconds of one evaluation of the policy (the nominal one, plan included).
+    /// Seconds of one evaluation of the policy (the nominal one, its plan included).
     pub evaluation_seconds: f64,
+    /// Seconds of the robust evaluation (its plan over the candidates included).
+    pub robust_seconds: f64,
     /// Seconds of the whole computation (plan, nominal, robust and the samples).
     pub seconds: f64,
 }
@@ -220,8 +227,8 @@ pub fn prediction_uncertainty(
 /// The prediction of the input's policy from each start of `starts` (the `w0` distribution of
 /// `simulate`: the mission's occupancy) with its uncertainty ([`PredictionInterval`]), from
 /// one set of evaluations; unavailable when the chain has no counts. Uses the solution's
-/// `delta` and interpolation and the configuration's solver `epsilon` (per pass) and
-/// iteration cap for each evaluation.
+/// `delta` and interpolation, the settings' `epsilon` and the configuration's solver
+/// iteration cap (in sweep equivalents, or passes) for each evaluation.
 pub fn predictions(
     input: PredictionInput<'_>,
     starts: &[[f64; 3]],
@@ -232,6 +239,13 @@ pub fn predictions(
             "confidence",
             settings.confidence,
             "expected a level in (0, 1)",
+        ));
+    }
+    if !(settings.epsilon > 0.0 && settings.epsilon.is_finite()) {
+        return Err(bad(
+            "epsilon",
+            settings.epsilon,
+            "expected a finite tolerance > 0 [steps]",
         ));
     }
     if settings.samples < 2 {
@@ -271,6 +285,7 @@ pub fn predictions(
     let mut c = cfg.solver.to_sdcoc();
     c.delta = sol.config.delta;
     c.interpolation = sol.config.interpolation;
+    c.epsilon = settings.epsilon;
     let checked = c.check()?;
     let ev = PolicyEvaluator::new(problem, &sol.grid, &set, &sol.policy, &checked)?;
     let init = experiment::initial_distribution(chain, cells);
@@ -288,9 +303,11 @@ pub fn predictions(
             .map(|&x0| experiment::predicted_value_s(problem, &s, x0, &init))
             .collect()
     };
+    let t1 = std::time::Instant::now();
     let nominal = ev.nominal(Some(&sol.value))?;
-    let evaluation_seconds = t0.elapsed().as_secs_f64();
+    let evaluation_seconds = t1.elapsed().as_secs_f64();
     let robust = ev.robust(None)?;
+    let robust_seconds = t0.elapsed().as_secs_f64() - evaluation_seconds;
     let draws = ev.posterior(
         &posterior,
         settings.samples,
@@ -337,6 +354,7 @@ pub fn predictions(
                 converged,
                 counts: row_counts.clone(),
                 evaluation_seconds,
+                robust_seconds,
                 seconds,
             })
         })
@@ -355,6 +373,71 @@ mod tests {
         assert_eq!(quantile(&xs, 0.5), 3.0);
         assert!((quantile(&xs, 0.025) - 1.1).abs() < 1e-12);
         assert!(quantile(&[], 0.5).is_nan());
+    }
+
+    /// A chain read from a file without counts (a user's own transition matrix) has no
+    /// uncertainty: unavailable, with the reason, never zero; bad settings are refused.
+    #[test]
+    fn a_chain_without_counts_says_unavailable() {
+        let cfg = Config::default();
+        let setup = crate::experiment::Setup::build(&cfg).unwrap();
+        let mut file = setup.chain.to_file();
+        file.row_transitions.clear();
+        let chain = EstimatedChain::from_file(file).unwrap();
+        assert!(chain.row_transitions().is_none());
+        let size = setup.grid.n_nodes() * setup.transitions.n_states();
+        let solution = Solution {
+            grid: setup.grid.clone(),
+            chain: setup.transitions.clone(),
+            config: cfg.solver.to_sdcoc(),
+            value: vec![0.0; size],
+            policy: vec![0; size],
+            iterations: 0,
+            residuals: Vec::new(),
+            iteration_seconds: Vec::new(),
+            seconds: 0.0,
+            termination: sdcoc::Termination::Converged,
+            crate_version: String::new(),
+        };
+        let input = PredictionInput {
+            cfg: &cfg,
+            chain: &chain,
+            cells: &setup.cells,
+            problem: &setup.problem,
+            solution: &solution,
+        };
+        let starts = [[0.5, 6.0, 0.0], [0.8, 6.0, 0.0]];
+        let got = predictions(input, &starts, &PredictionSettings::default()).unwrap();
+        assert_eq!(got.len(), 2);
+        for u in &got {
+            match u {
+                PredictionUncertainty::Unavailable { reason } => {
+                    assert!(reason.contains("no counts"), "{reason}")
+                }
+                other => panic!("expected unavailable, got {other:?}"),
+            }
+        }
+        let bad_level = PredictionSettings {
+            confidence: 1.0,
+            ..PredictionSettings::default()
+        };
+        assert!(predictions(input, &starts, &bad_level).is_err());
+        let one = PredictionSettings {
+            samples: 1,
+            ..PredictionSettings::default()
+        };
+        assert!(predictions(input, &starts, &one).is_err());
+        // The robust sets refuse the same chain.
+        assert!(
+            uncertain_chain_of(
+                &chain,
+                &setup.cells,
+                &setup.transitions,
+                0.95,
+                Confidence::AllRows
+            )
+            .is_err()
+        );
     }
 
     #[test]
