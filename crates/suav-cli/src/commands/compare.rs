@@ -52,6 +52,11 @@ pub struct CompareArgs {
     /// Overwriting files of the output folder that suav did not write.
     #[command(flatten)]
     pub force: crate::io::ForceArg,
+    /// Also add to compare.md the delta = 1 policy's prediction per scenario with its error
+    /// bars from the chain's counts (robust lower bound, posterior interval; one evaluation of
+    /// the policy per posterior sample, docs/robustness.md).
+    #[arg(long)]
+    pub uncertainty: bool,
 }
 
 /// Runs every strategy on the scenarios ([`suav::protocol::comparison`]) and writes
@@ -380,7 +385,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
     }
     let sols: Vec<(f64, &sdcoc::Solution)> = solved.iter().map(|(d, s)| (*d, s)).collect();
     let (doc, mut markdown) = write_comparison(out, &cfg, &setup, &sols, a.grid_dp)?;
-    if let Some((_, sol)) = sols.iter().find(|(d, _)| *d == 1.0) {
+    if let Some((_, sol)) = sols.iter().find(|(d, _)| a.uncertainty && *d == 1.0) {
         markdown.push_str(&prediction_section(&cfg, &setup, sol, &doc)?);
         write_atomic(&out.join("compare.md"), markdown.as_bytes())?;
     }
