@@ -322,7 +322,7 @@ fn prediction_section(
             PredictionUncertainty::Available(p) => {
                 let _ = writeln!(
                     m,
-                    "| {} | {} | {:.0} | {:.0} | [{:.0}, {:.0}] | {:.0} | {:.0} |",
+                    "| {} | {} | {:.0} | {:.0} | [{:.0}, {:.0}] | {:.0}{} | {:.0} |",
                     sc.name,
                     json_number(sc.soc0),
                     p.nominal_s,
@@ -330,6 +330,11 @@ fn prediction_section(
                     p.posterior_q025_s,
                     p.posterior_q975_s,
                     p.robust_lower_s,
+                    if p.converged {
+                        ""
+                    } else {
+                        " (an evaluation stopped at the cap)"
+                    },
                     flown
                 );
             }
