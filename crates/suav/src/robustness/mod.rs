@@ -32,6 +32,11 @@ use sdcoc::robust::Confidence;
 use serde::Serialize;
 
 mod flights;
+mod prediction;
+pub use prediction::{
+    DEFAULT_SAMPLES, PredictionInput, PredictionInterval, PredictionSettings,
+    PredictionUncertainty, RowCounts, prediction_uncertainty, predictions, uncertain_chain_of,
+};
 mod solve;
 use flights::Reference;
 use solve::solve_variant;
