@@ -224,6 +224,8 @@ pub fn solve_setup(
     let scfg = cfg.solver.to_sdcoc();
     // Checked here, so a bad setting raises before the solve's thread starts.
     scfg.clone().check().py()?;
+    // Refused, as by `suav solve`, when estimated beyond `solver.max_estimated_hours`.
+    suav::limits::check_solve(setup, &cfg.solver).py()?;
     let instance = setup.instance().py()?;
     interruptible(py, progress, |watch| {
         sdcoc::solver::Executor::new(&instance, scfg)

@@ -57,8 +57,9 @@ pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
 /// The longest line of a parser's message quoted whole \[characters\]; longer ones are cut.
 pub const MAX_EXCERPT_CHARS: usize = 240;
 
-/// Reads a configuration file as UTF-8 text, at most [`MAX_CONFIG_BYTES`].
-fn read_config_text(path: &Path) -> Result<String> {
+/// Reads a configuration file (or a sweep file, or a sweep's base configuration) as UTF-8
+/// text, at most [`MAX_CONFIG_BYTES`].
+pub(crate) fn read_config_text(path: &Path) -> Result<String> {
     use crate::mission::Stop;
     let file = std::fs::File::open(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),

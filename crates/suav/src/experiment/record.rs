@@ -84,9 +84,10 @@ pub struct SimulationRecord {
     pub policy: String,
     /// The prediction with its uncertainty from the chain's counts (robust lower bound and
     /// posterior spread, [`crate::robustness::prediction_uncertainty`]); `None` where it was
-    /// not computed (a replay, `simulate` without `--uncertainty`, or a record written before it existed),
-    /// `unavailable` with the reason where the chain has no counts.
-    #[serde(default)]
+    /// not computed (a replay, `simulate` without `--uncertainty`, or a record written before
+    /// it existed; then the key is left out, so such a file is as before), `unavailable` with
+    /// the reason where the chain has no counts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prediction_uncertainty: Option<crate::robustness::PredictionUncertainty>,
 }
 

@@ -134,10 +134,8 @@ impl Plan {
         let (base_toml, base_name, base_dir) = match &spec.base {
             Some(b) => {
                 let p = spec_dir.join(b);
-                let text = std::fs::read_to_string(&p).map_err(|source| SweepError::Io {
-                    path: p.clone(),
-                    source,
-                })?;
+                // Bounded like `--config` (a base of /dev/zero is refused, not read forever).
+                let text = crate::config::read_config_text(&p)?;
                 let dir = p.parent().unwrap_or(Path::new(".")).to_path_buf();
                 let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
                 (text, p.display().to_string(), dir)
@@ -424,5 +422,23 @@ mod tests {
         assert_ne!(p.points[0].seed, p.points[1].seed);
         let p = plan(axis).unwrap();
         assert_eq!(p.points[0].seed, p.points[1].seed);
+    }
+
+    #[test]
+    fn a_base_configuration_is_read_with_the_bound_of_a_config_file() {
+        // Read to the end, /dev/zero never ends; it is refused after 16 MiB as binary data.
+        let err = plan("base = \"/dev/zero\"\n[[axis]]\nkey = \"solver.delta\"\nvalues = [0.9]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("/dev/zero") && err.contains("binary data"),
+            "{err}"
+        );
+        let err = plan(
+            "base = \"no_such_base.toml\"\n[[axis]]\nkey = \"solver.delta\"\nvalues = [0.9]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("no_such_base.toml"), "{err}");
     }
 }

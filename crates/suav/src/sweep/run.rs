@@ -225,6 +225,8 @@ pub fn compute(
     let (entry, reused) = cache.get(cfg)?;
     wall.mission_reused = reused;
     let setup = Setup::from_chain(cfg, entry.0.clone(), entry.1.clone())?;
+    // A point estimated beyond `solver.max_estimated_hours` fails before it solves.
+    crate::limits::check_solve(&setup, &cfg.solver)?;
     let instance = setup.instance()?;
     wall.setup_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();

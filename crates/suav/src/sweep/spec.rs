@@ -311,10 +311,7 @@ impl SweepSpec {
 
     /// Reads a sweep file.
     pub fn from_file(path: &Path) -> Result<Self, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::config::read_config_text(path)?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
