@@ -9,8 +9,14 @@ import sys
 from conftest import SMALL
 
 CHILD = r"""
+import signal
 import sys
 import suav
+
+# Python installs its Ctrl-C handler only where SIGINT was not ignored when it started, and a
+# background job of a shell without job control (`cmd &` in a script, as CI runners may
+# start the tests) ignores it: restore it, so the test does not depend on how it was started.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 def progress(it, res, sec):
     if it == 1:
