@@ -192,25 +192,39 @@ impl AndersonPart {
     pub(crate) fn measure(&mut self, g: impl Iterator<Item = f64>) {
         self.g.clear();
         self.g.extend(g);
-        self.f.clear();
-        self.f
-            .extend(self.g.iter().zip(&self.x).map(|(a, b)| a - b));
         self.dots.clear();
-        self.dots.push(dot(&self.f, &self.f));
         if !self.has_last {
+            self.f.clear();
+            self.f
+                .extend(self.g.iter().zip(&self.x).map(|(a, b)| a - b));
+            self.dots.push(dot(&self.f, &self.f));
             return;
         }
+        let n = self.g.len();
+        let h = self.diffs.len();
+        self.f.resize(n, 0.0);
         let (df, dg) = &mut self.new;
-        df.clear();
-        df.extend(self.f.iter().zip(&self.last_f).map(|(a, b)| a - b));
-        dg.clear();
-        dg.extend(self.g.iter().zip(&self.last_g).map(|(a, b)| a - b));
-        self.dots
-            .extend(self.diffs.iter().map(|(d, _)| dot(&self.new.0, d)));
-        self.dots.push(dot(&self.new.0, &self.new.0));
-        self.dots
-            .extend(self.diffs.iter().map(|(d, _)| dot(d, &self.f)));
-        self.dots.push(dot(&self.new.0, &self.f));
+        df.resize(n, 0.0);
+        dg.resize(n, 0.0);
+        let mut ds: [&[f64]; ANDERSON_DEPTH] = [&[]; ANDERSON_DEPTH];
+        for (slot, (d, _)) in ds.iter_mut().zip(&self.diffs) {
+            *slot = d;
+        }
+        let v = Vectors {
+            g: &self.g,
+            x: &self.x,
+            last_f: &self.last_f,
+            last_g: &self.last_g,
+        };
+        let (f, dots) = (&mut self.f, &mut self.dots);
+        match h {
+            0 => measure_fused::<0>(v, f, df, dg, [], dots),
+            1 => measure_fused::<1>(v, f, df, dg, [ds[0]], dots),
+            2 => measure_fused::<2>(v, f, df, dg, [ds[0], ds[1]], dots),
+            3 => measure_fused::<3>(v, f, df, dg, [ds[0], ds[1], ds[2]], dots),
+            4 => measure_fused::<4>(v, f, df, dg, [ds[0], ds[1], ds[2], ds[3]], dots),
+            _ => measure_fused::<5>(v, f, df, dg, ds, dots),
+        }
     }
 
     /// Carries out `mix` on the step measured last; returns the next iterate (also the new
@@ -228,21 +242,104 @@ impl AndersonPart {
             self.diffs
                 .push_back(std::mem::replace(&mut self.new, fresh));
         }
-        self.last_g.clear();
-        self.last_g.extend_from_slice(&self.g);
         std::mem::swap(&mut self.last_f, &mut self.f);
         self.has_last = true;
-        for (gamma, (_, dg)) in mix.gamma[..mix.m].iter().zip(&self.diffs) {
-            for (gi, &d) in self.g.iter_mut().zip(dg) {
-                *gi -= gamma * d;
-            }
+        // The next iterate `x = g - sum_p gamma_p dG_p` (the terms subtracted in the order of
+        // the differences), written over the current iterate, which is no longer needed; the
+        // unmixed image becomes the last one.
+        let m = mix.m.min(self.diffs.len());
+        self.x.resize(self.g.len(), 0.0);
+        let mut ds: [&[f64]; ANDERSON_DEPTH] = [&[]; ANDERSON_DEPTH];
+        for (slot, (_, d)) in ds.iter_mut().zip(&self.diffs) {
+            *slot = d;
         }
+        let (x, g, gm) = (&mut self.x, &self.g, &mix.gamma);
+        match m {
+            0 => x.copy_from_slice(g),
+            1 => mix_fused::<1>(x, g, [gm[0]], [ds[0]]),
+            2 => mix_fused::<2>(x, g, [gm[0], gm[1]], [ds[0], ds[1]]),
+            3 => mix_fused::<3>(x, g, [gm[0], gm[1], gm[2]], [ds[0], ds[1], ds[2]]),
+            4 => mix_fused::<4>(
+                x,
+                g,
+                [gm[0], gm[1], gm[2], gm[3]],
+                [ds[0], ds[1], ds[2], ds[3]],
+            ),
+            _ => mix_fused::<5>(x, g, *gm, ds),
+        }
+        std::mem::swap(&mut self.last_g, &mut self.g);
         if mix.forget {
             self.has_last = false;
             self.spare.extend(self.diffs.drain(..));
         }
-        std::mem::swap(&mut self.x, &mut self.g);
         &self.x
+    }
+}
+
+/// The vectors [`AndersonPart::measure`] reads: the image, the iterate, and the last step's
+/// residual and image.
+#[derive(Clone, Copy)]
+struct Vectors<'a> {
+    g: &'a [f64],
+    x: &'a [f64],
+    last_f: &'a [f64],
+    last_g: &'a [f64],
+}
+
+/// The vector work of a measure with `H` differences held, in one pass over the elements:
+/// `f = g - x`, `dF = f - last_f`, `dG = g - last_g`, and into `dots` the products in the
+/// layout of [`AndersonPart::measure`]. Each product adds its terms in the order of the
+/// elements, as a separate dot product would (the same bits); the independent sums hide the
+/// latency of the additions.
+fn measure_fused<const H: usize>(
+    v: Vectors<'_>,
+    f: &mut [f64],
+    df: &mut [f64],
+    dg: &mut [f64],
+    ds: [&[f64]; H],
+    dots: &mut Vec<f64>,
+) {
+    let n = v.g.len();
+    let (x, lf, lg) = (&v.x[..n], &v.last_f[..n], &v.last_g[..n]);
+    let (f, df, dg) = (&mut f[..n], &mut df[..n], &mut dg[..n]);
+    let ds: [&[f64]; H] = ds.map(|d| &d[..n]);
+    let (mut ff, mut nn, mut nf) = (0.0, 0.0, 0.0);
+    let mut np = [0.0; H];
+    let mut pf = [0.0; H];
+    for e in 0..n {
+        let fe = v.g[e] - x[e];
+        let de = fe - lf[e];
+        f[e] = fe;
+        df[e] = de;
+        dg[e] = v.g[e] - lg[e];
+        ff += fe * fe;
+        nn += de * de;
+        nf += de * fe;
+        for p in 0..H {
+            let dp = ds[p][e];
+            np[p] += de * dp;
+            pf[p] += dp * fe;
+        }
+    }
+    dots.push(ff);
+    dots.extend_from_slice(&np);
+    dots.push(nn);
+    dots.extend_from_slice(&pf);
+    dots.push(nf);
+}
+
+/// `x = g - sum_p gamma_p dG_p` with `H` differences, the terms subtracted in the order of
+/// the differences (as one pass per difference would: the same bits).
+fn mix_fused<const H: usize>(x: &mut [f64], g: &[f64], gamma: [f64; H], ds: [&[f64]; H]) {
+    let n = g.len();
+    let x = &mut x[..n];
+    let ds: [&[f64]; H] = ds.map(|d| &d[..n]);
+    for e in 0..n {
+        let mut v = g[e];
+        for p in 0..H {
+            v -= gamma[p] * ds[p][e];
+        }
+        x[e] = v;
     }
 }
 
