@@ -17,9 +17,14 @@
 //!
 //! The records express the same backup with other rounding (products of the axis weights
 //! instead of nested linear interpolation), so the evaluations converge to the same fixed
-//! point. States whose successor needs the generic path (only some `w_j` admissible, or more
-//! than four stencil nodes inside the block) keep a record that says so, and are evaluated
-//! from the plan as before.
+//! point. A state whose successor admits only some `w_j` (a partial mask) gets a *partial*
+//! record: its expectation at a stencil node `c` is `EV_i(c) - sum_{j left out} p_ij V(c, j)`
+//! (the full expectation, kept up to date, less the few terms of the `w_j` the mask leaves
+//! out, read from the values), where the plan's backup sums the admitted terms one by one;
+//! the same sum with other rounding. It is used where the left-out terms are no more than the
+//! admitted ones. States whose successor needs the generic path (a long left-out list, or
+//! more than four stencil nodes inside the block) keep a record that says so, and are
+//! evaluated from the plan as before.
 
 use super::plan::{FULL, GaussSeidelPlan, NONE};
 use super::view::{Part, View};
@@ -39,7 +44,9 @@ const FALLBACK: u32 = u32::MAX - 1;
 /// The evaluation backup of one state under one control (see the module documentation):
 /// `Q = c + sum_s w[s] EV(at[s]) - d V(k, i)`, `at` indexing the part's own expectations or,
 /// with [`GHOST`], the ghost ones. Unused slots have weight 0 and index 0; `at[0]` is
-/// [`NEVER`] or [`FALLBACK`] where the record holds no backup. One cache line.
+/// [`NEVER`] or [`FALLBACK`] where the record holds no backup. A partial record (the state's
+/// mask admits only some `w_j`) stores `-d` (its sign bit set, also for `d = 0`), so the
+/// common path tells it apart by one sign test. One cache line.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
 pub(crate) struct EvalRecord {
@@ -77,12 +84,18 @@ impl EvalRecord {
         self.at[0] != NEVER
     }
 
+    /// Whether the record is partial (evaluated by [`Self::partial_value`]).
+    #[inline(always)]
+    pub(super) fn is_partial(&self) -> bool {
+        self.d.is_sign_negative() && self.at[0] < FALLBACK
+    }
+
     /// The backup from the part's current expectations `ev` and ghost expectations `gev`
     /// and the state's own value `own`; `None` if the state is to be evaluated through the
-    /// plan.
+    /// plan or is partial.
     #[inline(always)]
     pub(super) fn value(&self, ev: &[f64], gev: &[f64], own: f64) -> Option<f64> {
-        if self.at[0] >= FALLBACK {
+        if self.at[0] >= FALLBACK || self.d.is_sign_negative() {
             return None;
         }
         let read = |a: u32| {
@@ -96,6 +109,40 @@ impl EvalRecord {
             + self.w[1] * read(self.at[1])
             + (self.w[2] * read(self.at[2]) + self.w[3] * read(self.at[3]));
         Some(self.c + inner - self.d * own)
+    }
+}
+
+impl EvalRecord {
+    /// The backup of a partial record of `(x_k, w_i)` from the values and expectations of
+    /// `view`: at each stencil node `c`, `EV_i(c) - sum_{(j, p) in rest} p V(c, j)`, `rest`
+    /// being the left-out part of the row ([`GaussSeidelPlan`]'s `partial_rest` of the
+    /// state's mask), and the state's own value `own`.
+    pub(super) fn partial_value(
+        &self,
+        rest: &[(u32, f64)],
+        i: usize,
+        view: &View<'_>,
+        own: f64,
+    ) -> f64 {
+        let mut inner = 0.0;
+        for (&w, &a) in self.w.iter().zip(&self.at) {
+            if w == 0.0 {
+                continue;
+            }
+            let (ev, v, at) = if a & GHOST == 0 {
+                (view.ev, view.v, a as usize)
+            } else {
+                (view.gev, view.gv, (a & !GHOST) as usize)
+            };
+            let row = at - i;
+            let mut s = ev[at];
+            for &(j, p) in rest {
+                s -= p * v[row + j as usize];
+            }
+            inner += w * s;
+        }
+        // `d` is stored negated in a partial record.
+        self.c + inner + self.d * own
     }
 }
 
@@ -124,9 +171,14 @@ impl GaussSeidelPlan {
         if mk == NONE {
             return rec;
         }
-        if mk != FULL {
+        // A partial mask: the admitted `(j, p_ij)`, and `p_ii` if `w_i` is among them.
+        let partial = (mk != FULL).then(|| (mk - 2) as usize);
+        if let Some(pm) = partial
+            && self.partial_rest[pm].len() > self.partial[pm].len()
+        {
             return EvalRecord::FALLBACK;
         }
+        let p_self = partial.map_or(self.p_self[i], |pm| self.partial_self[pm]);
         let index = |node: usize| layer.map_or(0, |(stride, size)| (node / stride) % size);
         let here = index(k);
         let mut below = 0.0;
@@ -135,10 +187,20 @@ impl GaussSeidelPlan {
         let mut ok = true;
         self.for_corners_at(e, |c, w| {
             if c == k {
-                self_w = w * self.p_self[i];
+                self_w = w * p_self;
             }
             if index(c) != here {
-                below += w * view.ev(c, i);
+                below += w * match partial {
+                    None => view.ev(c, i),
+                    Some(pm) => {
+                        let vc = view.v_row(c);
+                        let mut s = 0.0;
+                        for &(j, p) in &self.partial[pm] {
+                            s += p * vc[j as usize];
+                        }
+                        s
+                    }
+                };
             } else if let Some(at) = view.ev_index(c, i).filter(|_| used < SLOTS) {
                 rec.w[used] = w;
                 rec.at[used] = at;
@@ -160,6 +222,10 @@ impl GaussSeidelPlan {
         rec.c = (r + delta * below) * scale;
         for w in &mut rec.w[..used] {
             *w *= delta * scale;
+        }
+        if partial.is_some() {
+            // The mark of a partial record (see [`EvalRecord`]): `d` negated, sign bit set.
+            rec.d = -rec.d;
         }
         rec
     }
@@ -240,7 +306,7 @@ mod tests {
         let all: Vec<u32> = (0..n as u32).collect();
         plan.resum_at(&all, &v, &mut ev, 0);
         let view = View::whole(nw, &v, &ev);
-        let (mut compiled, mut generic) = (0, 0);
+        let (mut compiled, mut partial, mut generic) = (0, 0, 0);
         for blk in &plan.blocks {
             for &k in &blk.order[0] {
                 let k = k as usize;
@@ -249,21 +315,33 @@ mod tests {
                         let rec = plan.compile(k, i, u, 0.97, &view, layer);
                         assert!(rec.is_compiled());
                         let q = plan.q(k, i, u, 0.97, &view);
+                        let mk = plan.mask[(k * nw + i) * plan.m + u];
                         match rec.value(&ev, &[], v[k * nw + i]) {
                             Some(x) => {
                                 compiled += 1;
                                 assert!((x - q).abs() <= 1e-12 * q.abs().max(1.0), "{x} {q}");
                             }
+                            None if rec.is_partial() => {
+                                // The full expectation less the left-out terms.
+                                partial += 1;
+                                assert!(mk >= 2);
+                                let rest = &plan.partial_rest[(mk - 2) as usize];
+                                let x = rec.partial_value(rest, i, &view, v[k * nw + i]);
+                                assert!((x - q).abs() <= 1e-12 * q.abs().max(1.0), "{x} {q}");
+                            }
                             None => {
                                 generic += 1;
-                                assert!(plan.mask[(k * nw + i) * plan.m + u] >= 2);
+                                assert!(mk >= 2);
                             }
                         }
                     }
                 }
             }
         }
-        assert!(compiled > 0 && generic > 0, "{compiled} {generic}");
+        assert!(
+            compiled > 0 && partial > 0,
+            "{compiled} {partial} {generic}"
+        );
     }
 
     /// Indices into the ghost expectations are marked, and nodes in neither slice have none.

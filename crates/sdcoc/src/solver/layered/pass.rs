@@ -51,9 +51,17 @@ impl GaussSeidelPlan {
             }
             Backup::Evaluate(pol, rec) => {
                 self.pass_with(nodes, slots, reverse_w, part, |part, k, i, s, r| {
-                    rec[r]
-                        .value(part.ev, part.gev, part.v[s])
-                        .unwrap_or_else(|| self.q(k, i, pol[s] as usize, delta, &part.view()))
+                    let rc = &rec[r];
+                    rc.value(part.ev, part.gev, part.v[s]).unwrap_or_else(|| {
+                        let u = pol[s] as usize;
+                        if rc.is_partial() {
+                            let mk = self.mask[(k * self.n_w + i) * m + u];
+                            let rest = &self.partial_rest[(mk - 2) as usize];
+                            rc.partial_value(rest, i, &part.view(), part.v[s])
+                        } else {
+                            self.q(k, i, u, delta, &part.view())
+                        }
+                    })
                 })
             }
         }

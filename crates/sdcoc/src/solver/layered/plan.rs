@@ -40,6 +40,9 @@ pub struct GaussSeidelPlan {
     pub(super) partial: Vec<Vec<(u32, f64)>>,
     /// Per partial mask: `p_ii` if `w_i` is among them, else 0.
     pub(super) partial_self: Vec<f64>,
+    /// Per partial mask: the rest of its chain row, the `(j, p_ij)` it leaves out (what an
+    /// evaluation record subtracts from the full expectation, see `layered/evaluation.rs`).
+    pub(super) partial_rest: Vec<Vec<(u32, f64)>>,
     /// Chain rows `(j, p_ij)` and columns `(i, p_ij)`.
     pub(super) rows: Vec<Vec<(u32, f64)>>,
     pub(super) cols: Vec<Vec<(u32, f64)>>,
@@ -157,6 +160,7 @@ impl GaussSeidelPlan {
             ts,
             partial: merged.partial,
             partial_self: merged.partial_self,
+            partial_rest: merged.partial_rest,
             rows,
             cols,
             p_self,
@@ -442,6 +446,7 @@ impl<P: Problem> NodeBuild<'_, P> {
 struct Merged {
     partial: Vec<Vec<(u32, f64)>>,
     partial_self: Vec<f64>,
+    partial_rest: Vec<Vec<(u32, f64)>>,
     r_min: f64,
     monotone: Vec<i8>,
 }
@@ -457,6 +462,7 @@ fn merge_parts(
 ) -> Merged {
     let mut partial: Vec<Vec<(u32, f64)>> = Vec::new();
     let mut partial_self = Vec::new();
+    let mut partial_rest = Vec::new();
     let mut partial_index: HashMap<(usize, Vec<u32>), u32> = HashMap::new();
     let mut up = vec![false; d];
     let mut down = vec![false; d];
@@ -483,6 +489,12 @@ fn merge_parts(
                         })
                         .collect();
                     partial_self.push(list.iter().find(|e| e.0 as usize == i).map_or(0.0, |e| e.1));
+                    let rest = rows[i]
+                        .iter()
+                        .filter(|e| !key.1.contains(&e.0))
+                        .copied()
+                        .collect();
+                    partial_rest.push(rest);
                     partial.push(list);
                     partial_index.insert(key, id);
                     id
@@ -500,6 +512,7 @@ fn merge_parts(
     Merged {
         partial,
         partial_self,
+        partial_rest,
         r_min,
         monotone,
     }
