@@ -167,3 +167,49 @@ fn robust_flags_need_robust() {
         .failure()
         .stderr(predicate::str::contains("--robust"));
 }
+
+#[test]
+fn study_with_kl_boxes_records_the_shape_and_bounds_below_its_predictions() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path());
+    let out = dir.path().join("rob_kl");
+    suav()
+        .args([
+            "robustness",
+            "--quiet",
+            "--cycles",
+            "1",
+            "--resamples",
+            "0",
+            "--runs",
+            "4",
+            "--starts",
+            "0.5",
+            "--robust-set",
+            "kl",
+            "--config",
+        ])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("robustness.json")).unwrap())
+            .unwrap();
+    assert_eq!(v["config"]["shape"], "kl");
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 4);
+    let nominal = &cases.iter().find(|c| c["variant"] == "prior").unwrap()["starts"][0];
+    for c in cases
+        .iter()
+        .filter(|c| c["variant"] == "robust" || c["variant"] == "robust_row")
+    {
+        let s = &c["starts"][0];
+        assert!(s["bound_s"].as_f64().unwrap() <= s["predicted_s"].as_f64().unwrap() + 1e-9);
+        // The worst case over the boxes lies below the prior chain's own prediction.
+        assert!(
+            s["predicted_s"].as_f64().unwrap() <= nominal["predicted_s"].as_f64().unwrap() + 1e-6
+        );
+    }
+}

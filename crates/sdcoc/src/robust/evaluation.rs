@@ -206,7 +206,8 @@ impl<'a, P: Problem> PolicyEvaluator<'a, P> {
             |i| self.chain.nominal().row(i).to_vec(),
             radii,
             self.delta,
-        );
+        )
+        .with_boxes_of(&self.chain);
         let mut v = self.plan.start_node_major(start)?;
         let out = layered.evaluate(&mut v, &self.policy, self.epsilon, self.max_sweeps)?;
         Ok(PolicyValue {

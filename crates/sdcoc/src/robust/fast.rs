@@ -19,7 +19,7 @@
 //! robust operator as for the nominal one: it is monotone, and `T(c L) >= c T L + (1 - c)
 //! r_min` for `c <= 1`) use the plain (Jacobi) operator.
 
-use super::{UncertainChain, worst_of};
+use super::{UncertainChain, worst_in};
 use crate::grid::{Grid, Interpolation, eval_linear, eval_positions};
 use crate::policy::choice::{NO_CONTROL, choose};
 use crate::problem::Problem;
@@ -39,6 +39,8 @@ struct RobustRow {
     /// The index in `cand` of `j = i` (`u32::MAX` if the row cannot stay).
     own: u32,
     radius: f64,
+    /// `(lo, hi)` per entry of `cand` where the row's set is a box (empty: the ball).
+    bounds: Vec<(f64, f64)>,
     /// Per mask id: the indices into `cand` it admits, increasing.
     admitted: Vec<Vec<u32>>,
 }
@@ -99,6 +101,7 @@ impl<'a, P: Problem> RobustBellman<'a, P> {
                     .position(|e| e.0 == i)
                     .map_or(u32::MAX, |c| c as u32);
                 RobustRow {
+                    bounds: chain.intervals_in(i, cand.iter().map(|e| e.0)),
                     cand,
                     own,
                     radius: chain.radius(i),
@@ -255,7 +258,7 @@ impl<'a, P: Problem> RobustBellman<'a, P> {
                     };
                     buf.push((v, p, c as u32));
                 }
-                let (e, q_own) = worst_of(buf, rr.radius, rr.own);
+                let (e, q_own) = worst_in(buf, rr.radius, &rr.bounds, rr.own);
                 let mut val = r + delta * e;
                 if own_counts && linear && q_own > 0.0 {
                     let s = q_own * self_weight(&idx, cells, ts);

@@ -53,7 +53,8 @@ pub fn solve_policy_iteration<P: Problem, O: Observer>(
         |i| chain.nominal().row(i).to_vec(),
         (0..nw).map(|i| chain.radius(i)).collect(),
         c.delta,
-    );
+    )
+    .with_boxes_of(chain);
     let mut v = plan.start_node_major(start)?;
     let mut residuals = Vec::new();
     let mut seconds = Vec::new();
@@ -108,7 +109,7 @@ pub fn solve_policy_iteration<P: Problem, O: Observer>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::sets;
+    use super::super::tests::{boxes, sets};
     use super::*;
     use crate::grid::Interpolation;
     use crate::solver::{Config, NoObserver};
@@ -155,6 +156,47 @@ mod tests {
             assert_eq!(rep.solution.policy, old.solution.policy);
             assert!(rep.bounds.unwrap().verified);
             assert!(rep.sweep_equivalents > 0.0);
+        }
+    }
+
+    /// With boxes: the layered solve reaches the fixed point of plain robust value iteration
+    /// over the boxes and of the in-place solve; boxes of width 0 are the nominal solve.
+    #[test]
+    fn reaches_the_fixed_point_over_boxes() {
+        let p = Synthetic::new([5, 4, 6], 3, 3, 4, 9).unwrap();
+        let grid = p.grid().unwrap();
+        let chain = p.chain().unwrap();
+        for (width, all) in [(0.1, true), (0.05, false), (0.5, true)] {
+            let set = boxes(&chain, width, all);
+            let cfg = config(0.9, 1e-12);
+            let rep = solve_policy_iteration(&p, &grid, &set, &cfg, None, &mut NoObserver).unwrap();
+            assert_eq!(rep.solution.termination, Termination::Converged);
+            let (v, _) = super::super::value_iteration(
+                &p,
+                &grid,
+                &set,
+                Interpolation::Linear,
+                0.9,
+                1e-12,
+                100_000,
+            )
+            .unwrap();
+            let old = super::super::solve(&p, &grid, &set, &cfg, None, &mut NoObserver).unwrap();
+            for ((x, y), z) in rep.solution.value.iter().zip(&v).zip(&old.solution.value) {
+                assert!((x - y).abs() <= 1e-8 * y.abs().max(1.0), "{x} vs {y}");
+                assert!((x - z).abs() <= 1e-8 * z.abs().max(1.0), "{x} vs {z}");
+            }
+            assert!(rep.bounds.unwrap().verified);
+        }
+        let zero = boxes(&chain, 0.0, true);
+        let cfg = config(0.9, 1e-12);
+        let rep = solve_policy_iteration(&p, &grid, &zero, &cfg, None, &mut NoObserver).unwrap();
+        let plan = GaussSeidelPlan::new(&p, &grid, &chain, Interpolation::Linear).unwrap();
+        let nominal = plan
+            .solve_policy_iteration(0.9, 1e-12, 1_000_000, None, |_, _| {})
+            .unwrap();
+        for (x, y) in rep.solution.value.iter().zip(&nominal.passes.value) {
+            assert!((x - y).abs() <= 1e-8 * y.abs().max(1.0), "{x} vs {y}");
         }
     }
 

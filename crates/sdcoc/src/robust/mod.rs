@@ -127,6 +127,120 @@ pub(crate) fn worst_of(items: &mut [(f64, f64, u32)], radius: f64, own: u32) -> 
     (sum, q_own)
 }
 
+/// The greedy minimization over the box `bounds` (per item's tag: `(lo, hi)`) intersected
+/// with the simplex: every item at its lower bound, and the rest of the mass, `1 - sum lo`,
+/// given to the items of least value first, each up to its upper bound (the interval model of
+/// Nilim and El Ghaoui 2005; Givan, Leach and Dean 2000). Returns the least expectation and
+/// the mass on the item tagged `own` (0 if no item carries that tag). `items` must hold every
+/// tag of the box. Reorders `items`.
+pub(crate) fn worst_in_box(
+    items: &mut [(f64, f64, u32)],
+    bounds: &[(f64, f64)],
+    own: u32,
+) -> (f64, f64) {
+    items.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let mut rest = 1.0 - items.iter().map(|e| bounds[e.2 as usize].0).sum::<f64>();
+    let mut sum = 0.0;
+    let mut q_own = 0.0;
+    for &(v, _, t) in items.iter() {
+        let (lo, hi) = bounds[t as usize];
+        let add = (hi - lo).min(rest).max(0.0);
+        rest -= add;
+        let q = lo + add;
+        sum += q * v;
+        if t == own {
+            q_own = q;
+        }
+    }
+    (sum, q_own)
+}
+
+/// One row's worst case: over the box `bounds` (indexed by the items' tags) where it is not
+/// empty ([`worst_in_box`]), else over the L1 ball of `radius` ([`worst_of`]).
+#[inline]
+pub(crate) fn worst_in(
+    items: &mut [(f64, f64, u32)],
+    radius: f64,
+    bounds: &[(f64, f64)],
+    own: u32,
+) -> (f64, f64) {
+    if bounds.is_empty() {
+        worst_of(items, radius, own)
+    } else {
+        worst_in_box(items, bounds, own)
+    }
+}
+
+/// The binomial Chernoff (Kullback-Leibler) interval of a probability estimated as `p_hat`
+/// from `n` draws: `{q : n kl(p_hat, q) <= t}`, `kl` the Bernoulli relative entropy
+/// (Chernoff 1952; the KL-UCB bound of Garivier and Cappe 2011). Each side holds the true
+/// probability with probability at least `1 - exp(-t)` (`P(p_hat <= x) <= exp(-n kl(x, q))`
+/// for `x <= q`, and symmetrically). `n = 0` gives `[0, 1]`. Bisection to 1e-12.
+pub fn kl_interval(p_hat: f64, n: u64, t: f64) -> (f64, f64) {
+    let p = p_hat.clamp(0.0, 1.0);
+    if n == 0 || !(t > 0.0) {
+        return if n == 0 { (0.0, 1.0) } else { (p, p) };
+    }
+    let level = t / n as f64;
+    let kl = |q: f64| {
+        let a = if p > 0.0 { p * (p / q).ln() } else { 0.0 };
+        let b = if p < 1.0 {
+            (1.0 - p) * ((1.0 - p) / (1.0 - q)).ln()
+        } else {
+            0.0
+        };
+        a + b
+    };
+    // kl(p, .) rises away from p on both sides: bisect where it crosses `level`.
+    let solve = |mut inside: f64, mut outside: f64| {
+        for _ in 0..200 {
+            let mid = 0.5 * (inside + outside);
+            if kl(mid) <= level {
+                inside = mid;
+            } else {
+                outside = mid;
+            }
+            if (outside - inside).abs() <= 1e-12 {
+                break;
+            }
+        }
+        inside
+    };
+    let lo = if p <= 0.0 || kl(0.0) <= level {
+        0.0
+    } else {
+        solve(p, 0.0)
+    };
+    let hi = if p >= 1.0 || kl(1.0) <= level {
+        1.0
+    } else {
+        solve(p, 1.0)
+    };
+    (lo, hi)
+}
+
+/// The shape of each row's set, and the bound its size comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SetShape {
+    /// An L1 ball around the row, radius by Weissman's bound ([`l1_radius`]).
+    #[default]
+    L1,
+    /// A box of one interval per candidate, intersected with the simplex: the binomial
+    /// Chernoff (KL) interval of each candidate's probability ([`kl_interval`]), two sides
+    /// per candidate, each at an equal share of `alpha` (over every candidate of every row
+    /// that needs one for [`Confidence::AllRows`], over the row's candidates for
+    /// [`Confidence::PerRow`]). Tighter than the L1 ball where a row's mass sits on few
+    /// successors: a candidate the row never went to gets at most about `t / n`, where the
+    /// ball lets the worst candidate take `r / 2`.
+    Kl,
+}
+
+/// The mass a sparse row puts on state `j`.
+fn mass(row: &[(usize, f64)], j: usize) -> f64 {
+    row.iter().filter(|e| e.0 == j).map(|e| e.1).sum()
+}
+
 /// What the confidence level of a set of rows promises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -151,6 +265,9 @@ pub struct UncertainChain {
     nominal: TransitionMatrix,
     candidates: Vec<Vec<usize>>,
     radii: Vec<f64>,
+    /// Per row: `(lo, hi)` per candidate (in the order of `candidates`) for a box, empty for
+    /// an L1 ball.
+    intervals: Vec<Vec<(f64, f64)>>,
 }
 
 impl UncertainChain {
@@ -196,8 +313,102 @@ impl UncertainChain {
         Ok(Self {
             nominal,
             candidates,
+            intervals: vec![Vec::new(); radii.len()],
             radii,
         })
+    }
+
+    /// Binds the estimate to boxes: row `i`'s set is `{q : q_j in intervals[i][c] for its
+    /// c-th candidate j, q_j = 0 elsewhere, sum q = 1}`. Every row's successors must be among
+    /// its candidates, one interval per candidate with `0 <= lo <= p_ij <= hi <= 1`. Its
+    /// [`Self::radius`] is `2 min(sum (p - lo), sum (hi - p))`, an upper bound on the L1
+    /// distance from the estimate within the set (for reports).
+    pub fn with_intervals(
+        nominal: TransitionMatrix,
+        candidates: Vec<Vec<usize>>,
+        intervals: Vec<Vec<(f64, f64)>>,
+    ) -> Result<Self> {
+        let n = nominal.n_states();
+        if intervals.len() != n || candidates.len() != n {
+            return Err(Error::Mismatch(format!(
+                "{} interval lists and {} candidate lists for a chain of {n} states",
+                intervals.len(),
+                candidates.len()
+            )));
+        }
+        let mut radii = Vec::with_capacity(n);
+        for (i, (b, c)) in intervals.iter().zip(&candidates).enumerate() {
+            if b.len() != c.len() {
+                return Err(Error::Mismatch(format!(
+                    "row {i}: {} intervals for {} candidates",
+                    b.len(),
+                    c.len()
+                )));
+            }
+            let (mut down, mut up) = (0.0, 0.0);
+            for (&(lo, hi), &j) in b.iter().zip(c) {
+                let p = mass(nominal.row(i), j);
+                if !(0.0 <= lo && lo <= p + 1e-12 && p <= hi + 1e-12 && hi <= 1.0) {
+                    return Err(Error::InvalidParameter {
+                        name: format!("interval of row {i}, successor {j}"),
+                        value: format!("[{lo}, {hi}]"),
+                        reason: format!("expected 0 <= lo <= p = {p} <= hi <= 1"),
+                    });
+                }
+                down += (p - lo).max(0.0);
+                up += (hi - p).max(0.0);
+            }
+            radii.push(2.0 * f64::min(down, up));
+        }
+        let mut chain = Self::new(nominal, candidates, radii)?;
+        chain.intervals = intervals;
+        Ok(chain)
+    }
+
+    /// [`Self::from_counts_with`] with the sets' shape: L1 balls ([`SetShape::L1`]), or boxes
+    /// of the candidates' KL intervals around the estimate ([`SetShape::Kl`]) with `n` the
+    /// row's count (a row without count gets `[0, 1]` everywhere, the whole simplex over its
+    /// candidates, and a row of one candidate `[1, 1]`; neither takes a share of `alpha`).
+    pub fn from_counts_shaped(
+        nominal: TransitionMatrix,
+        counts: &[u64],
+        alpha: f64,
+        (confidence, shape): (Confidence, SetShape),
+        extra: impl Fn(usize) -> Vec<usize>,
+    ) -> Result<Self> {
+        let ball = Self::from_counts_with(nominal, counts, alpha, confidence, extra)?;
+        if shape == SetShape::L1 {
+            return Ok(ball);
+        }
+        let n = ball.nominal.n_states();
+        let entries: usize = (0..n)
+            .filter(|&i| counts[i] > 0 && ball.candidates[i].len() > 1)
+            .map(|i| ball.candidates[i].len())
+            .sum::<usize>()
+            .max(1);
+        let intervals = (0..n)
+            .map(|i| {
+                let c = &ball.candidates[i];
+                let share = match confidence {
+                    Confidence::AllRows => alpha / entries as f64,
+                    Confidence::PerRow => alpha / c.len() as f64,
+                };
+                // Two sides per candidate, each at half the candidate's share.
+                let t = (2.0 / share).ln();
+                c.iter()
+                    .map(|&j| {
+                        let p = mass(ball.nominal.row(i), j);
+                        if c.len() == 1 {
+                            (1.0, 1.0)
+                        } else {
+                            let (lo, hi) = kl_interval(p, counts[i], t);
+                            (lo.min(p), hi.max(p))
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        Self::with_intervals(ball.nominal, ball.candidates, intervals)
     }
 
     /// Every row's set from its count of transitions at level `1 - alpha` for all rows at
@@ -270,9 +481,65 @@ impl UncertainChain {
         &self.candidates[i]
     }
 
-    /// Row `i`'s radius.
+    /// Row `i`'s radius (for a box: an upper bound on the L1 distance from the estimate
+    /// within it, see [`Self::with_intervals`]).
     pub fn radius(&self, i: usize) -> f64 {
         self.radii[i]
+    }
+
+    /// Row `i`'s intervals, one per candidate in the order of [`Self::candidates`], where its
+    /// set is a box (`None` for an L1 ball).
+    pub fn intervals(&self, i: usize) -> Option<&[(f64, f64)]> {
+        let b = &self.intervals[i];
+        (!b.is_empty()).then_some(b.as_slice())
+    }
+
+    /// Row `i`'s intervals in the order of `states` (each a candidate of the row), empty for
+    /// an L1 ball: the operators' per-tag layout for [`worst_in`].
+    pub(crate) fn intervals_in(
+        &self,
+        i: usize,
+        states: impl Iterator<Item = usize>,
+    ) -> Vec<(f64, f64)> {
+        match self.intervals(i) {
+            None => Vec::new(),
+            Some(b) => states
+                .map(|j| {
+                    let c = self.candidates[i].iter().position(|&x| x == j);
+                    c.map_or((0.0, 0.0), |c| b[c])
+                })
+                .collect(),
+        }
+    }
+
+    /// The least expectation of `value` (by state) over row `i`'s set: [`worst_expectation`]
+    /// for a ball, the greedy fill of the box for intervals.
+    pub fn worst_expectation(
+        &self,
+        i: usize,
+        value: impl Fn(usize) -> f64,
+        scratch: &mut Vec<(f64, f64, u32)>,
+    ) -> f64 {
+        match self.intervals(i) {
+            None => worst_expectation(
+                self.nominal.row(i),
+                &self.candidates[i],
+                self.radii[i],
+                value,
+                scratch,
+            ),
+            Some(b) => {
+                let row = self.nominal.row(i);
+                scratch.clear();
+                scratch.extend(
+                    self.candidates[i]
+                        .iter()
+                        .enumerate()
+                        .map(|(c, &j)| (value(j), mass(row, j), c as u32)),
+                );
+                worst_in_box(scratch, b, u32::MAX).0
+            }
+        }
     }
 }
 
@@ -291,13 +558,7 @@ pub fn bellman<P: Problem>(
     validate(problem, grid, chain.nominal())?;
     let mut scratch = Vec::new();
     crate::solver::reference::sweep(problem, grid, kind, delta, v_old, v_new, |i, f| {
-        worst_expectation(
-            chain.nominal().row(i),
-            chain.candidates(i),
-            chain.radius(i),
-            |j| f(j).unwrap_or(0.0),
-            &mut scratch,
-        )
+        chain.worst_expectation(i, |j| f(j).unwrap_or(0.0), &mut scratch)
     })
 }
 
@@ -354,6 +615,193 @@ pub(crate) mod tests {
             })
             .collect();
         UncertainChain::new(chain.clone(), cands, vec![radius; nw]).unwrap()
+    }
+
+    /// Boxes `[p - width, p + width]` (clamped to [0, 1]) over each row's support, or over
+    /// every state (`all`).
+    pub(super) fn boxes(chain: &TransitionMatrix, width: f64, all: bool) -> UncertainChain {
+        let ball = sets(chain, 0.0, all);
+        let nw = chain.n_states();
+        let cands: Vec<Vec<usize>> = (0..nw).map(|i| ball.candidates(i).to_vec()).collect();
+        let intervals = cands
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                c.iter()
+                    .map(|&j| {
+                        let p = mass(chain.row(i), j);
+                        ((p - width).max(0.0), (p + width).min(1.0))
+                    })
+                    .collect()
+            })
+            .collect();
+        UncertainChain::with_intervals(chain.clone(), cands, intervals).unwrap()
+    }
+
+    /// The least expectation over the box by brute force: every row on a grid of the simplex
+    /// with step `1 / m`, kept if each entry lies in its interval.
+    fn box_minimum_by_enumeration(b: &[(f64, f64)], v: &[f64], m: usize) -> f64 {
+        fn go(b: &[(f64, f64)], v: &[f64], m: usize, q: &mut Vec<usize>, best: &mut f64) {
+            let used: usize = q.iter().sum();
+            let inside = |q: &[usize]| {
+                q.iter().zip(b).all(|(&k, &(lo, hi))| {
+                    let x = k as f64 / m as f64;
+                    x >= lo - 1e-12 && x <= hi + 1e-12
+                })
+            };
+            if q.len() + 1 == b.len() {
+                q.push(m - used);
+                if inside(q) {
+                    let e: f64 = q.iter().zip(v).map(|(&k, &x)| k as f64 / m as f64 * x).sum();
+                    *best = best.min(e);
+                }
+                q.pop();
+                return;
+            }
+            for k in 0..=(m - used) {
+                q.push(k);
+                go(b, v, m, q, best);
+                q.pop();
+            }
+        }
+        let mut best = f64::INFINITY;
+        go(b, v, m, &mut Vec::new(), &mut best);
+        best
+    }
+
+    #[test]
+    fn greedy_box_is_the_minimum_over_the_box() {
+        let mut state = 0x9E3779B97F4A7C15u64;
+        let mut rng = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        for case in 0..30 {
+            let s = 2 + case % 3;
+            let m = [2000, 300, 60][s - 2];
+            let mut k: Vec<usize> = (0..s)
+                .map(|_| (rng() * m as f64 / s as f64) as usize)
+                .collect();
+            let rest = m - k[..s - 1].iter().sum::<usize>();
+            k[s - 1] = rest;
+            // Bounds on the enumeration grid around the row (which lies in the box).
+            let b: Vec<(f64, f64)> = k
+                .iter()
+                .map(|&x| {
+                    let lo = x.saturating_sub((rng() * 0.4 * m as f64) as usize);
+                    let hi = (x + (rng() * 0.4 * m as f64) as usize).min(m);
+                    (lo as f64 / m as f64, hi as f64 / m as f64)
+                })
+                .collect();
+            let v: Vec<f64> = (0..s).map(|_| 100.0 * rng()).collect();
+            let mut items: Vec<(f64, f64, u32)> = (0..s)
+                .map(|c| (v[c], k[c] as f64 / m as f64, c as u32))
+                .collect();
+            let (greedy, q0) = worst_in_box(&mut items, &b, 0);
+            let brute = box_minimum_by_enumeration(&b, &v, m);
+            // Bounds on the grid: the grid holds the exact minimizer.
+            assert!(
+                (greedy - brute).abs() <= 1e-9 * brute.abs().max(1.0),
+                "case {case}: greedy {greedy} vs brute {brute}"
+            );
+            assert!(q0 >= b[0].0 - 1e-12 && q0 <= b[0].1 + 1e-12);
+        }
+    }
+
+    #[test]
+    fn kl_intervals_hold_the_estimate_and_shrink_with_the_count() {
+        let t = (2.0f64 / 0.01).ln();
+        for &p in &[0.0, 0.05, 0.3, 0.5, 0.9, 1.0] {
+            let (lo, hi) = kl_interval(p, 100, t);
+            assert!(0.0 <= lo && lo <= p && p <= hi && hi <= 1.0, "{p}: [{lo}, {hi}]");
+            let (lo2, hi2) = kl_interval(p, 10_000, t);
+            assert!(lo2 >= lo && hi2 <= hi && hi2 - lo2 < hi - lo + 1e-15);
+            // Each end lies where n kl(p, q) = t (or at 0 / 1).
+            let kl = |q: f64| {
+                let a = if p > 0.0 { p * (p / q).ln() } else { 0.0 };
+                let b = if p < 1.0 {
+                    (1.0 - p) * ((1.0 - p) / (1.0 - q)).ln()
+                } else {
+                    0.0
+                };
+                a + b
+            };
+            for q in [lo, hi] {
+                if q > 0.0 && q < 1.0 && q != p {
+                    assert!((100.0 * kl(q) - t).abs() < 1e-6, "{p}: kl at {q}");
+                }
+            }
+        }
+        // An unseen successor: q = 1 - exp(-t / n).
+        let (lo, hi) = kl_interval(0.0, 200, t);
+        assert_eq!(lo, 0.0);
+        assert!((hi - (1.0 - (-t / 200.0f64).exp())).abs() < 1e-9);
+        assert_eq!(kl_interval(0.4, 0, t), (0.0, 1.0));
+    }
+
+    #[test]
+    fn kl_boxes_are_tighter_than_the_l1_ball_for_a_concentrated_row() {
+        let m = TransitionMatrix::from_rows(vec![
+            vec![(0, 0.9), (1, 0.06), (2, 0.04)],
+            vec![(1, 1.0)],
+            vec![(0, 0.5), (2, 0.5)],
+        ])
+        .unwrap();
+        let counts = [100, 30, 0];
+        let extra = |i: usize| if i == 0 { vec![3] } else { Vec::new() };
+        let m4 = TransitionMatrix::from_rows(
+            (0..4)
+                .map(|i| if i < 3 { m.row(i).to_vec() } else { vec![(3, 1.0)] })
+                .collect(),
+        )
+        .unwrap();
+        let counts4 = [100, 30, 0, 0];
+        let ball = UncertainChain::from_counts(m4.clone(), &counts4, 0.05, extra).unwrap();
+        let kl = UncertainChain::from_counts_shaped(
+            m4,
+            &counts4,
+            0.05,
+            (Confidence::AllRows, SetShape::Kl),
+            extra,
+        )
+        .unwrap();
+        let _ = (m, counts);
+        assert!(ball.intervals(0).is_none());
+        let b = kl.intervals(0).unwrap();
+        assert_eq!(kl.candidates(0), &[0, 1, 2, 3]);
+        // Row 0's 4 candidates are the only entries sharing alpha (row 1 has one candidate,
+        // rows 2 and 3 no count): t = ln(2 / (0.05 / 4)).
+        let t = (2.0 / (0.05f64 / 4.0)).ln();
+        assert_eq!(b[3], kl_interval(0.0, 100, t));
+        assert_eq!(kl.intervals(1).unwrap(), &[(1.0, 1.0)]);
+        assert!(kl.intervals(2).unwrap().iter().all(|&x| x == (0.0, 1.0)));
+        // The worst case over the box never lies below the ball's here, nor above nominal.
+        let v = [100.0, 50.0, 20.0, 0.0];
+        let mut sc = Vec::new();
+        let wb = ball.worst_expectation(0, |j| v[j], &mut sc);
+        let wk = kl.worst_expectation(0, |j| v[j], &mut sc);
+        let nominal = 0.9 * 100.0 + 0.06 * 50.0 + 0.04 * 20.0;
+        assert!(wb < wk && wk < nominal, "{wb} {wk} {nominal}");
+    }
+
+    #[test]
+    fn intervals_are_checked() {
+        let m =
+            TransitionMatrix::from_rows(vec![vec![(0, 0.5), (1, 0.5)], vec![(1, 1.0)]]).unwrap();
+        let c = vec![vec![0, 1], vec![1]];
+        let ok = vec![vec![(0.4, 0.6), (0.4, 0.6)], vec![(1.0, 1.0)]];
+        let set = UncertainChain::with_intervals(m.clone(), c.clone(), ok).unwrap();
+        // 2 min(0.2 down, 0.2 up): an upper bound on the L1 distance within the box.
+        assert!((set.radius(0) - 0.4).abs() < 1e-12 && set.radius(1) == 0.0);
+        // p outside its interval, an interval too many, a bound above 1.
+        let bad = vec![vec![(0.6, 0.7), (0.4, 0.6)], vec![(1.0, 1.0)]];
+        assert!(UncertainChain::with_intervals(m.clone(), c.clone(), bad).is_err());
+        let bad = vec![vec![(0.4, 0.6), (0.4, 0.6), (0.0, 1.0)], vec![(1.0, 1.0)]];
+        assert!(UncertainChain::with_intervals(m.clone(), c.clone(), bad).is_err());
+        let bad = vec![vec![(0.4, 1.6), (0.4, 0.6)], vec![(1.0, 1.0)]];
+        assert!(UncertainChain::with_intervals(m, c, bad).is_err());
     }
 
     /// The least expectation over the set by brute force: every row on a grid of the simplex

@@ -30,6 +30,10 @@ pub struct RobustnessArgs {
     /// Confidence 1 - alpha of the robust sets (default 0.95).
     #[arg(long, default_value_t = 0.95)]
     pub confidence: f64,
+    /// Shape of the robust sets: l1 (an L1 ball per row, Weissman's radius) or kl (a box of
+    /// binomial Chernoff/KL intervals per successor; tighter for concentrated rows).
+    #[arg(long, value_enum, default_value = "l1")]
+    pub robust_set: RobustSet,
     // `--runs` and `--seed` have defaults of the study's own (`StudyConfig::default()`), not
     // the configuration's: not `crate::args::{RunsArg, SeedArg}`.
     /// Monte Carlo runs per flight (default 300).
@@ -46,6 +50,25 @@ pub struct RobustnessArgs {
     pub output: crate::args::OutputArgs,
 }
 
+/// `--robust-set`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RobustSet {
+    /// An L1 ball per row.
+    L1,
+    /// A box of KL intervals per row.
+    Kl,
+}
+
+impl RobustSet {
+    /// The library's shape.
+    pub fn shape(self) -> sdcoc::robust::SetShape {
+        match self {
+            RobustSet::L1 => sdcoc::robust::SetShape::L1,
+            RobustSet::Kl => sdcoc::robust::SetShape::Kl,
+        }
+    }
+}
+
 /// Runs `suav robustness`.
 pub fn run(a: RobustnessArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
@@ -57,6 +80,7 @@ pub fn run(a: RobustnessArgs) -> Result<()> {
         resamples: a.resamples,
         starts: a.starts.clone(),
         confidence: a.confidence,
+        shape: a.robust_set.shape(),
         runs: a.runs,
         seed: a.seed,
         ..StudyConfig::default()

@@ -28,7 +28,7 @@ use crate::experiment::Setup;
 use crate::{Config, Error, Result};
 use rand::{RngExt, SeedableRng};
 use sdcoc::markov::{Binning, EstimatedChain, Prior, SequenceEnd};
-use sdcoc::robust::Confidence;
+use sdcoc::robust::{Confidence, SetShape};
 use serde::Serialize;
 
 mod flights;
@@ -36,6 +36,7 @@ mod prediction;
 pub use prediction::{
     DEFAULT_SAMPLES, PredictionInput, PredictionInterval, PredictionSettings,
     PredictionUncertainty, RowCounts, prediction_uncertainty, predictions, uncertain_chain_of,
+    uncertain_chain_shaped,
 };
 mod solve;
 use flights::Reference;
@@ -56,6 +57,9 @@ pub struct StudyConfig {
     pub starts: Vec<f64>,
     /// `1 - alpha` of the robust sets (all rows at once). Default 0.95.
     pub confidence: f64,
+    /// The shape of the robust sets: L1 balls (Weissman's radius) or boxes of KL intervals.
+    /// Default L1.
+    pub shape: SetShape,
     /// The prior of the prior-smoothed and robust chains. Default 1 pseudo-count per row, at
     /// least 20 per row, over the cells one bin away.
     pub prior: Prior,
@@ -76,6 +80,7 @@ impl Default for StudyConfig {
             resamples: 2,
             starts: vec![0.21, 0.5, 0.8],
             confidence: 0.95,
+            shape: SetShape::L1,
             prior: Prior {
                 pseudo_count: 1.0,
                 min_count: 20.0,

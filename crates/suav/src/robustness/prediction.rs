@@ -15,7 +15,7 @@ use crate::problem::SuavProblem;
 use crate::solution_dir::LoadedSolution;
 use crate::{Config, Result};
 use sdcoc::markov::EstimatedChain;
-use sdcoc::robust::{Confidence, PolicyEvaluator, Posterior, UncertainChain};
+use sdcoc::robust::{Confidence, PolicyEvaluator, Posterior, SetShape, UncertainChain};
 use sdcoc::{Solution, TransitionMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -135,12 +135,30 @@ pub fn uncertain_chain_of(
     confidence: f64,
     statement: Confidence,
 ) -> Result<UncertainChain> {
+    uncertain_chain_shaped(
+        chain,
+        cells,
+        transitions,
+        confidence,
+        (statement, SetShape::L1),
+    )
+}
+
+/// [`uncertain_chain_of`] with the sets' shape: L1 balls or the boxes of the candidates' KL
+/// intervals ([`SetShape`], [`UncertainChain::from_counts_shaped`]).
+pub fn uncertain_chain_shaped(
+    chain: &EstimatedChain,
+    cells: &[usize],
+    transitions: &TransitionMatrix,
+    confidence: f64,
+    (statement, shape): (Confidence, SetShape),
+) -> Result<UncertainChain> {
     let counts = state_counts(chain, cells)?;
-    Ok(UncertainChain::from_counts_with(
+    Ok(UncertainChain::from_counts_shaped(
         transitions.clone(),
         &counts,
         1.0 - confidence,
-        statement,
+        (statement, shape),
         |_| Vec::new(),
     )?)
 }

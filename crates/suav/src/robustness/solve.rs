@@ -4,7 +4,7 @@
 use super::{StudyConfig, Variant};
 use crate::experiment::{self, Setup};
 use crate::{Config, Result};
-use sdcoc::robust::{Confidence, UncertainChain};
+use sdcoc::robust::{Confidence, SetShape, UncertainChain};
 use sdcoc::solver::{NoObserver, Start, ValueIteration};
 use serde::Serialize;
 
@@ -95,7 +95,33 @@ pub fn solve_robust_with(
     max_sweeps: usize,
     start: Option<&[f64]>,
 ) -> Result<sdcoc::robust::RobustReport> {
-    let set = uncertain_chain_with(setup, confidence, statement)?;
+    solve_robust_shaped(
+        setup,
+        cfg,
+        (confidence, statement, SetShape::L1),
+        epsilon,
+        max_sweeps,
+        start,
+    )
+}
+
+/// [`solve_robust_with`] with the sets' shape ([`SetShape`]: L1 balls or boxes of KL
+/// intervals).
+pub fn solve_robust_shaped(
+    setup: &Setup,
+    cfg: &Config,
+    (confidence, statement, shape): (f64, Confidence, SetShape),
+    epsilon: f64,
+    max_sweeps: usize,
+    start: Option<&[f64]>,
+) -> Result<sdcoc::robust::RobustReport> {
+    let set = super::uncertain_chain_shaped(
+        &setup.chain,
+        &setup.cells,
+        &setup.transitions,
+        confidence,
+        (statement, shape),
+    )?;
     let mut s = cfg.solver.clone();
     s.delta = 1.0;
     let mut c = s.to_sdcoc();
@@ -130,10 +156,10 @@ pub(super) fn solve_variant(
             Ok(s)
         }
         Some(statement) => {
-            let rep = solve_robust_with(
+            let rep = solve_robust_shaped(
                 setup,
                 cfg,
-                (study.confidence, statement),
+                (study.confidence, statement, study.shape),
                 study.robust_epsilon,
                 study.robust_max_sweeps,
                 prior_value.as_deref(),

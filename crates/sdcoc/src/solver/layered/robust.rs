@@ -29,8 +29,9 @@
 //! are sequential (Gauss-Seidel in the layer's order), so the result does not depend on the
 //! number of threads.
 
+use super::anderson::{Anderson, AndersonPart};
 use super::plan::{FULL, GaussSeidelPlan, NONE};
-use crate::robust::worst_of;
+use crate::robust::{UncertainChain, worst_in};
 use crate::{Error, Result};
 
 /// `theta` of the evaluations (as [`super::policy_iteration::EVALUATION_FRACTION`]).
@@ -48,6 +49,9 @@ pub(crate) struct RobustLayered<'a> {
     /// Per row: the index of `j = i` among its candidates (`u32::MAX` if none).
     own: Vec<u32>,
     radius: Vec<f64>,
+    /// Per row: `(lo, hi)` per candidate (the order of `cand`) where the row's set is a box
+    /// (empty: the L1 ball of `radius`).
+    bounds: Vec<Vec<(f64, f64)>>,
     /// Per partial mask (`mask - 2`): the admitted candidates' indices, increasing.
     partial: Vec<Vec<u32>>,
     delta: f64,
@@ -117,12 +121,22 @@ impl<'a> RobustLayered<'a> {
         }
         Self {
             plan,
+            bounds: vec![Vec::new(); cand.len()],
             cand,
             own,
             radius,
             partial,
             delta,
         }
+    }
+
+    /// The boxes of `chain`'s rows where its sets are boxes (each row's masses must be
+    /// `chain`'s estimate; rows with an L1 ball keep their radius).
+    pub(crate) fn with_boxes_of(mut self, chain: &UncertainChain) -> Self {
+        self.bounds = (0..self.cand.len())
+            .map(|i| chain.intervals_in(i, self.cand[i].iter().map(|e| e.0 as usize)))
+            .collect();
+        self
     }
 
     /// The robust backup of `(x_k, w_i, u)` from the node-major values `v` (the state's own
@@ -173,7 +187,7 @@ impl<'a> RobustLayered<'a> {
         if exact {
             buf.base.clone_from(&buf.items);
         }
-        let (ex, q_own) = worst_of(&mut buf.items, self.radius[i], self.own[i]);
+        let (ex, q_own) = worst_in(&mut buf.items, self.radius[i], &self.bounds[i], self.own[i]);
         let d = self.delta;
         let s = if own_admitted { q_own * wk } else { 0.0 };
         let old = v[k * nw + i];
@@ -200,7 +214,7 @@ impl<'a> RobustLayered<'a> {
                         (val, pj, c)
                     }
                 }));
-                let (ex, q_own) = worst_of(&mut buf.items, self.radius[i], own);
+                let (ex, q_own) = worst_in(&mut buf.items, self.radius[i], &self.bounds[i], own);
                 let next = newton(ex, q_own * wk, x);
                 let done = (next - x).abs() <= 1e-13 * x.abs().max(1.0);
                 x = next;
@@ -278,6 +292,18 @@ impl<'a> RobustLayered<'a> {
             sweeps: 0.0,
             converged: true,
         };
+        let mut anderson = Anderson::default();
+        let mut part = AndersonPart::default();
+        let nw = p.n_w;
+        // The layer's states, in a fixed order (the mixing's vector).
+        let states = |blk: &'a super::plan::Block| {
+            blk.order[0].iter().flat_map(move |&k| {
+                let k = k as usize;
+                (0..nw)
+                    .map(move |i| k * nw + i)
+                    .filter(|&s| p.state_ok[s])
+            })
+        };
         let share = |len: usize, improve: bool| {
             len as f64 / p.n as f64 / if improve { 1.0 } else { p.m as f64 }
         };
@@ -305,20 +331,40 @@ impl<'a> RobustLayered<'a> {
                     break 'blocks;
                 }
                 let tol = (THETA * ch).max(0.5 * epsilon);
-                for _ in 0..MAX_EVALUATIONS {
-                    let ce = self.pass(&blk.order[dir], v, &mut policy, false, &mut buf);
-                    dir ^= 1;
-                    out.passes += 1;
-                    out.sweeps += share(len, false);
-                    on_pass(out.passes, ce);
-                    if ce.is_nan() {
-                        return Err(Error::Numerical {
-                            iteration: out.passes,
-                            reason: "a robust value is not finite".into(),
-                        });
+                // The evaluation's fixed-point map `G` is a pair of passes (one each way),
+                // accelerated by Anderson mixing over the layer's values.
+                anderson.reset();
+                part.start(states(blk).map(|s| v[s]));
+                let mut done = 0;
+                while done < MAX_EVALUATIONS {
+                    let mut ce = 0.0;
+                    for _ in 0..2 {
+                        ce = self.pass(&blk.order[dir], v, &mut policy, false, &mut buf);
+                        dir ^= 1;
+                        done += 1;
+                        out.passes += 1;
+                        out.sweeps += share(len, false);
+                        on_pass(out.passes, ce);
+                        if ce.is_nan() {
+                            return Err(Error::Numerical {
+                                iteration: out.passes,
+                                reason: "a robust value is not finite".into(),
+                            });
+                        }
                     }
                     if ce <= tol {
                         break;
+                    }
+                    part.measure(states(blk).map(|s| v[s]));
+                    let mix = anderson.decide(&part.dots);
+                    for (s, &x) in states(blk).zip(part.apply(&mix)) {
+                        v[s] = x;
+                    }
+                    if v.iter().any(|x| !x.is_finite()) {
+                        return Err(Error::Numerical {
+                            iteration: out.passes,
+                            reason: "a robust value is not finite after mixing".into(),
+                        });
                     }
                 }
             }
