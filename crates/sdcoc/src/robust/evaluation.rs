@@ -207,7 +207,7 @@ impl<'a, P: Problem> PolicyEvaluator<'a, P> {
             radii,
             self.delta,
         )
-        .with_boxes_of(&self.chain);
+        .with_boxes_of(self.chain);
         let mut v = self.plan.start_node_major(start)?;
         let out = layered.evaluate(&mut v, &self.policy, self.epsilon, self.max_sweeps)?;
         Ok(PolicyValue {

@@ -178,8 +178,11 @@ pub(crate) fn worst_in(
 /// for `x <= q`, and symmetrically). `n = 0` gives `[0, 1]`. Bisection to 1e-12.
 pub fn kl_interval(p_hat: f64, n: u64, t: f64) -> (f64, f64) {
     let p = p_hat.clamp(0.0, 1.0);
-    if n == 0 || !(t > 0.0) {
-        return if n == 0 { (0.0, 1.0) } else { (p, p) };
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    if t.is_nan() || t <= 0.0 {
+        return (p, p);
     }
     let level = t / n as f64;
     let kl = |q: f64| {
@@ -652,7 +655,11 @@ pub(crate) mod tests {
             if q.len() + 1 == b.len() {
                 q.push(m - used);
                 if inside(q) {
-                    let e: f64 = q.iter().zip(v).map(|(&k, &x)| k as f64 / m as f64 * x).sum();
+                    let e: f64 = q
+                        .iter()
+                        .zip(v)
+                        .map(|(&k, &x)| k as f64 / m as f64 * x)
+                        .sum();
                     *best = best.min(e);
                 }
                 q.pop();
@@ -715,7 +722,10 @@ pub(crate) mod tests {
         let t = (2.0f64 / 0.01).ln();
         for &p in &[0.0, 0.05, 0.3, 0.5, 0.9, 1.0] {
             let (lo, hi) = kl_interval(p, 100, t);
-            assert!(0.0 <= lo && lo <= p && p <= hi && hi <= 1.0, "{p}: [{lo}, {hi}]");
+            assert!(
+                0.0 <= lo && lo <= p && p <= hi && hi <= 1.0,
+                "{p}: [{lo}, {hi}]"
+            );
             let (lo2, hi2) = kl_interval(p, 10_000, t);
             assert!(lo2 >= lo && hi2 <= hi && hi2 - lo2 < hi - lo + 1e-15);
             // Each end lies where n kl(p, q) = t (or at 0 / 1).
@@ -753,7 +763,13 @@ pub(crate) mod tests {
         let extra = |i: usize| if i == 0 { vec![3] } else { Vec::new() };
         let m4 = TransitionMatrix::from_rows(
             (0..4)
-                .map(|i| if i < 3 { m.row(i).to_vec() } else { vec![(3, 1.0)] })
+                .map(|i| {
+                    if i < 3 {
+                        m.row(i).to_vec()
+                    } else {
+                        vec![(3, 1.0)]
+                    }
+                })
                 .collect(),
         )
         .unwrap();

@@ -285,7 +285,14 @@ impl<'a> RobustLayered<'a> {
     ) -> Result<RobustOutcome> {
         let p = self.plan;
         let mut policy = vec![0u32; v.len()];
-        let mut buf = Buffers::default();
+        // Each state's own equation solved exactly (as the evaluation does): one Newton step
+        // from the old value overshoots where the worst case changes pieces, and with the
+        // state's own weight near 1 (a persistent row, a successor at its own node) the
+        // overshoot is amplified by `1 / (1 - delta s)`, so the passes cycle above `epsilon`.
+        let mut buf = Buffers {
+            exact: true,
+            ..Buffers::default()
+        };
         let mut out = RobustOutcome {
             passes: 0,
             improvements: 0,
@@ -299,9 +306,7 @@ impl<'a> RobustLayered<'a> {
         let states = |blk: &'a super::plan::Block| {
             blk.order[0].iter().flat_map(move |&k| {
                 let k = k as usize;
-                (0..nw)
-                    .map(move |i| k * nw + i)
-                    .filter(|&s| p.state_ok[s])
+                (0..nw).map(move |i| k * nw + i).filter(|&s| p.state_ok[s])
             })
         };
         let share = |len: usize, improve: bool| {
