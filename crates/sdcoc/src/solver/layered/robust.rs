@@ -286,9 +286,10 @@ impl<'a> RobustLayered<'a> {
         let p = self.plan;
         let mut policy = vec![0u32; v.len()];
         // Each state's own equation solved exactly (as the evaluation does): one Newton step
-        // from the old value overshoots where the worst case changes pieces, and with the
-        // state's own weight near 1 (a persistent row, a successor at its own node) the
-        // overshoot is amplified by `1 / (1 - delta s)`, so the passes cycle above `epsilon`.
+        // from the old value can overshoot where the worst case changes pieces, by a factor
+        // up to `1 / (1 - delta s)` for a state's own weight `s` near 1 (a persistent row, a
+        // successor at its own node). On the small sUAV grid this took the solves from 98-124
+        // to 75-84 sweep equivalents (docs/robustness.md).
         let mut buf = Buffers {
             exact: true,
             ..Buffers::default()
