@@ -22,7 +22,7 @@
 //!   threads.
 //!
 //! The robust value runs the evaluation passes of the layered robust solve
-//! ([`super::solve_policy_iteration`]: the same backup, [`super::worst_of`] over each row's
+//! ([`super::solve_policy_iteration`]: the same backup, [`super::sets::worst_of`] over each row's
 //! candidates) on a plan built once over the rows' candidates, each state's own equation solved
 //! exactly (its right side is concave and piecewise affine in the state's value: one Newton
 //! step per backup, as the solve takes, can cycle between two pieces). A chain of other masses
