@@ -126,36 +126,44 @@ mod tests {
         .unwrap()
     }
 
+    /// The layered solve over `set` reaches the fixed point of plain robust value iteration
+    /// and of the in-place robust solve (and, with `same_policy`, the in-place policy), with
+    /// certified bounds.
+    fn reaches_plain_and_in_place(p: &Synthetic, set: &UncertainChain, same_policy: bool) {
+        let grid = p.grid().unwrap();
+        let cfg = config(0.9, 1e-12);
+        let rep = solve_policy_iteration(p, &grid, set, &cfg, None, &mut NoObserver).unwrap();
+        assert_eq!(rep.solution.termination, Termination::Converged);
+        let (v, _) = super::super::value_iteration(
+            p,
+            &grid,
+            set,
+            Interpolation::Linear,
+            0.9,
+            1e-12,
+            100_000,
+        )
+        .unwrap();
+        let old = super::super::solve(p, &grid, set, &cfg, None, &mut NoObserver).unwrap();
+        for ((x, y), z) in rep.solution.value.iter().zip(&v).zip(&old.solution.value) {
+            assert!((x - y).abs() <= 1e-8 * y.abs().max(1.0), "{x} vs {y}");
+            assert!((x - z).abs() <= 1e-8 * z.abs().max(1.0), "{x} vs {z}");
+        }
+        if same_policy {
+            assert_eq!(rep.solution.policy, old.solution.policy);
+            assert!(rep.sweep_equivalents > 0.0);
+        }
+        assert!(rep.bounds.unwrap().verified);
+    }
+
     /// The layered solve reaches the fixed point of the in-place robust solve and of plain
     /// robust value iteration, with extra candidates and radii from 0 to 1.
     #[test]
     fn reaches_the_robust_fixed_point() {
         let p = Synthetic::new([5, 4, 6], 3, 3, 4, 9).unwrap();
-        let grid = p.grid().unwrap();
         let chain = p.chain().unwrap();
         for (radius, all) in [(0.4, true), (0.15, false), (1.0, true)] {
-            let set = sets(&chain, radius, all);
-            let cfg = config(0.9, 1e-12);
-            let rep = solve_policy_iteration(&p, &grid, &set, &cfg, None, &mut NoObserver).unwrap();
-            assert_eq!(rep.solution.termination, Termination::Converged);
-            let (v, _) = super::super::value_iteration(
-                &p,
-                &grid,
-                &set,
-                Interpolation::Linear,
-                0.9,
-                1e-12,
-                100_000,
-            )
-            .unwrap();
-            let old = super::super::solve(&p, &grid, &set, &cfg, None, &mut NoObserver).unwrap();
-            for ((x, y), z) in rep.solution.value.iter().zip(&v).zip(&old.solution.value) {
-                assert!((x - y).abs() <= 1e-8 * y.abs().max(1.0), "{x} vs {y}");
-                assert!((x - z).abs() <= 1e-8 * z.abs().max(1.0), "{x} vs {z}");
-            }
-            assert_eq!(rep.solution.policy, old.solution.policy);
-            assert!(rep.bounds.unwrap().verified);
-            assert!(rep.sweep_equivalents > 0.0);
+            reaches_plain_and_in_place(&p, &sets(&chain, radius, all), true);
         }
     }
 
@@ -164,30 +172,11 @@ mod tests {
     #[test]
     fn reaches_the_fixed_point_over_boxes() {
         let p = Synthetic::new([5, 4, 6], 3, 3, 4, 9).unwrap();
-        let grid = p.grid().unwrap();
         let chain = p.chain().unwrap();
         for (width, all) in [(0.1, true), (0.05, false), (0.5, true)] {
-            let set = boxes(&chain, width, all);
-            let cfg = config(0.9, 1e-12);
-            let rep = solve_policy_iteration(&p, &grid, &set, &cfg, None, &mut NoObserver).unwrap();
-            assert_eq!(rep.solution.termination, Termination::Converged);
-            let (v, _) = super::super::value_iteration(
-                &p,
-                &grid,
-                &set,
-                Interpolation::Linear,
-                0.9,
-                1e-12,
-                100_000,
-            )
-            .unwrap();
-            let old = super::super::solve(&p, &grid, &set, &cfg, None, &mut NoObserver).unwrap();
-            for ((x, y), z) in rep.solution.value.iter().zip(&v).zip(&old.solution.value) {
-                assert!((x - y).abs() <= 1e-8 * y.abs().max(1.0), "{x} vs {y}");
-                assert!((x - z).abs() <= 1e-8 * z.abs().max(1.0), "{x} vs {z}");
-            }
-            assert!(rep.bounds.unwrap().verified);
+            reaches_plain_and_in_place(&p, &boxes(&chain, width, all), false);
         }
+        let grid = p.grid().unwrap();
         let zero = boxes(&chain, 0.0, true);
         let cfg = config(0.9, 1e-12);
         let rep = solve_policy_iteration(&p, &grid, &zero, &cfg, None, &mut NoObserver).unwrap();

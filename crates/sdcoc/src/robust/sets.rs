@@ -203,15 +203,26 @@ mod tests {
     /// The least expectation over the box by brute force: every row on a grid of the simplex
     /// with step `1 / m`, kept if each entry lies in its interval.
     fn box_minimum_by_enumeration(b: &[(f64, f64)], v: &[f64], m: usize) -> f64 {
-        fn go(b: &[(f64, f64)], v: &[f64], m: usize, q: &mut Vec<usize>, best: &mut f64) {
+        simplex_minimum(v, m, |q| {
+            q.iter().zip(b).all(|(&k, &(lo, hi))| {
+                let x = k as f64 / m as f64;
+                x >= lo - 1e-12 && x <= hi + 1e-12
+            })
+        })
+    }
+
+    /// The least `sum_j q_j v_j` over the rows `q` of the simplex grid with step `1 / m`
+    /// (`q_j = k_j / m`) for which `inside(k)` holds; `+inf` if none does.
+    fn simplex_minimum(v: &[f64], m: usize, inside: impl Fn(&[usize]) -> bool) -> f64 {
+        fn go(
+            v: &[f64],
+            m: usize,
+            inside: &dyn Fn(&[usize]) -> bool,
+            q: &mut Vec<usize>,
+            best: &mut f64,
+        ) {
             let used: usize = q.iter().sum();
-            let inside = |q: &[usize]| {
-                q.iter().zip(b).all(|(&k, &(lo, hi))| {
-                    let x = k as f64 / m as f64;
-                    x >= lo - 1e-12 && x <= hi + 1e-12
-                })
-            };
-            if q.len() + 1 == b.len() {
+            if q.len() + 1 == v.len() {
                 q.push(m - used);
                 if inside(q) {
                     let e: f64 = q
@@ -226,12 +237,12 @@ mod tests {
             }
             for k in 0..=(m - used) {
                 q.push(k);
-                go(b, v, m, q, best);
+                go(v, m, inside, q, best);
                 q.pop();
             }
         }
         let mut best = f64::INFINITY;
-        go(b, v, m, &mut Vec::new(), &mut best);
+        go(v, m, &inside, &mut Vec::new(), &mut best);
         best
     }
 
@@ -313,35 +324,14 @@ mod tests {
     /// The least expectation over the set by brute force: every row on a grid of the simplex
     /// with step `1 / m`, kept if it lies in the ball.
     fn minimum_by_enumeration(p: &[f64], r: f64, v: &[f64], m: usize) -> f64 {
-        fn go(p: &[f64], r: f64, v: &[f64], m: usize, q: &mut Vec<usize>, best: &mut f64) {
-            let used: usize = q.iter().sum();
-            if q.len() + 1 == p.len() {
-                q.push(m - used);
-                let dist: f64 = q
-                    .iter()
-                    .zip(p)
-                    .map(|(&k, &b)| (k as f64 / m as f64 - b).abs())
-                    .sum();
-                if dist <= r {
-                    let e: f64 = q
-                        .iter()
-                        .zip(v)
-                        .map(|(&k, &x)| k as f64 / m as f64 * x)
-                        .sum();
-                    *best = best.min(e);
-                }
-                q.pop();
-                return;
-            }
-            for k in 0..=(m - used) {
-                q.push(k);
-                go(p, r, v, m, q, best);
-                q.pop();
-            }
-        }
-        let mut best = f64::INFINITY;
-        go(p, r, v, m, &mut Vec::new(), &mut best);
-        best
+        simplex_minimum(v, m, |q| {
+            let dist: f64 = q
+                .iter()
+                .zip(p)
+                .map(|(&k, &b)| (k as f64 / m as f64 - b).abs())
+                .sum();
+            dist <= r
+        })
     }
 
     #[test]
