@@ -125,21 +125,14 @@ fn old_p_fc_keys_still_work() {
     assert!(eff.contains("[grid.p_fc]"), "{eff}");
 }
 
-#[test]
-fn accuracy_report_on_the_small_config() {
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = config(dir.path(), GRADED);
-    let out = dir.path().join("acc");
+/// `suav accuracy --quick --runs 6` on the graded small configuration with `args`: the output
+/// folder and its `accuracy.json`.
+fn accuracy(dir: &Path, args: &[&str]) -> (std::path::PathBuf, serde_json::Value) {
+    let cfg = config(dir, GRADED);
+    let out = dir.join("acc");
     suav()
-        .args([
-            "accuracy",
-            "--quick",
-            "--quiet",
-            "--runs",
-            "6",
-            "--random-starts",
-            "3",
-        ])
+        .args(["accuracy", "--quick", "--quiet", "--runs", "6"])
+        .args(args)
         .arg("--config")
         .arg(&cfg)
         .arg("--out")
@@ -147,6 +140,13 @@ fn accuracy_report_on_the_small_config() {
         .assert()
         .success();
     let r = json(&out.join("accuracy.json"));
+    (out, r)
+}
+
+#[test]
+fn accuracy_report_on_the_small_config() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, r) = accuracy(dir.path(), &["--random-starts", "3"]);
     let grids = r["grids"].as_array().unwrap();
     assert_eq!(grids.len(), 2);
     assert_eq!(grids[0]["name"], "paper");
@@ -172,6 +172,16 @@ fn accuracy_report_on_the_small_config() {
             if s["random"] == false {
                 assert_eq!(q, 1.0, "{s}");
             }
+            // the control-variate estimate by default, the plain mean beside it
+            let plain = s["plain_mean_s"].as_f64().unwrap();
+            let (plo, phi) = (
+                s["plain_ci95_s"][0].as_f64().unwrap(),
+                s["plain_ci95_s"][1].as_f64().unwrap(),
+            );
+            assert!(plo <= plain && plain <= phi, "{s}");
+            if q > 0.0 {
+                assert!(s["variance_ratio"].as_f64().unwrap() > 0.0, "{s}");
+            }
         }
         assert!(
             out.join(format!("solve_{}", g["name"].as_str().unwrap()))
@@ -182,13 +192,15 @@ fn accuracy_report_on_the_small_config() {
     let md = std::fs::read_to_string(out.join("accuracy.md")).unwrap();
     assert!(md.contains("| 0.205 |") && md.contains("| paper |"), "{md}");
     assert!(md.contains("Random starts over G (seed 13)"), "{md}");
+    assert!(md.contains("control-variate estimate"), "{md}");
     assert_eq!(
         md.lines()
-            .filter(|l| l.starts_with("| 0.") && l.matches('|').count() == 11)
+            .filter(|l| l.starts_with("| 0.") && l.matches('|').count() == 13)
             .count(),
         3,
-        "one row per random start, 4 + 3 x 2 columns: {md}"
+        "one row per random start, 4 + 4 x 2 columns: {md}"
     );
+    assert_eq!(r["settings"]["estimator"], "control_variate");
     for ext in ["png", "svg", "csv"] {
         assert!(
             out.join("figures")
@@ -196,6 +208,26 @@ fn accuracy_report_on_the_small_config() {
                 .is_file()
         );
     }
+}
+
+/// `--estimator plain` tests the prediction against the plain sample mean, as before the
+/// control variate: the two columns are then the same numbers.
+#[test]
+fn accuracy_with_the_plain_estimator() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, r) = accuracy(
+        dir.path(),
+        &["--random-starts", "1", "--estimator", "plain"],
+    );
+    assert_eq!(r["settings"]["estimator"], "plain");
+    for g in r["grids"].as_array().unwrap() {
+        for s in g["starts"].as_array().unwrap() {
+            assert_eq!(s["mean_s"], s["plain_mean_s"], "{s}");
+            assert!(s["variance_ratio"].is_null(), "{s}");
+        }
+    }
+    let md = std::fs::read_to_string(out.join("accuracy.md")).unwrap();
+    assert!(md.contains("the sample mean of the runs"), "{md}");
 }
 
 /// Everything that reads a solution works on a graded grid: `reproduce --quick` with the

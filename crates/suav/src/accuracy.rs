@@ -18,6 +18,16 @@
 //! (from `(0.226, 2.39 g, 707 W)`, `q = 0.35`, that noise alone was +-19% of the mean with
 //! 200 runs). Starts with every `w_0` admissible (all the listed ones) are flown as before.
 //!
+//! **The estimator of the closed-loop mean.** By default each start's mean and interval are
+//! the control-variate estimate of [`sdcoc::montecarlo::control_variate`]: every run's exit
+//! time minus a martingale built from the solver's interpolated value along the run. It has
+//! the mean of the plain exit time whatever that value is (so it can test the prediction
+//! without taking it on trust), and a much smaller variance where the value is close to the
+//! policy's: from `(0.468, 3.89 g, 784 W)` the plain 200-run mean was 5% below its own
+//! 2000-run mean, which is Monte Carlo noise (docs/accuracy.md). The plain sample mean and
+//! its interval are reported beside it ([`StartAccuracy::plain_mean_s`]), and
+//! [`Estimator::Plain`] makes them the ones tested.
+//!
 //! Why: on the paper's uniform SOC grid the prediction from SOC 0.21 is 468 s against a
 //! closed loop of 2238 s (docs/discrepancies.md, section 3): the value is steep over a few
 //! thousandths of SOC next to `SOC_min`, and interpolation smears it. docs/accuracy.md has the
@@ -27,6 +37,7 @@ use crate::experiment::{Setup, closed_loop, predicted_value_s};
 use crate::settings::SimulationConfig;
 use crate::{Config, Error, Result};
 use rand::{RngExt, SeedableRng};
+use sdcoc::montecarlo::{InitialDisturbance, control_variate};
 use serde::{Deserialize, Serialize};
 
 /// What an accuracy study flies.
@@ -43,6 +54,25 @@ pub struct AccuracySettings {
     pub random_soc: (f64, f64),
     /// The fraction the Monte Carlo 95% interval is widened by on each side.
     pub widen: f64,
+    /// The estimator of the closed-loop mean that the prediction is tested against (studies
+    /// written before it was recorded used the plain mean).
+    #[serde(default = "plain")]
+    pub estimator: Estimator,
+}
+
+/// The estimator of each start's closed-loop mean exit time and its 95% interval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Estimator {
+    /// The sample mean of the runs' exit times.
+    Plain,
+    /// The exit times corrected by the martingale of the solver's value along each run
+    /// ([`sdcoc::montecarlo::control_variate`]): the same expectation, less variance.
+    ControlVariate,
+}
+
+fn plain() -> Estimator {
+    Estimator::Plain
 }
 
 impl Default for AccuracySettings {
@@ -55,6 +85,7 @@ impl Default for AccuracySettings {
             random_seed: 13,
             random_soc: (0.205, 0.8),
             widen: 0.01,
+            estimator: Estimator::ControlVariate,
         }
     }
 }
@@ -94,10 +125,21 @@ pub struct StartAccuracy {
     pub random: bool,
     /// The solver's value at the start, averaged over the `w_0` distribution \[s\].
     pub predicted_s: f64,
-    /// The Monte Carlo mean exit time \[s\].
+    /// The Monte Carlo mean exit time, by the study's [`AccuracySettings::estimator`] \[s\].
     pub mean_s: f64,
     /// Its 95% interval \[s\].
     pub ci95_s: [f64; 2],
+    /// The plain sample mean of the exit times \[s\] (`None` in studies written before it
+    /// was recorded; equal to `mean_s` with [`Estimator::Plain`]).
+    #[serde(default)]
+    pub plain_mean_s: Option<f64>,
+    /// Its 95% interval \[s\].
+    #[serde(default)]
+    pub plain_ci95_s: Option<[f64; 2]>,
+    /// The plain exit time's variance over the control-variate estimate's (how many times
+    /// fewer runs the latter needs for the same interval); `None` when not computed.
+    #[serde(default)]
+    pub variance_ratio: Option<f64>,
     /// `|predicted - mean| / mean` (0 when both are 0).
     pub rel_error: f64,
     /// Whether the prediction is inside the interval widened by [`AccuracySettings::widen`].
@@ -195,6 +237,7 @@ pub fn grid_accuracy(
         });
     }
     let init = setup.initial_distribution();
+    let dt = setup.problem.model().params.limits.time_step_s;
     let listed = settings
         .soc0
         .iter()
@@ -211,13 +254,28 @@ pub fn grid_accuracy(
     for (x0, is_random) in listed.chain(random) {
         let predicted = predicted_value_s(&setup.problem, sol, x0, &init);
         let (q, conditioned) = conditioned_initial(&setup.problem, x0, &init);
+        let mut plain = (0.0, [0.0, 0.0]);
+        let mut variance_ratio = None;
         let (mean, (lo, hi), soc_at_exit) = if q > 0.0 {
             let r = closed_loop(&setup.problem, sol, x0, &conditioned, sim, true)?;
-            (
-                q * r.mean_exit_s,
-                (q * r.ci95_s.0, q * r.ci95_s.1),
-                mean_soc_at_exit(&r),
-            )
+            plain = (q * r.mean_exit_s, [q * r.ci95_s.0, q * r.ci95_s.1]);
+            let soc = mean_soc_at_exit(&r);
+            match settings.estimator {
+                Estimator::Plain => (plain.0, (plain.1[0], plain.1[1]), soc),
+                Estimator::ControlVariate => {
+                    let init = InitialDisturbance::Distribution(conditioned.clone());
+                    let cv =
+                        control_variate(&setup.problem, &sol.chain, &init, &x0, &r.mc, |x, w| {
+                            sol.interpolate_admissible(x, w)
+                        })?;
+                    variance_ratio = Some(cv.variance_ratio);
+                    (
+                        q * dt * cv.mean,
+                        (q * dt * cv.ci95.0, q * dt * cv.ci95.1),
+                        soc,
+                    )
+                }
+            }
         } else {
             (0.0, (0.0, 0.0), x0[0])
         };
@@ -234,6 +292,9 @@ pub fn grid_accuracy(
             predicted_s: predicted,
             mean_s: mean,
             ci95_s: [lo, hi],
+            plain_mean_s: Some(plain.0),
+            plain_ci95_s: Some(plain.1),
+            variance_ratio,
             rel_error,
             inside: predicted >= lo * (1.0 - settings.widen)
                 && predicted <= hi * (1.0 + settings.widen),

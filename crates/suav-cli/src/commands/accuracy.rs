@@ -12,7 +12,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::fmt::Write as _;
 use std::path::Path;
-use suav::accuracy::{AccuracyReport, AccuracySettings, grid_accuracy};
+use suav::accuracy::{AccuracyReport, AccuracySettings, Estimator, grid_accuracy};
 use suav::experiment::Setup;
 use suav::grid::GridConfig;
 
@@ -37,6 +37,11 @@ pub struct AccuracyArgs {
     /// Number of random starts over G, besides the listed SOCs (default 20).
     #[arg(long, default_value_t = 20)]
     pub random_starts: usize,
+    /// The estimator of the closed-loop mean the prediction is tested against: the
+    /// control-variate estimate (the same expectation, much less variance) or the plain
+    /// sample mean; the plain mean is reported beside the control variate's either way.
+    #[arg(long, value_enum, default_value = "control-variate")]
+    pub estimator: EstimatorArg,
     /// `--quick`: coarser grids, 20 runs and 4 random starts (for tests).
     #[command(flatten)]
     pub quick: crate::args::QuickArg,
@@ -49,6 +54,24 @@ pub struct AccuracyArgs {
     /// `--quiet`, `--out DIR`, `--force`.
     #[command(flatten)]
     pub output: crate::args::OutputArgs,
+}
+
+/// `--estimator`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EstimatorArg {
+    /// Exit times minus the martingale of the solver's value along each run.
+    ControlVariate,
+    /// The sample mean of the exit times.
+    Plain,
+}
+
+impl From<EstimatorArg> for Estimator {
+    fn from(e: EstimatorArg) -> Self {
+        match e {
+            EstimatorArg::ControlVariate => Estimator::ControlVariate,
+            EstimatorArg::Plain => Estimator::Plain,
+        }
+    }
 }
 
 /// The grids compared: the paper's uniform grid and the configuration's (when they differ),
@@ -145,10 +168,11 @@ pub fn markdown(r: &AccuracyReport) -> String {
         md,
         "Predicted V(x0) beside the closed-loop mean and its 95% interval; **in** when the \
          prediction is inside the interval widened by {}% on each side. Starts at M_FR,0 = {} g, \
-         P_FC,0 = {} W.\n",
+         P_FC,0 = {} W.\n\n{}\n",
         100.0 * r.settings.widen,
         r.simulation.m_fr0_g,
-        r.simulation.p_fc0_w
+        r.simulation.p_fc0_w,
+        estimator_text(r.settings.estimator)
     );
     table_head(&mut md, r, "| SOC_0 |", "|---|");
     let n_listed = r.settings.soc0.len();
@@ -184,9 +208,9 @@ pub fn markdown(r: &AccuracyReport) -> String {
     }
     let _ = writeln!(
         md,
-        "\n| grid | axes | nodes | solve [s] | certified gap | listed starts in | random starts in | largest error, random starts | mean SOC at exit from 0.8 |"
+        "\n| grid | axes | nodes | solve [s] | certified gap | listed starts in | random starts in | largest error, random starts | mean SOC at exit from 0.8 | variance ratio, median (range) |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for g in &r.grids {
         let soc_exit = g
             .starts
@@ -195,7 +219,7 @@ pub fn markdown(r: &AccuracyReport) -> String {
             .map_or("—".to_string(), |s| format!("{:.3}", s.mean_soc_at_exit));
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.2} | {} | {}/{} | {}/{} | {:.1}% | {soc_exit} |",
+            "| {} | {} | {} | {:.2} | {} | {}/{} | {}/{} | {:.1}% | {soc_exit} | {} |",
             g.name,
             g.description,
             g.nodes,
@@ -207,9 +231,39 @@ pub fn markdown(r: &AccuracyReport) -> String {
             g.random_inside,
             r.settings.random_starts,
             100.0 * g.random_max_rel_error,
+            variance_ratios(g),
         );
     }
     md
+}
+
+/// The median and range of a grid's variance ratios ("—" without any).
+fn variance_ratios(g: &suav::accuracy::GridAccuracy) -> String {
+    let mut v: Vec<f64> = g.starts.iter().filter_map(|s| s.variance_ratio).collect();
+    if v.is_empty() {
+        return "—".into();
+    }
+    v.sort_by(f64::total_cmp);
+    format!(
+        "{:.0} ({:.1} to {:.0})",
+        v[v.len() / 2],
+        v[0],
+        v[v.len() - 1]
+    )
+}
+
+/// What the closed-loop column is, in words.
+fn estimator_text(e: Estimator) -> &'static str {
+    match e {
+        Estimator::Plain => "Closed loop: the sample mean of the runs' exit times.",
+        Estimator::ControlVariate => {
+            "Closed loop: the control-variate estimate (each run's exit time minus the \
+             martingale of the solver's value along the run, `sdcoc::montecarlo::control_variate`): \
+             the same expectation as the plain sample mean whatever the value is, with less \
+             variance; the plain mean and its interval are in the `plain` column, and the \
+             variance ratio (plain over control variate) in the last table."
+        }
+    }
 }
 
 /// A table's header: the given first columns, then predicted, closed loop and error per grid.
@@ -222,6 +276,10 @@ fn table_head(md: &mut String, r: &AccuracyReport, head: &str, rule: &str) {
             g.name
         );
         rule.push_str("---|---|---|");
+        if r.settings.estimator != Estimator::Plain {
+            let _ = write!(head, " {0}: plain [s] |", g.name);
+            rule.push_str("---|");
+        }
     }
     let _ = writeln!(md, "{head}\n{rule}");
 }
@@ -244,6 +302,14 @@ fn start_cells(md: &mut String, r: &AccuracyReport, k: usize) {
             s.ci95_s[1],
             if s.inside { " in" } else { " **out**" }
         );
+        if r.settings.estimator != Estimator::Plain {
+            match (s.plain_mean_s, s.plain_ci95_s) {
+                (Some(m), Some([lo, hi])) => {
+                    let _ = write!(md, " {m:.0} [{lo:.0}, {hi:.0}] |");
+                }
+                _ => md.push_str(" — |"),
+            }
+        }
     }
     md.push('\n');
 }
@@ -281,7 +347,10 @@ pub fn run(a: AccuracyArgs) -> Result<()> {
         cfg.simulation.seed = s;
     }
     cfg.validate().context("checking the settings")?;
-    let settings = settings(a.quick.quick, a.random_starts);
+    let settings = AccuracySettings {
+        estimator: a.estimator.into(),
+        ..settings(a.quick.quick, a.random_starts)
+    };
     settings.check()?;
     let setup = Setup::build(&cfg).context("building the mission and its chain")?;
     let st = crate::io::open_out_of(

@@ -7,6 +7,13 @@
 //! [`Transition::Exit`] stops with `tau = t + 1`; otherwise `w_{t+1}` is drawn from row `w_t`
 //! of the chain (or read from a replayed sequence). A run reaching `max_steps`, or the end of
 //! a replayed sequence, is *censored*: its `tau` is a lower bound.
+//!
+//! [`control_variate`] turns a chain-driven study's runs into an estimate of the same mean
+//! with much less variance, given an approximation of the value (the solver's).
+
+mod control_variate;
+
+pub use control_variate::{ControlVariateEstimate, control_variate};
 
 use crate::problem::{ExitReason, Problem, Transition};
 use crate::{Error, Result, TransitionMatrix};
@@ -232,15 +239,8 @@ pub fn simulate<P: Problem, C: Controller + ?Sized>(
         .collect();
     let (runs, trajs): (Vec<_>, Vec<_>) = out.into_iter().unzip();
     let n = runs.len() as f64;
-    let mean = runs.iter().map(|r| r.exit_time as f64).sum::<f64>() / n;
-    let var = if runs.len() > 1 {
-        runs.iter()
-            .map(|r| (r.exit_time as f64 - mean).powi(2))
-            .sum::<f64>()
-            / (n - 1.0)
-    } else {
-        0.0
-    };
+    let exit_times: Vec<f64> = runs.iter().map(|r| r.exit_time as f64).collect();
+    let (mean, var) = control_variate::mean_var(&exit_times);
     let std_dev = var.sqrt();
     let half = 1.96 * std_dev / n.sqrt();
     Ok(MonteCarloResult {
