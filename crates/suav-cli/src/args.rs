@@ -20,8 +20,8 @@ use std::path::{Path, PathBuf};
 /// `--config FILE`: the configuration file (read by [`crate::io::load_config`]).
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ConfigArg {
-    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC and
-    /// fuel grids graded toward SOC_min and M_FR,min).
+    /// Configuration file (default: the tool's defaults, the paper's setup with the SOC grid
+    /// graded toward both bounds and the fuel grid toward M_FR,min).
     #[arg(long)]
     pub config: Option<PathBuf>,
 }

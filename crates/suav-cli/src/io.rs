@@ -26,7 +26,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Loads the configuration from `path`, or the tool's defaults when `None` (the paper's setup
-/// with the SOC and fuel grids graded toward SOC_min and M_FR,min; `suav::Config::paper()` is
+/// with the SOC grid graded toward both bounds and the fuel grid toward M_FR,min;
+/// `suav::Config::paper()` is
 /// the paper's exact one).
 pub fn load_config(path: Option<&Path>) -> Result<suav::Config> {
     match path {

@@ -23,8 +23,9 @@ pub const PAPER_TOML: &str = include_str!("../../../configs/paper.toml");
 /// The `[grid.soc]` block of [`PAPER_TOML`] (replaced in [`default_toml`]).
 const PAPER_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of SOC grid points [-] (Section 5.1: step 0.05)\npoints = 13\n";
 
-/// The tool's default SOC block: the paper's SOC axis graded toward SOC_min.
-const DEFAULT_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of equally spaced SOC points before grading [-] (Section 5.1: step 0.05)\npoints = 13\n# grading of the end cell toward SOC_min: steps first_step, first_step*growth, ... (docs/accuracy.md; the paper grid is uniform)\ngrade = { toward = \"min\", first_step = 0.0005, growth = 1.5 }\n";
+/// The tool's default SOC block: the paper's SOC axis graded toward SOC_min (finely) and
+/// SOC_max (two nodes).
+const DEFAULT_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of equally spaced SOC points before grading [-] (Section 5.1: step 0.05)\npoints = 13\n# grading of the end cells, one table per end: steps first_step, first_step*growth, ... from the bound (docs/accuracy.md; the paper grid is uniform)\ngrade = [{ toward = \"min\", first_step = 0.0005, growth = 1.5 }, { toward = \"max\", first_step = 0.005, growth = 2.0 }]\n";
 
 /// The paper's fuel axis block in [`PAPER_TOML`].
 const PAPER_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] (Section 5.1: M_FR,min)\nmin = 2.0\n# highest hydrogen grid value [g] (Section 5.1: M_FR,max)\nmax = 9.0\n# number of hydrogen grid points [-] (Section 5.1: step 0.5 g)\npoints = 15\n";
@@ -34,7 +35,7 @@ const PAPER_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] 
 const DEFAULT_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] (Section 5.1: M_FR,min)\nmin = 2.0\n# highest hydrogen grid value [g] (Section 5.1: M_FR,max)\nmax = 9.0\n# number of equally spaced hydrogen points before grading [-] (Section 5.1: step 0.5 g)\npoints = 15\n# grading of the end cell toward M_FR,min (docs/accuracy.md; the paper grid is uniform)\ngrade = { toward = \"min\", first_step = 0.005, growth = 1.5 }\n";
 
 /// The documented default configuration that `suav config init` writes: [`PAPER_TOML`] with
-/// the SOC axis graded toward `SOC_min` and the fuel axis toward `M_FR,min` (parsing it gives
+/// the SOC axis graded toward `SOC_min` and `SOC_max` and the fuel axis toward `M_FR,min` (parsing it gives
 /// exactly [`Config::default`]).
 pub fn default_toml() -> String {
     let head = "# sUAV stochastic drift counteraction: the paper's setup.\n";
@@ -42,8 +43,8 @@ pub fn default_toml() -> String {
         .replacen(
             head,
             "# sUAV stochastic drift counteraction: the tool's defaults, the paper's setup with the\n\
-             # SOC and fuel grids graded toward SOC_min and M_FR,min (configs/paper.toml is the\n\
-             # paper's exact grid).\n",
+             # SOC grid graded toward both bounds and the fuel grid toward M_FR,min\n\
+             # (configs/paper.toml is the paper's exact grid).\n",
             1,
         )
         .replacen(PAPER_SOC_BLOCK, DEFAULT_SOC_BLOCK, 1)

@@ -59,6 +59,75 @@ fn default_growth() -> f64 {
     1.5
 }
 
+/// The `grade` key of an axis: one [`Grade`] table, or an array of them with each end graded
+/// at most once (`[{ toward = "min", ... }, { toward = "max", ... }]`: a different first step
+/// and growth at each end).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Grading {
+    /// One grade (toward one end, or both alike).
+    One(Grade),
+    /// One grade per end.
+    PerEnd(Vec<Grade>),
+}
+
+impl From<Grade> for Grading {
+    fn from(g: Grade) -> Self {
+        Self::One(g)
+    }
+}
+
+impl Grading {
+    /// The grades, in the order given.
+    pub fn grades(&self) -> &[Grade] {
+        match self {
+            Self::One(g) => std::slice::from_ref(g),
+            Self::PerEnd(v) => v,
+        }
+    }
+
+    /// Whether the lower and the upper end are graded.
+    pub fn ends(&self) -> (bool, bool) {
+        self.grades().iter().fold((false, false), |(lo, hi), g| {
+            (
+                lo || matches!(g.toward, GradeEnd::Min | GradeEnd::Both),
+                hi || matches!(g.toward, GradeEnd::Max | GradeEnd::Both),
+            )
+        })
+    }
+}
+
+// By hand rather than `untagged`, so that a mistake inside a grade table is reported by the
+// table's own error (the key that is unknown or missing), not as "no variant matched".
+impl<'de> Deserialize<'de> for Grading {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Grading;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(
+                    "a grade table { toward, first_step, growth } or an array of them, one per end",
+                )
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                m: A,
+            ) -> std::result::Result<Grading, A::Error> {
+                Grade::deserialize(serde::de::value::MapAccessDeserializer::new(m))
+                    .map(Grading::One)
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                s: A,
+            ) -> std::result::Result<Grading, A::Error> {
+                Vec::<Grade>::deserialize(serde::de::value::SeqAccessDeserializer::new(s))
+                    .map(Grading::PerEnd)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// One axis of the state grid, in one of the forms of the module docs. A missing `min` or
 /// `max` is the admissible set's bound on that axis (`P_FC`: 0 and `P_FC,max(0)` of eq. 26).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -75,7 +144,7 @@ pub struct AxisSpec {
     pub points: Option<usize>,
     /// The grading of the end cell(s) (graded form).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub grade: Option<Grade>,
+    pub grade: Option<Grading>,
     /// The nodes themselves, strictly increasing (explicit form; excludes the other keys).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub nodes: Option<Vec<f64>>,
@@ -194,8 +263,8 @@ impl AxisSpec {
     }
 }
 
-/// The uniform nodes `base` with the end cell(s) graded by `g`; `name` is the grade's key.
-fn graded(name: &str, base: &[f64], g: &Grade) -> Result<Vec<f64>> {
+/// The offsets from the graded end of grade `g` (key `name`) inside a cell of width `width`.
+fn grade_offsets(name: &str, width: f64, g: &Grade) -> Result<Vec<f64>> {
     if !(g.growth.is_finite() && g.growth > 1.0 && g.growth <= 10.0) {
         return Err(bad(
             &format!("{name}.growth"),
@@ -203,8 +272,6 @@ fn graded(name: &str, base: &[f64], g: &Grade) -> Result<Vec<f64>> {
             "a ratio of successive steps in (1, 10]",
         ));
     }
-    let n = base.len();
-    let width = base[1] - base[0];
     if !(g.first_step.is_finite() && g.first_step > 0.0 && g.first_step < width / 2.0) {
         return Err(bad(
             &format!("{name}.first_step"),
@@ -212,7 +279,6 @@ fn graded(name: &str, base: &[f64], g: &Grade) -> Result<Vec<f64>> {
             format!("a step > 0 and below half the uniform step {width} (the graded cell's width)"),
         ));
     }
-    // Offsets from the graded end inside one cell of width `width`.
     let mut offsets = Vec::new();
     let (mut q, mut h) = (g.first_step, g.first_step);
     // Bounded: a first step of 1e-300 with a growth of 1.0000001 would push billions of offsets
@@ -222,30 +288,83 @@ fn graded(name: &str, base: &[f64], g: &Grade) -> Result<Vec<f64>> {
         h *= g.growth;
         q += h;
     }
-    let mut nodes = Vec::with_capacity(n + 2 * offsets.len());
-    let lower = matches!(g.toward, GradeEnd::Min | GradeEnd::Both);
-    let upper = matches!(g.toward, GradeEnd::Max | GradeEnd::Both);
-    if upper && lower && n == 2 {
-        return Err(bad(
-            &format!("{name}.toward"),
-            "both",
-            "min or max on an axis of 2 points (both ends grade the same cell)",
-        ));
-    }
-    nodes.push(base[0]);
-    if lower {
-        nodes.extend(offsets.iter().map(|o| base[0] + o));
-    }
-    nodes.extend_from_slice(&base[1..n - 1]);
-    if upper {
-        nodes.extend(offsets.iter().rev().map(|o| base[n - 1] - o));
-    }
-    nodes.push(base[n - 1]);
-    if nodes.len() > MAX_AXIS_NODES {
+    if offsets.len() > MAX_AXIS_NODES {
         return Err(bad(
             &format!("{name}.first_step"),
             g.first_step,
             format!("a step that gives at most {MAX_AXIS_NODES} nodes"),
+        ));
+    }
+    Ok(offsets)
+}
+
+/// The uniform nodes `base` with the end cell(s) graded by `grading`; `name` is the grade's key.
+fn graded(name: &str, base: &[f64], grading: &Grading) -> Result<Vec<f64>> {
+    let n = base.len();
+    let per_end = matches!(grading, Grading::PerEnd(_));
+    if grading.grades().is_empty() {
+        return Err(bad(
+            name,
+            "[]",
+            "a grade table, or an array of one or two of them",
+        ));
+    }
+    let (mut lower, mut upper): (Option<Vec<f64>>, Option<Vec<f64>>) = (None, None);
+    for (k, g) in grading.grades().iter().enumerate() {
+        let key = if per_end {
+            format!("{name}[{k}]")
+        } else {
+            name.to_string()
+        };
+        // The cell graded: the first (toward min) or the last (toward max).
+        let lo = matches!(g.toward, GradeEnd::Min | GradeEnd::Both);
+        let hi = matches!(g.toward, GradeEnd::Max | GradeEnd::Both);
+        if (lo && lower.is_some()) || (hi && upper.is_some()) {
+            return Err(bad(
+                &format!("{key}.toward"),
+                format!("{:?}", g.toward).to_lowercase(),
+                "an end that no other grade of this axis grades (each end at most once)",
+            ));
+        }
+        if lo && hi && n == 2 {
+            return Err(bad(
+                &format!("{key}.toward"),
+                "both",
+                "min or max on an axis of 2 points (both ends grade the same cell)",
+            ));
+        }
+        let width = if hi && !lo {
+            base[n - 1] - base[n - 2]
+        } else {
+            base[1] - base[0]
+        };
+        let offsets = grade_offsets(&key, width, g)?;
+        if lo {
+            lower = Some(offsets.clone());
+        }
+        if hi {
+            upper = Some(offsets);
+        }
+    }
+    if n == 2 && lower.is_some() && upper.is_some() {
+        return Err(bad(
+            &format!("{name}[1].toward"),
+            "max",
+            "min or max on an axis of 2 points (both ends grade the same cell)",
+        ));
+    }
+    let (lower, upper) = (lower.unwrap_or_default(), upper.unwrap_or_default());
+    let mut nodes = Vec::with_capacity(n + lower.len() + upper.len());
+    nodes.push(base[0]);
+    nodes.extend(lower.iter().map(|o| base[0] + o));
+    nodes.extend_from_slice(&base[1..n - 1]);
+    nodes.extend(upper.iter().rev().map(|o| base[n - 1] - o));
+    nodes.push(base[n - 1]);
+    if nodes.len() > MAX_AXIS_NODES {
+        return Err(bad(
+            name,
+            nodes.len(),
+            format!("a grading that gives at most {MAX_AXIS_NODES} nodes"),
         ));
     }
     Ok(nodes)
@@ -269,9 +388,11 @@ pub fn split_cells(nodes: &[f64], levels: u32) -> Vec<f64> {
 /// The state grid (Section 5.1): `(SOC, M_FR, P_FC)`.
 ///
 /// The default ([`GridConfig::default`]) is the tool's own grid: the paper's steps, with the
-/// SOC axis graded toward `SOC_min` (first step 0.0005, growth 1.5: 21 SOC nodes instead of
-/// 13) and the fuel axis toward `M_FR,min` (first step 0.005 g, growth 1.5: 23 nodes instead
-/// of 15), 21 x 23 x 51 = 24 633 nodes; chosen by the axis study of docs/accuracy.md. [`GridConfig::paper`] is the paper's uniform grid (`configs/paper.toml`).
+/// SOC axis graded toward `SOC_min` (first step 0.0005, growth 1.5: eight nodes in the first
+/// cell) and toward `SOC_max` (first step 0.005, growth 2: 0.785 and 0.795), 23 SOC nodes
+/// instead of 13, and the fuel axis toward `M_FR,min` (first step 0.005 g, growth 1.5: 23
+/// nodes instead of 15), 23 x 23 x 51 = 26 979 nodes; chosen by the axis study of
+/// docs/accuracy.md (measured with the control-variate estimator of the closed-loop mean). [`GridConfig::paper`] is the paper's uniform grid (`configs/paper.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GridConfig {
@@ -306,19 +427,26 @@ impl Default for GridConfig {
     fn default() -> Self {
         Self {
             soc: AxisSpec {
-                grade: Some(Grade {
-                    toward: GradeEnd::Min,
-                    first_step: 0.0005,
-                    growth: 1.5,
-                }),
+                grade: Some(Grading::PerEnd(vec![
+                    Grade {
+                        toward: GradeEnd::Min,
+                        first_step: 0.0005,
+                        growth: 1.5,
+                    },
+                    Grade {
+                        toward: GradeEnd::Max,
+                        first_step: 0.005,
+                        growth: 2.0,
+                    },
+                ])),
                 ..AxisSpec::uniform(0.2, 0.8, 13)
             },
             fuel_g: AxisSpec {
-                grade: Some(Grade {
+                grade: Some(Grading::One(Grade {
                     toward: GradeEnd::Min,
                     first_step: 0.005,
                     growth: 1.5,
-                }),
+                })),
                 ..AxisSpec::uniform(2.0, 9.0, 15)
             },
             ..Self::paper()
@@ -477,10 +605,10 @@ impl GridConfig {
         let [s, f, p] = self.axis_nodes(params)?;
         let form = |a: &AxisSpec| match (&a.nodes, &a.grade) {
             (Some(_), _) => "explicit",
-            (None, Some(g)) => match g.toward {
-                GradeEnd::Min => "graded toward min",
-                GradeEnd::Max => "graded toward max",
-                GradeEnd::Both => "graded toward both ends",
+            (None, Some(g)) => match g.ends() {
+                (true, false) => "graded toward min",
+                (false, true) => "graded toward max",
+                _ => "graded toward both ends",
             },
             (None, None) => "uniform",
         };
@@ -522,11 +650,14 @@ mod tests {
     fn graded_soc_axis() {
         let g = GridConfig {
             soc: AxisSpec {
-                grade: Some(Grade {
-                    toward: GradeEnd::Min,
-                    first_step: 0.001,
-                    growth: 1.5,
-                }),
+                grade: Some(
+                    Grade {
+                        toward: GradeEnd::Min,
+                        first_step: 0.001,
+                        growth: 1.5,
+                    }
+                    .into(),
+                ),
                 ..AxisSpec::uniform(0.2, 0.8, 13)
             },
             ..GridConfig::paper()
@@ -551,18 +682,88 @@ mod tests {
         let [u, _, _] = GridConfig::paper().axis_nodes(&p()).unwrap();
         assert_eq!(&s[8..], &u[1..]);
         let [d, _, _] = GridConfig::default().axis_nodes(&p()).unwrap();
-        assert_eq!(d.len(), 21);
+        assert_eq!(d.len(), 23);
         assert_relative_eq!(d[1], 0.2005, epsilon = 1e-15);
+        // toward SOC_max: offsets 0.005 and 0.015 (0.035 would leave 0.015 < the next step 0.04)
+        assert_relative_eq!(d[21], 0.795, epsilon = 1e-12);
+        assert_relative_eq!(d[20], 0.785, epsilon = 1e-12);
+        assert_relative_eq!(d[19], 0.75, epsilon = 1e-12);
+    }
+
+    /// One grade per end: each end as its own grade alone would make it, the uniform nodes
+    /// between them kept; the array form parses from TOML; two grades of one end, an empty
+    /// array, and a mistake inside a table are refused with the key.
+    #[test]
+    fn one_grade_per_end() {
+        let lo = Grade {
+            toward: GradeEnd::Min,
+            first_step: 0.1,
+            growth: 2.0,
+        };
+        let hi = Grade {
+            toward: GradeEnd::Max,
+            first_step: 0.05,
+            growth: 3.0,
+        };
+        let axis = |g: Grading| {
+            AxisSpec {
+                grade: Some(g),
+                ..AxisSpec::uniform(0.0, 4.0, 5)
+            }
+            .nodes("x", 0.0, 1.0)
+        };
+        let both = axis(Grading::PerEnd(vec![lo.clone(), hi.clone()])).unwrap();
+        let only_lo = axis(lo.clone().into()).unwrap();
+        let only_hi = axis(hi.clone().into()).unwrap();
+        // lower: 0.1, 0.3; upper: 0.05, 0.2 from 4 (0.65 would leave 0.35 < 1.35)
+        assert_eq!(&both[..4], &only_lo[..4]);
+        assert_eq!(&both[both.len() - 4..], &only_hi[only_hi.len() - 4..]);
+        assert_eq!(both.len(), 5 + 2 + 2);
+        assert_relative_eq!(both[both.len() - 2], 3.95, epsilon = 1e-12);
+        assert_relative_eq!(both[both.len() - 3], 3.8, epsilon = 1e-12);
+        let e = axis(Grading::PerEnd(vec![lo.clone(), lo.clone()]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("x.grade[1].toward") && e.contains("at most once"),
+            "{e}"
+        );
+        let e = axis(Grading::PerEnd(vec![])).unwrap_err().to_string();
+        assert!(e.contains("x.grade") && e.contains("[]"), "{e}");
+        let bad_step = Grade {
+            first_step: 0.9,
+            ..hi
+        };
+        let e = axis(Grading::PerEnd(vec![lo, bad_step]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("x.grade[1].first_step"), "{e}");
+        let parsed: AxisSpec = toml::from_str(
+            "min = 0.0\nmax = 4.0\npoints = 5\n\
+             grade = [{ toward = \"min\", first_step = 0.1, growth = 2.0 }, \
+             { toward = \"max\", first_step = 0.05, growth = 3.0 }]\n",
+        )
+        .unwrap();
+        assert_eq!(parsed.nodes("x", 0.0, 1.0).unwrap(), both);
+        let typo = toml::from_str::<AxisSpec>(
+            "min = 0.0\nmax = 4.0\npoints = 5\ngrade = [{ toward = \"min\", first_stp = 0.1 }]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(typo.contains("first_stp"), "{typo}");
     }
 
     #[test]
     fn grading_both_ends_is_symmetric() {
         let a = AxisSpec {
-            grade: Some(Grade {
-                toward: GradeEnd::Both,
-                first_step: 0.1,
-                growth: 2.0,
-            }),
+            grade: Some(
+                Grade {
+                    toward: GradeEnd::Both,
+                    first_step: 0.1,
+                    growth: 2.0,
+                }
+                .into(),
+            ),
             ..AxisSpec::uniform(0.0, 4.0, 5)
         };
         let n = a.nodes("x", 0.0, 1.0).unwrap();
@@ -638,11 +839,14 @@ mod tests {
             (0.01, 0.5, "growth"),
         ] {
             let e = AxisSpec {
-                grade: Some(Grade {
-                    toward: GradeEnd::Min,
-                    first_step: first,
-                    growth,
-                }),
+                grade: Some(
+                    Grade {
+                        toward: GradeEnd::Min,
+                        first_step: first,
+                        growth,
+                    }
+                    .into(),
+                ),
                 ..AxisSpec::uniform(0.2, 0.8, 4)
             }
             .nodes("grid.soc", 0.0, 1.0)

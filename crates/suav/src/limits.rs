@@ -383,7 +383,7 @@ mod tests {
     fn a_solve_beyond_the_limit_is_refused_with_the_estimate_and_the_key() {
         // the default solve is far under the default limit
         let d = SolveShape {
-            nodes: [21, 23, 51],
+            nodes: [23, 23, 51],
             ..paper()
         };
         let e = check_solve_shape(
@@ -394,7 +394,7 @@ mod tests {
             },
         )
         .unwrap();
-        assert!(e.hours() < 0.25, "{e}");
+        assert!(e.hours() < 0.5, "{e}");
         // a cap of 1e8 passes at delta = 1: about 120 h
         let c = SolverConfig {
             delta: 1.0,

@@ -8,8 +8,8 @@ use std::path::PathBuf;
 /// Configuration subcommands.
 #[derive(Debug, Subcommand)]
 pub enum ConfigCommand {
-    /// Write the default configuration (the paper's setup with the SOC and fuel grids graded
-    /// toward SOC_min and M_FR,min) with a comment on every field.
+    /// Write the default configuration (the paper's setup with the SOC grid graded toward both
+    /// bounds and the fuel grid toward M_FR,min) with a comment on every field.
     Init {
         /// Where to write it; `-` for standard output.
         #[arg(default_value = "suav.toml")]
