@@ -27,8 +27,9 @@ def default_toml() -> str:
 class Config:
     """The tool's configuration (the TOML file of ``suav --config``).
 
-    ``Config()`` is the tool's default (the paper's setup with the SOC and fuel grids graded
-    toward SOC_min and M_FR,min); ``Config.paper()`` the paper's exact one. Keys are dotted
+    ``Config()`` is the tool's default (the paper's setup with the SOC grid graded toward both
+    bounds, the fuel grid toward M_FR,min and 46 P_FC points); ``Config.paper()`` the paper's
+    exact one. Keys are dotted
     (``solver.delta``, ``mission.sources[0].path``); every change is checked as a file is.
     """
 

@@ -12,8 +12,9 @@ use std::path::PathBuf;
 
 /// The configuration of the tool (the file `suav config init` writes).
 ///
-/// `Config()` is the tool's default (the paper's setup with the SOC and fuel grids graded
-/// toward SOC_min and M_FR,min); `Config.paper()` is the paper's exact one.
+/// `Config()` is the tool's default (the paper's setup with the SOC grid graded toward both
+/// bounds, the fuel grid toward M_FR,min and 46 P_FC points); `Config.paper()` is the paper's
+/// exact one.
 #[pyclass(name = "Config", module = "suav")]
 #[derive(Debug, Clone)]
 pub struct PyConfig {

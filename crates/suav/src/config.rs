@@ -23,9 +23,9 @@ pub const PAPER_TOML: &str = include_str!("../../../configs/paper.toml");
 /// The `[grid.soc]` block of [`PAPER_TOML`] (replaced in [`default_toml`]).
 const PAPER_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of SOC grid points [-] (Section 5.1: step 0.05)\npoints = 13\n";
 
-/// The tool's default SOC block: the paper's SOC axis graded toward SOC_min (finely) and
-/// SOC_max (two nodes).
-const DEFAULT_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of equally spaced SOC points before grading [-] (Section 5.1: step 0.05)\npoints = 13\n# grading of the end cells, one table per end: steps first_step, first_step*growth, ... from the bound (docs/accuracy.md; the paper grid is uniform)\ngrade = [{ toward = \"min\", first_step = 0.0005, growth = 1.5 }, { toward = \"max\", first_step = 0.005, growth = 2.0 }]\n";
+/// The tool's default SOC block: the paper's SOC axis graded toward SOC_min (eight nodes) and
+/// SOC_max (five).
+const DEFAULT_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of equally spaced SOC points before grading [-] (Section 5.1: step 0.05)\npoints = 13\n# grading of the end cells, one table per end: steps first_step, first_step*growth, ... from the bound (docs/accuracy.md; the paper grid is uniform)\ngrade = [{ toward = \"min\", first_step = 0.0005, growth = 1.5 }, { toward = \"max\", first_step = 0.002, growth = 1.5 }]\n";
 
 /// The paper's fuel axis block in [`PAPER_TOML`].
 const PAPER_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] (Section 5.1: M_FR,min)\nmin = 2.0\n# highest hydrogen grid value [g] (Section 5.1: M_FR,max)\nmax = 9.0\n# number of hydrogen grid points [-] (Section 5.1: step 0.5 g)\npoints = 15\n";
@@ -34,8 +34,16 @@ const PAPER_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] 
 /// M_FR,min (eight more nodes).
 const DEFAULT_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] (Section 5.1: M_FR,min)\nmin = 2.0\n# highest hydrogen grid value [g] (Section 5.1: M_FR,max)\nmax = 9.0\n# number of equally spaced hydrogen points before grading [-] (Section 5.1: step 0.5 g)\npoints = 15\n# grading of the end cell toward M_FR,min (docs/accuracy.md; the paper grid is uniform)\ngrade = { toward = \"min\", first_step = 0.005, growth = 1.5 }\n";
 
+/// The paper's `P_FC` point count in [`PAPER_TOML`].
+const PAPER_P_FC_POINTS: &str =
+    "# number of P_FC grid points [-] (paper-notes: the figures suggest 51)\npoints = 51\n";
+
+/// The tool's default `P_FC` point count.
+const DEFAULT_P_FC_POINTS: &str = "# number of P_FC grid points [-] (paper-notes: the figures suggest 51; 46, a step of 17.7 W, measured as accurate, docs/accuracy.md)\npoints = 46\n";
+
 /// The documented default configuration that `suav config init` writes: [`PAPER_TOML`] with
-/// the SOC axis graded toward `SOC_min` and `SOC_max` and the fuel axis toward `M_FR,min` (parsing it gives
+/// the SOC axis graded toward `SOC_min` and `SOC_max`, the fuel axis toward `M_FR,min` and 46
+/// `P_FC` points (parsing it gives
 /// exactly [`Config::default`]).
 pub fn default_toml() -> String {
     let head = "# sUAV stochastic drift counteraction: the paper's setup.\n";
@@ -43,12 +51,13 @@ pub fn default_toml() -> String {
         .replacen(
             head,
             "# sUAV stochastic drift counteraction: the tool's defaults, the paper's setup with the\n\
-             # SOC grid graded toward both bounds and the fuel grid toward M_FR,min\n\
-             # (configs/paper.toml is the paper's exact grid).\n",
+             # SOC grid graded toward both bounds, the fuel grid toward M_FR,min and 46 P_FC\n\
+             # points (configs/paper.toml is the paper's exact grid).\n",
             1,
         )
         .replacen(PAPER_SOC_BLOCK, DEFAULT_SOC_BLOCK, 1)
         .replacen(PAPER_FUEL_BLOCK, DEFAULT_FUEL_BLOCK, 1)
+        .replacen(PAPER_P_FC_POINTS, DEFAULT_P_FC_POINTS, 1)
 }
 
 /// The largest configuration file read \[bytes\]: 16 MiB (`configs/paper.toml` is 11 KiB; a

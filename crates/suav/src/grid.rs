@@ -8,14 +8,17 @@
 //!   inserted at distances `h0`, `h0 (1 + r)`, `h0 (1 + r + r^2)`, ... from the graded end, as
 //!   long as the gap left to the cell's far node is at least the next step `h0 r^(k+1)`. So the
 //!   uniform nodes stay where they are (results on the uniform part are comparable node for
-//!   node), and the steps grow geometrically from `h0` to about the uniform step.
+//!   node), and the steps grow geometrically from `h0` to about the uniform step. `grade` may
+//!   also be an array of such tables, each end graded at most once, to grade the two ends with
+//!   different steps ([`Grading`]).
 //!
 //! Why grading: the value of the endurance problem is steep over a few thousandths of SOC next
 //! to `SOC_min` (a state at the bound with `P_FC < P_M` leaves G in one step; one slightly above
 //! it survives by ramping the fuel cell), and linear interpolation between nodes 0.05 apart
 //! smears that layer over the whole first cell (docs/discrepancies.md, section 3). The paper's
 //! uniform grid is kept in `configs/paper.toml`; the tool's default grid is graded toward
-//! `SOC_min` (see [`GridConfig::default`] and docs/accuracy.md for the study that chose it).
+//! `SOC_min` and, less finely, toward `SOC_max`, where a charging state leaves G in one step
+//! (see [`GridConfig::default`] and docs/accuracy.md for the study that chose it).
 //!
 //! The `P_FC` axis used to be given by the flat keys `grid.p_fc_points` and `grid.p_fc_max_w`;
 //! files with those keys still parse ([`GridConfig::normalize`] folds them into `[grid.p_fc]`).
@@ -389,10 +392,12 @@ pub fn split_cells(nodes: &[f64], levels: u32) -> Vec<f64> {
 ///
 /// The default ([`GridConfig::default`]) is the tool's own grid: the paper's steps, with the
 /// SOC axis graded toward `SOC_min` (first step 0.0005, growth 1.5: eight nodes in the first
-/// cell) and toward `SOC_max` (first step 0.005, growth 2: 0.785 and 0.795), 23 SOC nodes
-/// instead of 13, and the fuel axis toward `M_FR,min` (first step 0.005 g, growth 1.5: 23
-/// nodes instead of 15), 23 x 23 x 51 = 26 979 nodes; chosen by the axis study of
-/// docs/accuracy.md (measured with the control-variate estimator of the closed-loop mean). [`GridConfig::paper`] is the paper's uniform grid (`configs/paper.toml`).
+/// cell) and toward `SOC_max` (first step 0.002, growth 1.5: five nodes from 0.798 to 0.774),
+/// 26 SOC nodes instead of 13, the fuel axis toward `M_FR,min` (first step 0.005 g, growth
+/// 1.5: 23 nodes instead of 15), and 46 `P_FC` nodes (step 17.7 W) instead of 51:
+/// 26 x 23 x 46 = 27 508 nodes; chosen by the axis study of docs/accuracy.md (measured with
+/// the control-variate estimator of the closed-loop mean, on 40 random starts).
+/// [`GridConfig::paper`] is the paper's uniform grid (`configs/paper.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GridConfig {
@@ -435,8 +440,8 @@ impl Default for GridConfig {
                     },
                     Grade {
                         toward: GradeEnd::Max,
-                        first_step: 0.005,
-                        growth: 2.0,
+                        first_step: 0.002,
+                        growth: 1.5,
                     },
                 ])),
                 ..AxisSpec::uniform(0.2, 0.8, 13)
@@ -448,6 +453,11 @@ impl Default for GridConfig {
                     growth: 1.5,
                 })),
                 ..AxisSpec::uniform(2.0, 9.0, 15)
+            },
+            p_fc: AxisSpec {
+                min: Some(0.0),
+                points: Some(46),
+                ..AxisSpec::default()
             },
             ..Self::paper()
         }
@@ -682,11 +692,13 @@ mod tests {
         let [u, _, _] = GridConfig::paper().axis_nodes(&p()).unwrap();
         assert_eq!(&s[8..], &u[1..]);
         let [d, _, _] = GridConfig::default().axis_nodes(&p()).unwrap();
-        assert_eq!(d.len(), 23);
+        assert_eq!(d.len(), 26);
         assert_relative_eq!(d[1], 0.2005, epsilon = 1e-15);
-        // toward SOC_max: offsets 0.005 and 0.015 (0.035 would leave 0.015 < the next step 0.04)
-        assert_relative_eq!(d[21], 0.795, epsilon = 1e-12);
-        assert_relative_eq!(d[20], 0.785, epsilon = 1e-12);
+        // toward SOC_max: offsets 0.002, 0.005, 0.0095, 0.01625, 0.026375 (the next, 0.04156,
+        // would leave 0.0084 < the next step 0.0228)
+        for (k, o) in [0.002, 0.005, 0.0095, 0.01625, 0.026375].iter().enumerate() {
+            assert_relative_eq!(d[24 - k], 0.8 - o, epsilon = 1e-12);
+        }
         assert_relative_eq!(d[19], 0.75, epsilon = 1e-12);
     }
 

@@ -5,7 +5,7 @@
 //! solve per method at `delta` 0.95, 0.99 and 1 (and plain value iteration with `V` stored as
 //! `f32` at 0.95) with sweeps, seconds, residual, certified bound gap, difference to plain
 //! value iteration and peak memory; then the policy iteration solve at `delta = 1` on the
-//! tool's default grid (the SOC and fuel axes graded toward `SOC_min` and `M_FR,min`), with its
+//! tool's default grid (the SOC axis graded toward both bounds, the fuel axis toward `M_FR,min`), with its
 //! ratio to the paper grid's solve of the same run (`"default_grid"` in the JSON); last, with
 //! `--refine-levels`, one row per refined paper grid, each run in a child process so that its
 //! peak memory is its own (`"refine_rows"`).

@@ -12,7 +12,8 @@
 //!   own disturbance sequences, with the clairvoyant bound), in `compare/`;
 //! * `summary.json` and `summary.md`, with the paper's numbers beside this run's;
 //! * then the tool's own answer: the same scenarios and comparison on the default grid (the
-//!   SOC and fuel axes graded toward `SOC_min` and `M_FR,min`, `default_grid/`, 200 runs per scenario), and the
+//!   SOC axis graded toward both bounds, the fuel axis toward `M_FR,min`, `default_grid/`, 200
+//!   runs per scenario), and the
 //!   accuracy of the predicted flight time on both grids (`accuracy/`, as `suav accuracy`
 //!   computes it, from the delta = 1 solves above).
 //!
@@ -485,7 +486,7 @@ fn default_grid_figures(out: &Path) -> Result<Vec<crate::figures::FigureInfo>> {
     for f in &mut infos {
         f.name = format!("default_grid_{}", f.name);
         f.caption = format!(
-            "On the tool's default grid (SOC and fuel graded toward their minima): {}",
+            "On the tool's default grid (SOC graded toward both bounds, fuel toward M_FR,min): {}",
             f.caption
         );
         for p in &mut f.files {
@@ -525,8 +526,9 @@ pub fn summary_markdown(s: &Summary) -> String {
     if let Some(d) = &s.default_grid {
         let _ = writeln!(
             md,
-            "\n# The tool's default grid: {}\n\nThe paper's setup with the SOC and fuel axes graded \
-             toward SOC_min and M_FR,min (docs/accuracy.md); {} runs per scenario.\n",
+            "\n# The tool's default grid: {}\n\nThe paper's setup with the SOC axis graded toward \
+             both bounds, the fuel axis toward M_FR,min and 46 P_FC points (docs/accuracy.md); {} \
+             runs per scenario.\n",
             d.description, d.compare.settings.runs
         );
         md.push_str(&super::compare::markdown(
