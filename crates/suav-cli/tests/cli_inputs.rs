@@ -118,10 +118,10 @@ fn parameters_are_checked_against_physical_ranges_by_key() {
 fn a_fuel_cell_axis_far_beyond_the_stack_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     for (text, needles) in [
-        // the example: 51 nodes 2e7 W apart, the fuel cell unusable
+        // the example with the default 46 nodes: 2.2e7 W apart, the fuel cell unusable
         (
             "[grid]\np_fc_max_w = 1e9\n",
-            vec!["grid.p_fc", "50 of 51 outside", "[0, 795"],
+            vec!["grid.p_fc", "45 of 46 outside", "[0, 795"],
         ),
         (
             "[grid.p_fc]\nmin = 0.0\nmax = 5000.0\npoints = 51\n",

@@ -194,7 +194,7 @@ fn axes_far_beyond_the_admissible_set_are_refused() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("`grid.p_fc`") && e.contains("50 of 51 outside") && e.contains("1e9"),
+        e.contains("`grid.p_fc`") && e.contains("45 of 46 outside") && e.contains("1e9"),
         "{e}"
     );
     for (text, key) in [
