@@ -246,15 +246,20 @@ mod tests {
         best
     }
 
-    #[test]
-    fn greedy_box_is_the_minimum_over_the_box() {
-        let mut state = 0x9E3779B97F4A7C15u64;
-        let mut rng = move || {
+    /// Uniform numbers in (0, 1) from a xorshift stream seeded with `state` (the row cases of
+    /// the brute-force tests below).
+    fn uniform_stream(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
             ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    #[test]
+    fn greedy_box_is_the_minimum_over_the_box() {
+        let mut rng = uniform_stream(0x9E3779B97F4A7C15);
         for case in 0..30 {
             let s = 2 + case % 3;
             let m = [2000, 300, 60][s - 2];
@@ -336,13 +341,7 @@ mod tests {
 
     #[test]
     fn greedy_is_the_minimum_over_the_ball() {
-        let mut state = 0x2545F4914F6CDD1Du64;
-        let mut rng = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
+        let mut rng = uniform_stream(0x2545F4914F6CDD1D);
         for case in 0..24 {
             let s = 2 + case % 3;
             let m = [2000, 300, 60][s - 2];
