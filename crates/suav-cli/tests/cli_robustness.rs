@@ -152,9 +152,96 @@ fn robust_solve_records_its_lower_bound() {
             "{lb} {v} {nom}"
         );
     }
+    // The Dirichlet credible balls: the same statement, smaller radii, and the bound still
+    // below the robust value below the nominal prediction.
+    let dir = record(&["--robust-set", "dirichlet"], "dirichlet");
+    assert_eq!(dir["shape"], "dirichlet");
+    assert_eq!(all["shape"], "l1");
+    let median = |r: &Value| r["radius_range"][1].as_f64().unwrap();
+    assert!(
+        median(&dir) < median(&all),
+        "{} {}",
+        median(&dir),
+        median(&all)
+    );
+    for d in dir["starts"].as_array().unwrap() {
+        let (lb, v, nom) = (
+            d["lower_bound_s"].as_f64().unwrap(),
+            d["robust_value_s"].as_f64().unwrap(),
+            d["nominal_prediction_s"].as_f64().unwrap(),
+        );
+        assert!(
+            0.0 < lb && lb <= v + 1e-9 && v <= nom + 1e-2,
+            "{lb} {v} {nom}"
+        );
+    }
     // The per-row statement's radii against the union bound's: the library's
     // `robustness::tests::per_row_radii_are_smaller_than_the_union_bounds` (its robust solve
     // on this configuration at 0.9 reached the iteration cap, and is not run here).
+}
+
+/// `--variants nominal,prior`: only those policies are solved, each with its posterior lower
+/// bound (the 5% quantile of its value over chains drawn from the case's posterior), which
+/// lies below the policy's own prediction; the table has the bound's coverage column.
+#[test]
+fn study_of_chosen_variants_with_posterior_bounds() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path());
+    let out = dir.path().join("rob_np");
+    suav()
+        .args([
+            "robustness",
+            "--quiet",
+            "--cycles",
+            "1,3",
+            "--resamples",
+            "0",
+            "--runs",
+            "4",
+            "--starts",
+            "0.5,0.8",
+            "--variants",
+            "nominal,prior",
+            "--posterior-samples",
+            "6",
+            "--prior-reach",
+            "2",
+            "--config",
+        ])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("robustness.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        v["config"]["variants"],
+        serde_json::json!(["nominal", "prior"])
+    );
+    assert_eq!(v["config"]["prior"]["reach"], 2);
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 4);
+    for c in cases {
+        for s in c["starts"].as_array().unwrap() {
+            let low = s["posterior_low_s"].as_f64().unwrap();
+            let predicted = s["predicted_s"].as_f64().unwrap();
+            assert!(0.0 < low && low <= predicted, "{low} {predicted}");
+            let below = low <= s["flown_ci95_s"][0].as_f64().unwrap();
+            assert_eq!(s["posterior_covered"].as_bool(), Some(below));
+        }
+    }
+    let md = std::fs::read_to_string(out.join("robustness.md")).unwrap();
+    assert!(md.contains("posterior 5% bound covers"), "{md}");
+    assert!(!md.contains("robust"), "{md}");
+    // An unknown policy is refused by name.
+    suav()
+        .args(["robustness", "--variants", "nominal,best", "--out"])
+        .arg(dir.path().join("x"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("best"));
 }
 
 #[test]

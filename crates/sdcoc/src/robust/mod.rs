@@ -33,7 +33,9 @@ mod sets;
 pub use evaluation::{PolicyEvaluator, PolicyValue, Posterior};
 pub use fast::{RobustBellman, RobustReport, solve};
 pub use layered::solve_policy_iteration;
-pub use sets::{kl_interval, l1_radius, worst_expectation};
+pub use sets::{
+    DIRICHLET_PRIOR_MASS, dirichlet_l1_radius, kl_interval, l1_radius, worst_expectation,
+};
 pub(crate) use sets::{worst_in, worst_in_box};
 
 /// The shape of each row's set, and the bound its size comes from.
@@ -51,6 +53,23 @@ pub enum SetShape {
     /// successors: a candidate the row never went to gets at most about `t / n`, where the
     /// ball lets the worst candidate take `r / 2`.
     Kl,
+    /// An L1 ball around the row whose radius is the credible radius of the row's Dirichlet
+    /// posterior ([`dirichlet_l1_radius`]: `Dirichlet(n p_hat + 1 / S)` over the `S`
+    /// candidates, [`DIRICHLET_PRIOR_MASS`]), at `alpha / m` per row for
+    /// [`Confidence::AllRows`] and `alpha` for [`Confidence::PerRow`]. A Bayesian statement
+    /// (the posterior probability that the rows lie in their balls), not a frequentist
+    /// one; the radii are deterministic (ChaCha8 stream `i` of [`DIRICHLET_SEED`] for row
+    /// `i`, [`dirichlet_samples`] draws).
+    Dirichlet,
+}
+
+/// Seed of the draws behind the Dirichlet credible radii ([`SetShape::Dirichlet`]).
+pub const DIRICHLET_SEED: u64 = 0x05dc_0c17;
+
+/// Draws per row behind a Dirichlet credible radius at level `1 - alpha`: enough for about
+/// 20 draws beyond the quantile (`20 / alpha`), at least 2 000 and at most 200 000.
+pub fn dirichlet_samples(alpha: f64) -> usize {
+    ((20.0 / alpha).ceil() as usize).clamp(2_000, 200_000)
 }
 
 /// The mass a sparse row puts on state `j`.
@@ -194,8 +213,10 @@ impl UncertainChain {
         extra: impl Fn(usize) -> Vec<usize>,
     ) -> Result<Self> {
         let ball = Self::from_counts_with(nominal, counts, alpha, confidence, extra)?;
-        if shape == SetShape::L1 {
-            return Ok(ball);
+        match shape {
+            SetShape::L1 => return Ok(ball),
+            SetShape::Dirichlet => return ball.with_dirichlet_radii(counts, alpha, confidence),
+            SetShape::Kl => {}
         }
         let n = ball.nominal.n_states();
         let entries: usize = (0..n)
@@ -226,6 +247,48 @@ impl UncertainChain {
             })
             .collect();
         Self::with_intervals(ball.nominal, ball.candidates, intervals)
+    }
+
+    /// The same candidates with the Dirichlet credible radii of [`SetShape::Dirichlet`]
+    /// (rows without count keep 2, rows of one candidate 0, as the balls of
+    /// [`Self::from_counts_with`]; the rows of more than one candidate and a count share
+    /// `alpha` for [`Confidence::AllRows`]). Rows are independent, drawn in parallel, each
+    /// from its own stream: the radii do not depend on the thread count.
+    fn with_dirichlet_radii(
+        self,
+        counts: &[u64],
+        alpha: f64,
+        confidence: Confidence,
+    ) -> Result<Self> {
+        use rand::SeedableRng;
+        use rayon::prelude::*;
+        let n = self.nominal.n_states();
+        let needs = |i: usize| counts[i] > 0 && self.candidates[i].len() > 1;
+        let sharing = (0..n).filter(|&i| needs(i)).count().max(1);
+        let level = match confidence {
+            Confidence::AllRows => alpha / sharing as f64,
+            Confidence::PerRow => alpha,
+        };
+        let samples = dirichlet_samples(level);
+        let radii = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                if !needs(i) {
+                    return Ok(self.radii[i]);
+                }
+                let c = &self.candidates[i];
+                let center: Vec<f64> = c.iter().map(|&j| mass(self.nominal.row(i), j)).collect();
+                let prior = DIRICHLET_PRIOR_MASS / c.len() as f64;
+                let conc: Vec<f64> = center
+                    .iter()
+                    .map(|&p| counts[i] as f64 * p + prior)
+                    .collect();
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(DIRICHLET_SEED);
+                rng.set_stream(i as u64);
+                dirichlet_l1_radius(&center, &conc, level, samples, &mut rng)
+            })
+            .collect::<Result<Vec<f64>>>()?;
+        Self::new(self.nominal, self.candidates, radii)
     }
 
     /// Every row's set from its count of transitions at level `1 - alpha` for all rows at

@@ -1,10 +1,13 @@
 //! The sets of transition rows around an estimated row and the worst case over them: the
 //! L1 ball of Weissman's concentration bound ([`l1_radius`], the greedy shift of mass of
 //! [`worst_expectation`]) and the box of binomial KL intervals ([`kl_interval`], the greedy
-//! fill of [`worst_in_box`]), robust dynamic programming (Nilim and El Ghaoui 2005; Iyengar
+//! fill of [`worst_in_box`]), the L1 ball of a Dirichlet posterior's credible region
+//! ([`dirichlet_l1_radius`]), robust dynamic programming (Nilim and El Ghaoui 2005; Iyengar
 //! 2005). The chains that carry these sets are in [`super::UncertainChain`].
 
 use crate::{Error, Result};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Gamma};
 
 /// The L1 radius that holds the true row with probability at least `1 - alpha`, from `n`
 /// transitions counted into a row over `support` possible successors (Weissman, Ordentlich,
@@ -33,6 +36,113 @@ pub fn l1_radius(n: u64, support: usize, alpha: f64) -> Result<f64> {
     let ln_sets = s * std::f64::consts::LN_2 + (-(2.0f64.powf(1.0 - s))).ln_1p();
     let eps = (2.0 / n as f64 * (ln_sets - alpha.ln())).sqrt();
     Ok(eps.min(2.0))
+}
+
+/// Uniform prior mass of the Dirichlet credible sets: a row's posterior is
+/// `Dirichlet(n p_hat_j + DIRICHLET_PRIOR_MASS / S)` over its `S` candidates, so a candidate the
+/// row never went to (one the prior's reach or the user's envelope adds) keeps a little
+/// posterior mass, as a uniform pseudo-count of one transition spread over the candidates.
+pub const DIRICHLET_PRIOR_MASS: f64 = 1.0;
+
+/// The L1 radius of a Bayesian credible ball around an estimated row (Petrik and Russel,
+/// "Beyond confidence regions: tight Bayesian ambiguity sets for robust MDPs", NeurIPS 2019,
+/// their BCI set): the `1 - alpha` quantile of `||q - center||_1` over `samples` draws
+/// `q ~ Dirichlet(concentration)` from `rng` (the k-th smallest distance with
+/// `k = ceil((1 - alpha) samples)`). Under that posterior the ball holds the true row with
+/// probability `1 - alpha`, up to the sampling error of the quantile. Where the counts are
+/// many and spread, it is several times smaller than Weissman's [`l1_radius`], whose
+/// `S ln 2` term pays for every subset of the successors.
+///
+/// `center` and `concentration` are indexed alike (the row's candidates). A single
+/// candidate gives 0; a row whose concentrations are all 0 gives 2 (the whole simplex).
+/// Fails on `alpha` outside (0, 1), on `samples < 1 / alpha` (the quantile would be the
+/// largest draw's or beyond it), on lengths that differ, and on a concentration that is
+/// negative or not finite.
+pub fn dirichlet_l1_radius(
+    center: &[f64],
+    concentration: &[f64],
+    alpha: f64,
+    samples: usize,
+    rng: &mut ChaCha8Rng,
+) -> Result<f64> {
+    if !(alpha > 0.0 && alpha < 1.0) {
+        return Err(Error::InvalidParameter {
+            name: "alpha".into(),
+            value: alpha.to_string(),
+            reason: "the credible level's complement must be in (0, 1)".into(),
+        });
+    }
+    if (samples as f64) * alpha < 1.0 {
+        return Err(Error::InvalidParameter {
+            name: "samples".into(),
+            value: samples.to_string(),
+            reason: format!(
+                "expected at least 1 / alpha = {:.0} draws",
+                (1.0 / alpha).ceil()
+            ),
+        });
+    }
+    if center.len() != concentration.len() {
+        return Err(Error::Mismatch(format!(
+            "{} probabilities and {} concentrations",
+            center.len(),
+            concentration.len()
+        )));
+    }
+    if let Some(a) = concentration
+        .iter()
+        .find(|a| !(a.is_finite() && **a >= 0.0))
+    {
+        return Err(Error::InvalidParameter {
+            name: "concentration".into(),
+            value: a.to_string(),
+            reason: "expected finite numbers >= 0".into(),
+        });
+    }
+    if center.len() <= 1 {
+        return Ok(0.0);
+    }
+    if concentration.iter().all(|&a| a == 0.0) {
+        return Ok(2.0);
+    }
+    // Candidates of concentration 0 are never drawn: their share of each draw is 0.
+    let gammas: Vec<Option<Gamma<f64>>> = concentration
+        .iter()
+        .map(|&a| {
+            if a == 0.0 {
+                return Ok(None);
+            }
+            Gamma::new(a, 1.0)
+                .map(Some)
+                .map_err(|e| Error::InvalidParameter {
+                    name: "concentration".into(),
+                    value: a.to_string(),
+                    reason: format!("expected a positive finite Dirichlet parameter ({e})"),
+                })
+        })
+        .collect::<Result<_>>()?;
+    let mut draw = vec![0.0; center.len()];
+    let mut distances = Vec::with_capacity(samples);
+    while distances.len() < samples {
+        let mut total = 0.0;
+        for (d, g) in draw.iter_mut().zip(&gammas) {
+            *d = g.as_ref().map_or(0.0, |g| g.sample(rng));
+            total += *d;
+        }
+        // All gammas underflow only for concentrations far below 1: draw again.
+        if !(total > 0.0 && total.is_finite()) {
+            continue;
+        }
+        distances.push(
+            draw.iter()
+                .zip(center)
+                .map(|(&d, &p)| (d / total - p).abs())
+                .sum::<f64>(),
+        );
+    }
+    let k = (((1.0 - alpha) * samples as f64).ceil() as usize).clamp(1, samples);
+    let (_, kth, _) = distances.select_nth_unstable_by(k - 1, f64::total_cmp);
+    Ok(kth.min(2.0))
 }
 
 /// The least expectation `sum_j q_j value(j)` over the rows `q` with support in
@@ -391,6 +501,156 @@ mod tests {
         // Radius 0: the expectation.
         let got = worst_expectation(&row, &[0, 1, 2, 3], 0.0, |j| v4[j], &mut sc);
         assert_eq!(got, 0.5 * 10.0 + 0.3 * 20.0 + 0.2 * 30.0);
+    }
+
+    fn chacha(stream: u64) -> ChaCha8Rng {
+        use rand::SeedableRng;
+        let mut rng = ChaCha8Rng::seed_from_u64(99);
+        rng.set_stream(stream);
+        rng
+    }
+
+    /// The `1 - alpha` quantile of `2 |x - p|` for `x ~ Beta(a, b)`, by integrating the
+    /// density on a fine grid (the two-candidate case of the credible radius in closed form).
+    fn beta_radius(a: f64, b: f64, p: f64, alpha: f64) -> f64 {
+        let n = 200_000;
+        let h = 1.0 / n as f64;
+        let dens: Vec<f64> = (0..n)
+            .map(|k| {
+                let x = (k as f64 + 0.5) * h;
+                ((a - 1.0) * x.ln() + (b - 1.0) * (1.0 - x).ln()).exp()
+            })
+            .collect();
+        let total: f64 = dens.iter().sum();
+        // P(|x - p| <= t), increasing in t: bisect for 1 - alpha.
+        let mass = |t: f64| -> f64 {
+            dens.iter()
+                .enumerate()
+                .filter(|(k, _)| ((*k as f64 + 0.5) * h - p).abs() <= t)
+                .map(|(_, d)| d)
+                .sum::<f64>()
+                / total
+        };
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if mass(mid) < 1.0 - alpha {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        2.0 * 0.5 * (lo + hi)
+    }
+
+    #[test]
+    fn dirichlet_radius_of_two_candidates_is_the_beta_quantile() {
+        for (a, b, p, alpha) in [
+            (50.5, 50.5, 0.5, 0.05),
+            (8.5, 2.5, 0.75, 0.1),
+            (300.5, 20.5, 0.9375, 0.01),
+        ] {
+            let want = beta_radius(a, b, p, alpha);
+            let got = dirichlet_l1_radius(&[p, 1.0 - p], &[a, b], alpha, 200_000, &mut chacha(1))
+                .unwrap();
+            assert!(
+                (got - want).abs() <= 0.03 * want,
+                "Beta({a}, {b}) at {alpha}: {got} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn dirichlet_radius_shrinks_like_one_over_root_n_and_is_below_weissman() {
+        let p = [0.4, 0.3, 0.2, 0.1, 0.0];
+        let radius = |n: f64| {
+            let conc: Vec<f64> = p
+                .iter()
+                .map(|&q| n * q + DIRICHLET_PRIOR_MASS / 5.0)
+                .collect();
+            dirichlet_l1_radius(&p, &conc, 0.01, 20_000, &mut chacha(2)).unwrap()
+        };
+        let (r100, r10k) = (radius(100.0), radius(10_000.0));
+        let ratio = r100 / r10k;
+        assert!((8.0..12.5).contains(&ratio), "{r100} / {r10k} = {ratio}");
+        for n in [20u64, 100, 1000, 10_000] {
+            let w = l1_radius(n, 5, 0.01).unwrap();
+            let d = radius(n as f64);
+            assert!(d < 0.75 * w, "n = {n}: Dirichlet {d}, Weissman {w}");
+        }
+    }
+
+    /// Drawn with the counts of a true row, the estimate lies inside the credible ball about
+    /// as often as the level says (a frequentist check of a Bayesian set: the uniform prior
+    /// is weak, so with a few hundred counts the two agree to a few points).
+    #[test]
+    fn dirichlet_ball_covers_the_true_row_at_about_its_level() {
+        use rand::RngExt;
+        let truth = [0.5, 0.25, 0.15, 0.1];
+        let (n, alpha, trials) = (400usize, 0.1, 400);
+        let mut rng = chacha(3);
+        let mut covered = 0;
+        for t in 0..trials {
+            let mut counts = [0.0f64; 4];
+            for _ in 0..n {
+                let u: f64 = rng.random();
+                let mut acc = 0.0;
+                let k = truth
+                    .iter()
+                    .position(|&q| {
+                        acc += q;
+                        u < acc
+                    })
+                    .unwrap_or(3);
+                counts[k] += 1.0;
+            }
+            let p_hat: Vec<f64> = counts.iter().map(|c| c / n as f64).collect();
+            let conc: Vec<f64> = counts
+                .iter()
+                .map(|c| c + DIRICHLET_PRIOR_MASS / 4.0)
+                .collect();
+            let r = dirichlet_l1_radius(&p_hat, &conc, alpha, 2_000, &mut chacha(100 + t)).unwrap();
+            let d: f64 = p_hat.iter().zip(&truth).map(|(a, b)| (a - b).abs()).sum();
+            covered += usize::from(d <= r);
+        }
+        let rate = covered as f64 / trials as f64;
+        assert!(
+            (0.84..=0.96).contains(&rate),
+            "coverage {rate} at level 0.9"
+        );
+    }
+
+    #[test]
+    fn dirichlet_radius_edge_cases_and_refusals() {
+        let mut rng = chacha(4);
+        assert_eq!(
+            dirichlet_l1_radius(&[1.0], &[5.0], 0.05, 100, &mut rng).unwrap(),
+            0.0
+        );
+        assert_eq!(
+            dirichlet_l1_radius(&[0.5, 0.5], &[0.0, 0.0], 0.05, 100, &mut rng).unwrap(),
+            2.0
+        );
+        // A candidate of concentration 0 is never drawn: the row is certain.
+        let r = dirichlet_l1_radius(&[1.0, 0.0], &[10.0, 0.0], 0.05, 100, &mut rng).unwrap();
+        assert!(r.abs() < 1e-12, "{r}");
+        for (c, k, a, s) in [
+            (vec![0.5, 0.5], vec![1.0, 1.0], 0.0, 100),
+            (vec![0.5, 0.5], vec![1.0, 1.0], 1.0, 100),
+            (vec![0.5, 0.5], vec![1.0, 1.0], 0.05, 10),
+            (vec![0.5, 0.5], vec![1.0], 0.05, 100),
+            (vec![0.5, 0.5], vec![1.0, -1.0], 0.05, 100),
+            (vec![0.5, 0.5], vec![1.0, f64::NAN], 0.05, 100),
+        ] {
+            assert!(
+                dirichlet_l1_radius(&c, &k, a, s, &mut rng).is_err(),
+                "{c:?} {k:?} {a} {s}"
+            );
+        }
+        // The same stream gives the same radius.
+        let a = dirichlet_l1_radius(&[0.6, 0.4], &[6.0, 4.0], 0.05, 1000, &mut chacha(5)).unwrap();
+        let b = dirichlet_l1_radius(&[0.6, 0.4], &[6.0, 4.0], 0.05, 1000, &mut chacha(5)).unwrap();
+        assert_eq!(a.to_bits(), b.to_bits());
     }
 
     #[test]

@@ -291,13 +291,7 @@ fn prediction_section(
         seed: cfg.simulation.seed,
         ..PredictionSettings::default()
     };
-    let input = PredictionInput {
-        cfg,
-        chain: &setup.chain,
-        cells: &setup.cells,
-        problem: &setup.problem,
-        solution,
-    };
+    let input = PredictionInput::of_setup(cfg, setup, solution);
     let preds = suav::robustness::predictions(input, &starts, &settings)
         .context("the predictions' uncertainty from the chain's counts")?;
     let mut m = format!(

@@ -30,10 +30,35 @@ pub struct RobustnessArgs {
     /// Confidence 1 - alpha of the robust sets (default 0.95).
     #[arg(long, default_value_t = 0.95)]
     pub confidence: f64,
-    /// Shape of the robust sets: l1 (an L1 ball per row, Weissman's radius) or kl (a box of
-    /// binomial Chernoff/KL intervals per successor; tighter for concentrated rows).
+    /// Shape of the robust sets: l1 (an L1 ball per row, Weissman's radius), kl (a box of
+    /// binomial Chernoff/KL intervals per successor; tighter for concentrated rows) or
+    /// dirichlet (an L1 ball per row whose radius is the credible radius of the row's Dirichlet
+    /// posterior: a Bayesian statement, the tightest of the three).
     #[arg(long, value_enum, default_value = "l1")]
     pub robust_set: RobustSet,
+    /// The policies solved and flown per case (comma-separated; default all four: nominal,
+    /// prior, robust, robust_row). The robust solves are the slow part: `nominal,prior`
+    /// gives the learning curve of the counted and the prior-smoothed chains alone.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [
+        VariantArg::Nominal, VariantArg::Prior, VariantArg::Robust, VariantArg::RobustRow])]
+    pub variants: Vec<VariantArg>,
+    /// The prior of the prior-smoothed and robust chains: the least pseudo-count per row
+    /// (default 1), spread uniformly over the cells within `--prior-reach` bins.
+    #[arg(long, default_value_t = 1.0)]
+    pub prior_pseudo_count: f64,
+    /// The prior: the least total count per row, prior included (default 20).
+    #[arg(long, default_value_t = 20.0)]
+    pub prior_min_count: f64,
+    /// The prior: how far, in bins along each axis of the chain, it spreads (default 1). A
+    /// reach of 2 or more gives rows to cells two bins beyond the logged ones (steeper climbs
+    /// than any in the data, where the cells exist: with `gamma_envelope_deg`).
+    #[arg(long, default_value_t = 1)]
+    pub prior_reach: usize,
+    /// Posterior samples of each case's chain behind the nominal and prior policies' lower
+    /// bounds (the `1 - confidence` quantile of the policy's value over chains drawn from the
+    /// rows' Dirichlet posterior; default 40; 0: none).
+    #[arg(long, default_value_t = 40)]
+    pub posterior_samples: usize,
     // `--runs` and `--seed` have defaults of the study's own (`StudyConfig::default()`), not
     // the configuration's: not `crate::args::{RunsArg, SeedArg}`.
     /// Monte Carlo runs per flight (default 300).
@@ -50,6 +75,32 @@ pub struct RobustnessArgs {
     pub output: crate::args::OutputArgs,
 }
 
+/// `--variants`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum VariantArg {
+    /// The counts as they are.
+    Nominal,
+    /// The counts with the prior's pseudo-counts.
+    Prior,
+    /// The prior's chain solved robustly, all rows' sets at once.
+    Robust,
+    /// The prior's chain solved robustly, each row's set on its own.
+    RobustRow,
+}
+
+impl VariantArg {
+    /// The library's variant.
+    pub fn variant(self) -> suav::robustness::Variant {
+        use suav::robustness::Variant;
+        match self {
+            VariantArg::Nominal => Variant::Nominal,
+            VariantArg::Prior => Variant::Prior,
+            VariantArg::Robust => Variant::Robust,
+            VariantArg::RobustRow => Variant::RobustRow,
+        }
+    }
+}
+
 /// `--robust-set`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RobustSet {
@@ -57,6 +108,8 @@ pub enum RobustSet {
     L1,
     /// A box of KL intervals per row.
     Kl,
+    /// An L1 ball per row, radius from the row's Dirichlet posterior (a Bayesian credible set).
+    Dirichlet,
 }
 
 impl RobustSet {
@@ -65,6 +118,7 @@ impl RobustSet {
         match self {
             RobustSet::L1 => sdcoc::robust::SetShape::L1,
             RobustSet::Kl => sdcoc::robust::SetShape::Kl,
+            RobustSet::Dirichlet => sdcoc::robust::SetShape::Dirichlet,
         }
     }
 }
@@ -83,6 +137,13 @@ pub fn run(a: RobustnessArgs) -> Result<()> {
         shape: a.robust_set.shape(),
         runs: a.runs,
         seed: a.seed,
+        variants: a.variants.iter().map(|v| v.variant()).collect(),
+        posterior_samples: a.posterior_samples,
+        prior: sdcoc::markov::Prior {
+            pseudo_count: a.prior_pseudo_count,
+            min_count: a.prior_min_count,
+            reach: a.prior_reach,
+        },
         ..StudyConfig::default()
     };
     study
@@ -119,8 +180,8 @@ pub fn run(a: RobustnessArgs) -> Result<()> {
 /// The flags of `suav solve --robust` (flattened into `suav solve`'s arguments).
 #[derive(Debug, Args)]
 pub struct RobustSolveArgs {
-    /// Robust solve (sdcoc::robust, robust modified policy iteration): the worst case over an
-    /// L1 ball around each row of the chain, radius from the row's counts; from the nominal
+    /// Robust solve (sdcoc::robust, robust modified policy iteration): the worst case over a
+    /// set around each row of the chain (`--robust-set`), sized from the row's counts; from the nominal
     /// value. solve.json records the robust value and its certified lower bound per start
     /// (key `robust`).
     #[arg(long, conflicts_with_all = ["adapt_grid", "resume"])]
@@ -132,6 +193,10 @@ pub struct RobustSolveArgs {
     /// (smaller radii, a weaker statement; docs/robustness.md).
     #[arg(long, requires = "robust")]
     pub robust_per_row: bool,
+    /// Shape of the robust sets: l1 (Weissman's radius, default), kl (boxes of KL intervals)
+    /// or dirichlet (L1 balls of the rows' Dirichlet credible radius; a Bayesian statement).
+    #[arg(long, value_enum, default_value = "l1", requires = "robust")]
+    pub robust_set: RobustSet,
 }
 
 impl RobustSolveArgs {
@@ -149,7 +214,8 @@ impl RobustSolveArgs {
         } else {
             sdcoc::robust::Confidence::AllRows
         };
-        suav::robustness::solve_for_folder(cfg, setup, (self.robust_confidence, statement))
+        let sets = (self.robust_confidence, statement, self.robust_set.shape());
+        suav::robustness::solve_for_folder(cfg, setup, sets)
             .map(Some)
             .context("the robust solve")
     }

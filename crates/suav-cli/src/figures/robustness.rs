@@ -16,7 +16,9 @@ pub(crate) fn learning_curve(study: &Study) -> Result<Spec> {
             "minutes of data",
             "loss against the full-data policy [%]",
         );
-        for (k, variant) in Variant::ALL.iter().enumerate() {
+        for variant in &study.config.variants {
+            // The colour of a policy does not depend on which others the study ran.
+            let k = Variant::ALL.iter().position(|v| v == variant).unwrap_or(0);
             let color = colors::CYCLE[k % colors::CYCLE.len()];
             let rows: Vec<_> = study
                 .summary

@@ -2,11 +2,13 @@
 //! for every policy) and replayed on the held-out blocks, measured against the full-data
 //! policy.
 
+use super::prediction::{PredictionInput, PredictionSettings, posterior_values, quantile};
 use super::solve::{Solved, solve_nominal};
 use super::{StartResult, StudyConfig, Variant, mean_ci};
 use crate::experiment::{self, Setup};
 use crate::hybrid::Operating;
 use crate::{Config, Result};
+use sdcoc::markov::Prior;
 use sdcoc::montecarlo::{Disturbance, InitialDisturbance, MonteCarloConfig, simulate};
 
 /// Exit times \[s\] of `runs` flights of `solution` (a policy of `sub`) in the chain of
@@ -205,9 +207,51 @@ impl<'a> Reference<'a> {
                 replay_mean_s: replay,
                 replay_full_mean_s: replay_full,
                 replay_loss: replay.zip(replay_full).map(|(r, f)| 1.0 - r / f),
+                posterior_low_s: None,
+                posterior_covered: None,
             });
         }
+        self.posterior_bounds(setup, solved, variant, &mut starts)?;
         Ok(starts)
+    }
+
+    /// For the nominal and prior policies (their promise has no bound of its own), with
+    /// [`StudyConfig::posterior_samples`] of at least 2: the `1 - confidence` quantile of the
+    /// fixed policy's value over chains drawn from the case's posterior (the counts, plus the
+    /// study's prior for [`Variant::Prior`]), and whether it lies at or below the flown mean's
+    /// lower 95% limit.
+    fn posterior_bounds(
+        &self,
+        setup: &Setup,
+        solved: &Solved,
+        variant: Variant,
+        starts: &mut [StartResult],
+    ) -> Result<()> {
+        let (cfg, study) = (self.cfg, self.study);
+        if variant.confidence().is_some() || study.posterior_samples < 2 {
+            return Ok(());
+        }
+        let prior = match variant {
+            Variant::Prior => study.prior,
+            _ => Prior::default(),
+        };
+        let settings = PredictionSettings {
+            samples: study.posterior_samples,
+            seed: study.seed,
+            epsilon: study.robust_epsilon,
+            ..PredictionSettings::default()
+        };
+        let input = PredictionInput::of_setup(cfg, setup, &solved.solution);
+        let x0s: Vec<[f64; 3]> = study.starts.iter().map(|&soc| x0(cfg, soc)).collect();
+        let Some(draws) = posterior_values(input, &prior, &x0s, &settings)? else {
+            return Ok(());
+        };
+        for (r, xs) in starts.iter_mut().zip(&draws) {
+            let low = quantile(xs, 1.0 - study.confidence);
+            r.posterior_low_s = Some(low);
+            r.posterior_covered = Some(low <= r.flown_ci95_s[0]);
+        }
+        Ok(())
     }
 
     /// Per start, SOC_0 and the full-data policy's mean flight with its 95% interval.

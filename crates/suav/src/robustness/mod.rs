@@ -35,8 +35,8 @@ mod flights;
 mod prediction;
 pub use prediction::{
     DEFAULT_SAMPLES, PredictionInput, PredictionInterval, PredictionSettings,
-    PredictionUncertainty, RowCounts, prediction_uncertainty, predictions, uncertain_chain_of,
-    uncertain_chain_shaped,
+    PredictionUncertainty, RowCounts, posterior_values, prediction_uncertainty, predictions,
+    uncertain_chain_of, uncertain_chain_shaped,
 };
 mod solve;
 use flights::Reference;
@@ -71,6 +71,13 @@ pub struct StudyConfig {
     pub robust_epsilon: f64,
     /// The most sweeps of a robust solve. Default 20 000.
     pub robust_max_sweeps: usize,
+    /// The policies solved and flown per case, in this order. Default all four
+    /// ([`Variant::ALL`]); a robust variant without [`Variant::Prior`] before it starts its
+    /// solve from zero instead of the prior's value.
+    pub variants: Vec<Variant>,
+    /// Posterior samples behind the nominal and prior policies' lower bounds
+    /// ([`StartResult::posterior_low_s`]; fewer than 2: none). Default 40.
+    pub posterior_samples: usize,
 }
 
 impl Default for StudyConfig {
@@ -90,6 +97,8 @@ impl Default for StudyConfig {
             seed: 17,
             robust_epsilon: 1e-3,
             robust_max_sweeps: 20_000,
+            variants: Variant::ALL.to_vec(),
+            posterior_samples: 40,
         }
     }
 }
@@ -125,6 +134,18 @@ impl StudyConfig {
             return Err(bad("robust_epsilon", self.robust_epsilon, "a number > 0"));
         }
         self.prior.check()?;
+        let distinct = self
+            .variants
+            .iter()
+            .enumerate()
+            .all(|(k, v)| !self.variants[..k].contains(v));
+        if self.variants.is_empty() || !distinct {
+            return Err(bad(
+                "variants",
+                &self.variants,
+                "one or more distinct policies (nominal, prior, robust, robust_row)",
+            ));
+        }
         Ok(())
     }
 }
@@ -204,6 +225,13 @@ pub struct StartResult {
     pub replay_full_mean_s: Option<f64>,
     /// `1 - replay / full replay` \[-\].
     pub replay_loss: Option<f64>,
+    /// Nominal and prior policies: the `1 - confidence` quantile of the policy's value over
+    /// [`StudyConfig::posterior_samples`] chains drawn from the case's posterior \[s\] (a
+    /// Bayesian lower bound on its promise: the chain's sampling error, not the rows the data
+    /// never reached); `None` for the robust policies or without samples.
+    pub posterior_low_s: Option<f64>,
+    /// Whether [`Self::posterior_low_s`] lies at or below the flown mean's lower 95% limit.
+    pub posterior_covered: Option<bool>,
 }
 
 /// One chain's policy.
@@ -254,6 +282,9 @@ pub struct SummaryRow {
     pub overpromise_mean_s: f64,
     /// Share of cases whose promise covers.
     pub coverage: f64,
+    /// Share of the cases with a posterior lower bound ([`StartResult::posterior_low_s`]:
+    /// nominal and prior policies) whose bound covers; `None` where no case has one.
+    pub posterior_coverage: Option<f64>,
     /// Mean held-out replay loss over the cases that have held-out blocks.
     pub replay_loss_mean: Option<f64>,
 }
@@ -323,7 +354,7 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
             let plain = Setup::from_chain(cfg, full.mission.clone(), plain)?;
             let smoothed = Setup::from_chain(cfg, full.mission.clone(), smoothed)?;
             let mut prior_value = None;
-            for variant in Variant::ALL {
+            for &variant in &study.variants {
                 progress(&format!(
                     "{amount} blocks {}, {}",
                     resample.map_or("(first)".to_string(), |r| format!("(resample {r})")),
@@ -428,7 +459,7 @@ fn draws(
 fn summarize(cases: &[Case], study: &StudyConfig, block_minutes: f64) -> Vec<SummaryRow> {
     let mut rows = Vec::new();
     for &amount in &study.amounts {
-        for variant in Variant::ALL {
+        for &variant in &study.variants {
             for (s, &soc) in study.starts.iter().enumerate() {
                 let of: Vec<&StartResult> = cases
                     .iter()
@@ -458,6 +489,11 @@ fn summarize(cases: &[Case], study: &StudyConfig, block_minutes: f64) -> Vec<Sum
                         .sum::<f64>()
                         / k,
                     coverage: of.iter().filter(|r| r.covered).count() as f64 / k,
+                    posterior_coverage: {
+                        let c: Vec<bool> = of.iter().filter_map(|r| r.posterior_covered).collect();
+                        (!c.is_empty())
+                            .then(|| c.iter().filter(|&&x| x).count() as f64 / c.len() as f64)
+                    },
                     replay_loss_mean: {
                         let r: Vec<f64> = of.iter().filter_map(|r| r.replay_loss).collect();
                         (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
@@ -471,12 +507,16 @@ fn summarize(cases: &[Case], study: &StudyConfig, block_minutes: f64) -> Vec<Sum
 
 /// The summary as a markdown table.
 pub fn markdown(study: &Study) -> String {
-    let mut s = String::from(
-        "| blocks | minutes | policy | SOC_0 | cases | loss (first blocks) | mean loss | loss range | promise - flight [s] | promise covers | held-out replay loss |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    let mut s = format!(
+        "| blocks | minutes | policy | SOC_0 | cases | loss (first blocks) | mean loss | loss range | promise - flight [s] | promise covers | posterior {:.0}% bound covers | held-out replay loss |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        100.0 * (1.0 - study.config.confidence)
     );
+    let pct = |x: Option<f64>, digits: usize| {
+        x.map_or("-".to_string(), |l| format!("{:.*}%", digits, 100.0 * l))
+    };
     for r in &study.summary {
         s.push_str(&format!(
-            "| {} | {:.1} | {} | {} | {} | {:.1}% | {:.1}% | [{:.1}%, {:.1}%] | {:.0} | {:.0}% | {} |\n",
+            "| {} | {:.1} | {} | {} | {} | {:.1}% | {:.1}% | [{:.1}%, {:.1}%] | {:.0} | {:.0}% | {} | {} |\n",
             r.amount,
             r.minutes,
             r.variant.label(),
@@ -488,8 +528,8 @@ pub fn markdown(study: &Study) -> String {
             100.0 * r.loss_range[1],
             r.overpromise_mean_s,
             100.0 * r.coverage,
-            r.replay_loss_mean
-                .map_or("-".to_string(), |l| format!("{:.1}%", 100.0 * l))
+            pct(r.posterior_coverage, 0),
+            pct(r.replay_loss_mean, 1),
         ));
     }
     s
@@ -520,6 +560,14 @@ mod tests {
             },
             StudyConfig {
                 runs: 1,
+                ..s.clone()
+            },
+            StudyConfig {
+                variants: vec![],
+                ..s.clone()
+            },
+            StudyConfig {
+                variants: vec![Variant::Prior, Variant::Nominal, Variant::Prior],
                 ..s.clone()
             },
         ] {

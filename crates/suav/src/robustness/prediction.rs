@@ -14,7 +14,7 @@ use crate::experiment;
 use crate::problem::SuavProblem;
 use crate::solution_dir::LoadedSolution;
 use crate::{Config, Result};
-use sdcoc::markov::EstimatedChain;
+use sdcoc::markov::{EstimatedChain, Prior};
 use sdcoc::robust::{Confidence, PolicyEvaluator, Posterior, SetShape, UncertainChain};
 use sdcoc::{Solution, TransitionMatrix};
 use serde::{Deserialize, Serialize};
@@ -178,8 +178,11 @@ fn state_counts(chain: &EstimatedChain, cells: &[usize]) -> Result<Vec<u64>> {
 /// The posterior of the rows: concentration `M_i + a_i` for a counted row (`a_i` the prior's
 /// mass, [`sdcoc::markov::Prior::weight`], where the prior changed the row), 0 (not drawn)
 /// for a row without counts (a prior-only row keeps its estimate).
-fn posterior_of(cfg: &Config, counts: &[u64], transitions: &TransitionMatrix) -> Result<Posterior> {
-    let prior = &cfg.mission.chain.prior;
+fn posterior_of(
+    prior: &Prior,
+    counts: &[u64],
+    transitions: &TransitionMatrix,
+) -> Result<Posterior> {
     let concentration = counts
         .iter()
         .map(|&m| {
@@ -195,7 +198,7 @@ fn posterior_of(cfg: &Config, counts: &[u64], transitions: &TransitionMatrix) ->
 }
 
 /// The `q` quantile of sorted `xs` (linear between order statistics; NaN if empty).
-fn quantile(xs: &[f64], q: f64) -> f64 {
+pub(super) fn quantile(xs: &[f64], q: f64) -> f64 {
     if xs.is_empty() {
         return f64::NAN;
     }
@@ -220,6 +223,20 @@ pub struct PredictionInput<'a> {
     pub solution: &'a Solution,
 }
 
+impl<'a> PredictionInput<'a> {
+    /// The input of a solution of `setup` (its chain, disturbance states and problem),
+    /// solved with `cfg`.
+    pub fn of_setup(cfg: &'a Config, setup: &'a experiment::Setup, solution: &'a Solution) -> Self {
+        Self {
+            cfg,
+            chain: &setup.chain,
+            cells: &setup.cells,
+            problem: &setup.problem,
+            solution,
+        }
+    }
+}
+
 impl<'a> From<&'a LoadedSolution> for PredictionInput<'a> {
     fn from(l: &'a LoadedSolution) -> Self {
         Self {
@@ -230,6 +247,115 @@ impl<'a> From<&'a LoadedSolution> for PredictionInput<'a> {
             solution: &l.solution,
         }
     }
+}
+
+/// Refuses fewer than 2 posterior samples.
+fn check_samples(settings: &PredictionSettings) -> Result<()> {
+    if settings.samples < 2 {
+        return Err(bad(
+            "samples",
+            settings.samples,
+            "expected at least 2 posterior samples",
+        ));
+    }
+    Ok(())
+}
+
+/// The solver settings of a policy's evaluations: the solution's `delta` and interpolation,
+/// the configuration's solver otherwise, stopping at `epsilon`.
+fn evaluation_config(
+    cfg: &Config,
+    sol: &Solution,
+    epsilon: f64,
+) -> Result<sdcoc::solver::CheckedConfig> {
+    let mut c = cfg.solver.to_sdcoc();
+    c.delta = sol.config.delta;
+    c.interpolation = sol.config.interpolation;
+    c.epsilon = epsilon;
+    Ok(c.check()?)
+}
+
+/// Reads a value of the input's grid at the starts, over the `w0` distribution of
+/// `simulate` (the mission's occupancy).
+struct StartValues<'a> {
+    problem: &'a SuavProblem,
+    shell: Solution,
+    init: Vec<f64>,
+    starts: &'a [[f64; 3]],
+}
+
+impl<'a> StartValues<'a> {
+    fn new(input: PredictionInput<'a>, starts: &'a [[f64; 3]]) -> Self {
+        Self {
+            problem: input.problem,
+            shell: Solution {
+                value: Vec::new(),
+                ..input.solution.clone()
+            },
+            init: experiment::initial_distribution(input.chain, input.cells),
+            starts,
+        }
+    }
+
+    /// The value `value` (`[w][node]` on the input's grid) at every start \[s\].
+    fn of(&self, value: &[f64]) -> Vec<f64> {
+        let s = Solution {
+            value: value.to_vec(),
+            ..self.shell.clone()
+        };
+        self.starts
+            .iter()
+            .map(|&x0| experiment::predicted_value_s(self.problem, &s, x0, &self.init))
+            .collect()
+    }
+}
+
+/// The input's policy (fixed) evaluated in `settings.samples` chains drawn from the rows'
+/// posterior (`Dirichlet(M_i + prior mass)`, [`PredictionInterval::posterior_q025_s`] without
+/// the robust evaluation): per start, the sorted values \[s\] over the draws (the `w0`
+/// distribution of `simulate`). `prior` is the one the chain was counted with (its mass
+/// joins the counts of a counted row). `None` when the chain has no counts. Sample `k` draws
+/// from ChaCha stream `k` of `settings.seed`: the same numbers on any number of threads.
+pub fn posterior_values(
+    input: PredictionInput<'_>,
+    prior: &Prior,
+    starts: &[[f64; 3]],
+    settings: &PredictionSettings,
+) -> Result<Option<Vec<Vec<f64>>>> {
+    check_samples(settings)?;
+    let sol = input.solution;
+    let Ok(counts) = state_counts(input.chain, input.cells) else {
+        return Ok(None);
+    };
+    // The evaluator's plan is built over the rows' candidates; the balls themselves are not
+    // used here.
+    let set = uncertain_chain_of(
+        input.chain,
+        input.cells,
+        &sol.chain,
+        0.95,
+        Confidence::AllRows,
+    )?;
+    let posterior = posterior_of(prior, &counts, &sol.chain)?;
+    let checked = evaluation_config(input.cfg, sol, settings.epsilon)?;
+    let ev = PolicyEvaluator::new(input.problem, &sol.grid, &set, &sol.policy, &checked)?;
+    let at = StartValues::new(input, starts);
+    let draws = ev.posterior(
+        &posterior,
+        settings.samples,
+        settings.seed,
+        Some(&sol.value),
+        |v| at.of(&v.value),
+    )?;
+    Ok(Some(
+        (0..starts.len())
+            .map(|k| {
+                let mut xs: Vec<f64> = draws.iter().map(|d| d[k]).collect();
+                xs.sort_by(f64::total_cmp);
+                xs
+            })
+            .collect(),
+    ))
 }
 
 /// The prediction of `l`'s policy from `x0` with its uncertainty; see [`predictions`].
@@ -266,13 +392,7 @@ pub fn predictions(
             "expected a finite tolerance > 0 [steps]",
         ));
     }
-    if settings.samples < 2 {
-        return Err(bad(
-            "samples",
-            settings.samples,
-            "expected at least 2 posterior samples",
-        ));
-    }
+    check_samples(settings)?;
     let PredictionInput {
         cfg,
         chain,
@@ -299,28 +419,11 @@ pub fn predictions(
         settings.confidence,
         Confidence::AllRows,
     )?;
-    let posterior = posterior_of(cfg, &counts, &sol.chain)?;
-    let mut c = cfg.solver.to_sdcoc();
-    c.delta = sol.config.delta;
-    c.interpolation = sol.config.interpolation;
-    c.epsilon = settings.epsilon;
-    let checked = c.check()?;
+    let posterior = posterior_of(&cfg.mission.chain.prior, &counts, &sol.chain)?;
+    let checked = evaluation_config(cfg, sol, settings.epsilon)?;
     let ev = PolicyEvaluator::new(problem, &sol.grid, &set, &sol.policy, &checked)?;
-    let init = experiment::initial_distribution(chain, cells);
-    let shell = Solution {
-        value: Vec::new(),
-        ..sol.clone()
-    };
-    let at = |value: &[f64]| -> Vec<f64> {
-        let s = Solution {
-            value: value.to_vec(),
-            ..shell.clone()
-        };
-        starts
-            .iter()
-            .map(|&x0| experiment::predicted_value_s(problem, &s, x0, &init))
-            .collect()
-    };
+    let values = StartValues::new(input, starts);
+    let at = |value: &[f64]| values.of(value);
     let t1 = std::time::Instant::now();
     let nominal = ev.nominal(Some(&sol.value))?;
     let evaluation_seconds = t1.elapsed().as_secs_f64();

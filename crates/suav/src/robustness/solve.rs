@@ -31,6 +31,21 @@ pub fn uncertain_chain_with(
     )
 }
 
+/// The robust sets of a setup's chain at `(confidence, statement, shape)`
+/// ([`super::uncertain_chain_shaped`]).
+fn sets_of(
+    setup: &Setup,
+    (confidence, statement, shape): (f64, Confidence, SetShape),
+) -> Result<UncertainChain> {
+    super::uncertain_chain_shaped(
+        &setup.chain,
+        &setup.cells,
+        &setup.transitions,
+        confidence,
+        (statement, shape),
+    )
+}
+
 /// A policy, its solve's figures, and the certified lower bound's factors (robust only).
 pub(super) struct Solved {
     pub(super) solution: sdcoc::Solution,
@@ -115,13 +130,7 @@ pub fn solve_robust_shaped(
     max_sweeps: usize,
     start: Option<&[f64]>,
 ) -> Result<sdcoc::robust::RobustReport> {
-    let set = super::uncertain_chain_shaped(
-        &setup.chain,
-        &setup.cells,
-        &setup.transitions,
-        confidence,
-        (statement, shape),
-    )?;
+    let set = sets_of(setup, (confidence, statement, shape))?;
     let mut s = cfg.solver.clone();
     s.delta = 1.0;
     let mut c = s.to_sdcoc();
@@ -182,7 +191,10 @@ pub struct RobustRecord {
     pub confidence: f64,
     /// What the level promises (all rows at once, or each row).
     pub statement: Confidence,
-    /// The rows' L1 radii: least, median and largest.
+    /// The sets' shape (L1 balls by Weissman's bound, KL boxes, or Dirichlet credible balls).
+    pub shape: SetShape,
+    /// The rows' L1 radii: least, median and largest (for boxes, an upper bound on the L1
+    /// distance within each).
     pub radius_range: [f64; 3],
     /// Per start of the study ([`StudyConfig::starts`], at `M_FR,0` and `P_FC,0` of
     /// `[simulation]`): the predictions and the certified lower bound.
@@ -220,13 +232,13 @@ pub struct RobustSolve {
 
 /// `suav solve --robust`: the nominal solve of `setup` with `cfg`'s solver settings, then
 /// the robust solve at `cfg`'s `delta`, `epsilon` and iteration cap from the nominal value,
-/// over the sets of [`uncertain_chain_with`] at `(confidence, statement)`.
+/// over the sets of [`super::uncertain_chain_shaped`] at `(confidence, statement, shape)`.
 pub fn solve_for_folder(
     cfg: &Config,
     setup: &Setup,
-    (confidence, statement): (f64, Confidence),
+    (confidence, statement, shape): (f64, Confidence, SetShape),
 ) -> Result<RobustSolve> {
-    let set = uncertain_chain_with(setup, confidence, statement)?;
+    let set = sets_of(setup, (confidence, statement, shape))?;
     let c = cfg.solver.to_sdcoc().check()?;
     let nominal = nominal_report(setup, c.clone())?;
     let t = std::time::Instant::now();
@@ -265,6 +277,7 @@ pub fn solve_for_folder(
     let record = RobustRecord {
         confidence,
         statement,
+        shape,
         radius_range: [radii[0], radii[radii.len() / 2], radii[radii.len() - 1]],
         starts,
         nominal_seconds: nominal.solve_seconds,
