@@ -1,7 +1,9 @@
 //! Criterion benchmarks: interpolation, one Bellman sweep (fast with compact, stored and
 //! separable stencils, and reference) on the paper-sized synthetic problem, the fast plan built from
 //! `step` and from the successor tables, the Gauss-Seidel plan and solve, one policy evaluation and a
-//! policy-iteration solve, one Monte Carlo batch.
+//! policy-iteration solve, one Monte Carlo batch; the robust backup of one row (the greedy
+//! worst case over an L1 ball against the nominal expectation) and one Dirichlet credible
+//! radius.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sdcoc::grid::Interpolation;
@@ -148,5 +150,36 @@ fn monte_carlo(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, interpolation, sweeps, gauss_seidel, monte_carlo);
+/// One row of 5 successors (the sUAV chain's typical support): the nominal expectation, the
+/// worst case over its L1 ball, and the Dirichlet credible radius at 1% (2 000 draws).
+fn robust_row(c: &mut Criterion) {
+    use rand::SeedableRng;
+    use sdcoc::robust::{dirichlet_l1_radius, worst_expectation};
+    let row: Vec<(usize, f64)> = vec![(0, 0.4), (1, 0.3), (2, 0.2), (3, 0.1)];
+    let candidates = [0usize, 1, 2, 3, 4];
+    let values = [310.0, 295.5, 301.2, 288.7, 305.9];
+    let mut scratch = Vec::new();
+    let mut g = c.benchmark_group("robust_row");
+    g.bench_function("nominal_expectation", |b| {
+        b.iter(|| {
+            worst_expectation(black_box(&row), &candidates, 0.0, |j| values[j], &mut scratch)
+        })
+    });
+    g.bench_function("worst_in_l1_ball", |b| {
+        b.iter(|| {
+            worst_expectation(black_box(&row), &candidates, 0.3, |j| values[j], &mut scratch)
+        })
+    });
+    let center = [0.4, 0.3, 0.2, 0.1, 0.0];
+    let conc: Vec<f64> = center.iter().map(|p| 100.0 * p + 0.2).collect();
+    g.bench_function("dirichlet_radius_2000_draws", |b| {
+        b.iter(|| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+            dirichlet_l1_radius(black_box(&center), &conc, 0.01, 2_000, &mut rng)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, interpolation, sweeps, gauss_seidel, monte_carlo, robust_row);
 criterion_main!(benches);
