@@ -162,12 +162,24 @@ fn robust_row(c: &mut Criterion) {
     let mut g = c.benchmark_group("robust_row");
     g.bench_function("nominal_expectation", |b| {
         b.iter(|| {
-            worst_expectation(black_box(&row), &candidates, 0.0, |j| values[j], &mut scratch)
+            worst_expectation(
+                black_box(&row),
+                &candidates,
+                0.0,
+                |j| values[j],
+                &mut scratch,
+            )
         })
     });
     g.bench_function("worst_in_l1_ball", |b| {
         b.iter(|| {
-            worst_expectation(black_box(&row), &candidates, 0.3, |j| values[j], &mut scratch)
+            worst_expectation(
+                black_box(&row),
+                &candidates,
+                0.3,
+                |j| values[j],
+                &mut scratch,
+            )
         })
     });
     let center = [0.4, 0.3, 0.2, 0.1, 0.0];
@@ -181,5 +193,12 @@ fn robust_row(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, interpolation, sweeps, gauss_seidel, monte_carlo, robust_row);
+criterion_group!(
+    benches,
+    interpolation,
+    sweeps,
+    gauss_seidel,
+    monte_carlo,
+    robust_row
+);
 criterion_main!(benches);

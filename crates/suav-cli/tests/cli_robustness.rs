@@ -180,24 +180,38 @@ fn robust_solve_records_its_lower_bound() {
     // on this configuration at 0.9 reached the iteration cap, and is not run here).
 }
 
+/// `suav robustness --quiet --runs 4 ARGS --config CFG --out OUT` on the small
+/// configuration: its `robustness.json`.
+fn small_study(cfg: &std::path::Path, out: &std::path::Path, args: &[&str]) -> Value {
+    suav()
+        .args(["robustness", "--quiet", "--runs", "4"])
+        .args(args)
+        .arg("--config")
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .assert()
+        .success();
+    serde_json::from_str(&std::fs::read_to_string(out.join("robustness.json")).unwrap()).unwrap()
+}
+
 /// `--variants nominal,prior`: only those policies are solved, each with its posterior lower
 /// bound (the 5% quantile of its value over chains drawn from the case's posterior), which
 /// lies below the policy's own prediction; the table has the bound's coverage column.
+/// `--cells own`: each case's chain on its own cells.
 #[test]
 fn study_of_chosen_variants_with_posterior_bounds() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path());
     let out = dir.path().join("rob_np");
-    suav()
-        .args([
-            "robustness",
-            "--quiet",
+    let v = small_study(
+        &cfg,
+        &out,
+        &[
             "--cycles",
             "1,3",
             "--resamples",
             "0",
-            "--runs",
-            "4",
             "--starts",
             "0.5,0.8",
             "--variants",
@@ -206,16 +220,8 @@ fn study_of_chosen_variants_with_posterior_bounds() {
             "6",
             "--prior-reach",
             "2",
-            "--config",
-        ])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
-    let v: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("robustness.json")).unwrap())
-            .unwrap();
+        ],
+    );
     assert_eq!(
         v["config"]["variants"],
         serde_json::json!(["nominal", "prior"])
@@ -235,6 +241,31 @@ fn study_of_chosen_variants_with_posterior_bounds() {
     let md = std::fs::read_to_string(out.join("robustness.md")).unwrap();
     assert!(md.contains("posterior 5% bound covers"), "{md}");
     assert!(!md.contains("robust"), "{md}");
+    // Each case on its own cells: the first cycle's chain binned over its own range.
+    let o = small_study(
+        &cfg,
+        &dir.path().join("rob_own"),
+        &[
+            "--cycles",
+            "1",
+            "--resamples",
+            "0",
+            "--starts",
+            "0.5",
+            "--variants",
+            "nominal",
+            "--posterior-samples",
+            "0",
+            "--cells",
+            "own",
+        ],
+    );
+    assert_eq!(o["config"]["cells"], "own");
+    assert_eq!(v["config"]["cells"], "full");
+    let case = &o["cases"][0];
+    assert!(case["states"].as_u64().unwrap() > 0);
+    assert!(case["starts"][0]["posterior_low_s"].is_null());
+    assert!(case["starts"][0]["flown_mean_s"].as_f64().unwrap() > 0.0);
     // An unknown policy is refused by name.
     suav()
         .args(["robustness", "--variants", "nominal,best", "--out"])

@@ -54,6 +54,11 @@ pub struct RobustnessArgs {
     /// than any in the data, where the cells exist: with `gamma_envelope_deg`).
     #[arg(long, default_value_t = 1)]
     pub prior_reach: usize,
+    /// The cells each case's chain is counted on: full (the full data's cells for every case,
+    /// default) or own (each case's own, as `[mission.chain]` sets them for the data it
+    /// counts: a short log has no cell beyond its range unless an envelope gives one).
+    #[arg(long, value_enum, default_value = "full")]
+    pub cells: CellsArg,
     /// Posterior samples of each case's chain behind the nominal and prior policies' lower
     /// bounds (the `1 - confidence` quantile of the policy's value over chains drawn from the
     /// rows' Dirichlet posterior; default 40; 0: none).
@@ -73,6 +78,15 @@ pub struct RobustnessArgs {
     /// `--quiet`, `--out DIR`, `--force`.
     #[command(flatten)]
     pub output: crate::args::OutputArgs,
+}
+
+/// `--cells`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CellsArg {
+    /// The full data's cells for every case.
+    Full,
+    /// Each case's own cells.
+    Own,
 }
 
 /// `--variants`.
@@ -139,6 +153,10 @@ pub fn run(a: RobustnessArgs) -> Result<()> {
         seed: a.seed,
         variants: a.variants.iter().map(|v| v.variant()).collect(),
         posterior_samples: a.posterior_samples,
+        cells: match a.cells {
+            CellsArg::Full => suav::robustness::CaseCells::Full,
+            CellsArg::Own => suav::robustness::CaseCells::Own,
+        },
         prior: sdcoc::markov::Prior {
             pseudo_count: a.prior_pseudo_count,
             min_count: a.prior_min_count,

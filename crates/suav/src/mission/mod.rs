@@ -599,7 +599,6 @@ impl Mission {
     /// Each of the [`Mission::segments`] is counted on its own, followed by what its
     /// [`SequenceEnd`] says: no transition across the joint of two pooled missions.
     pub fn chain(&self, cfg: &ChainConfig) -> Result<EstimatedChain> {
-        let power = binning(&cfg.power_edges_w, cfg.power_envelope_w, cfg.power_bins);
         let samples: Vec<Vec<f64>> = if self.gamma_zero {
             self.motor_power_w.iter().map(|&p| vec![p]).collect()
         } else {
@@ -632,17 +631,22 @@ impl Mission {
                     })?;
             sequences.push((slice, s.end));
         }
-        let chain = if self.gamma_zero {
-            EstimatedChain::from_sequences_with(&[(POWER_AXIS, power)], &sequences, &cfg.prior)?
-        } else {
-            let gamma = binning(&cfg.gamma_edges_deg, cfg.gamma_envelope_deg, cfg.gamma_bins);
-            EstimatedChain::from_sequences_with(
-                &[(POWER_AXIS, power), (GAMMA_AXIS, gamma)],
-                &sequences,
-                &cfg.prior,
-            )?
-        };
-        Ok(chain)
+        let axes = self.chain_axes(cfg);
+        Ok(EstimatedChain::from_sequences_with(
+            &axes, &sequences, &cfg.prior,
+        )?)
+    }
+
+    /// The chain's axes and their cells as `cfg` sets them ([`POWER_AXIS`], and
+    /// [`GAMMA_AXIS`] unless the mission is level): explicit edges, else equal bins over the
+    /// envelope, else over the range of the data counted.
+    pub fn chain_axes(&self, cfg: &ChainConfig) -> Vec<(&'static str, Binning)> {
+        let power = binning(&cfg.power_edges_w, cfg.power_envelope_w, cfg.power_bins);
+        if self.gamma_zero {
+            return vec![(POWER_AXIS, power)];
+        }
+        let gamma = binning(&cfg.gamma_edges_deg, cfg.gamma_envelope_deg, cfg.gamma_bins);
+        vec![(POWER_AXIS, power), (GAMMA_AXIS, gamma)]
     }
 }
 

@@ -75,6 +75,8 @@ pub struct StudyConfig {
     /// ([`Variant::ALL`]); a robust variant without [`Variant::Prior`] before it starts its
     /// solve from zero instead of the prior's value.
     pub variants: Vec<Variant>,
+    /// The cells each case's chain is counted on. Default [`CaseCells::Full`].
+    pub cells: CaseCells,
     /// Posterior samples behind the nominal and prior policies' lower bounds
     /// ([`StartResult::posterior_low_s`]; fewer than 2: none). Default 40.
     pub posterior_samples: usize,
@@ -99,6 +101,7 @@ impl Default for StudyConfig {
             robust_max_sweeps: 20_000,
             variants: Variant::ALL.to_vec(),
             posterior_samples: 40,
+            cells: CaseCells::Full,
         }
     }
 }
@@ -148,6 +151,19 @@ impl StudyConfig {
         }
         Ok(())
     }
+}
+
+/// The cells of a case's chain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CaseCells {
+    /// The cells of the full-data chain, for every case: the steeper climbs of blocks not
+    /// counted are cells without counts (as with an envelope that covers the route).
+    Full,
+    /// Each case's own cells, as `[mission.chain]` sets them for the data it counts (equal
+    /// bins over that data's range unless edges or an envelope are given): a short log has
+    /// no cell beyond what it logged, as a user's chain would.
+    Own,
 }
 
 /// Which policy a case flies.
@@ -340,7 +356,10 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
     let blocks = cfg.mission.repetitions;
     let block = block_length(&full, study, blocks)?;
     let samples = chain_coordinates(&full);
-    let axes = cells_of(&full);
+    let axes = match study.cells {
+        CaseCells::Full => cells_of(&full),
+        CaseCells::Own => full.mission.chain_axes(&cfg.mission.chain),
+    };
     let operating = full.mission_samples();
     progress("full-data policy");
     let reference = Reference::fly(&full, cfg, study)?;
