@@ -49,9 +49,10 @@ pub const DIRICHLET_PRIOR_MASS: f64 = 1.0;
 /// their BCI set): the `1 - alpha` quantile of `||q - center||_1` over `samples` draws
 /// `q ~ Dirichlet(concentration)` from `rng` (the k-th smallest distance with
 /// `k = ceil((1 - alpha) samples)`). Under that posterior the ball holds the true row with
-/// probability `1 - alpha`, up to the sampling error of the quantile. Where the counts are
-/// many and spread, it is several times smaller than Weissman's [`l1_radius`], whose
-/// `S ln 2` term pays for every subset of the successors.
+/// probability `1 - alpha`, up to the sampling error of the quantile. It is smaller than
+/// Weissman's [`l1_radius`], whose `S ln 2` term pays for every subset of the successors
+/// (about 0.7 of it for a row of 5 candidates at `alpha = 0.01`, 20 to 10 000 counts; the
+/// unit tests).
 ///
 /// `center` and `concentration` are indexed alike (the row's candidates). A single
 /// candidate gives 0; a row whose concentrations are all 0 gives 2 (the whole simplex).
@@ -123,14 +124,24 @@ pub fn dirichlet_l1_radius(
         .collect::<Result<_>>()?;
     let mut draw = vec![0.0; center.len()];
     let mut distances = Vec::with_capacity(samples);
+    let mut failed = 0usize;
     while distances.len() < samples {
         let mut total = 0.0;
         for (d, g) in draw.iter_mut().zip(&gammas) {
             *d = g.as_ref().map_or(0.0, |g| g.sample(rng));
             total += *d;
         }
-        // All gammas underflow only for concentrations far below 1: draw again.
+        // All gammas underflow only for concentrations far below 1: draw again, and give up
+        // (rather than loop) when that is most draws.
         if !(total > 0.0 && total.is_finite()) {
+            failed += 1;
+            if failed > samples {
+                return Err(Error::InvalidParameter {
+                    name: "concentration".into(),
+                    value: format!("{concentration:?}"),
+                    reason: "too small to draw from: most Dirichlet draws underflow to 0".into(),
+                });
+            }
             continue;
         }
         distances.push(
@@ -647,6 +658,8 @@ mod tests {
                 "{c:?} {k:?} {a} {s}"
             );
         }
+        // Concentrations so small that every draw underflows are refused, not looped on.
+        assert!(dirichlet_l1_radius(&[0.5, 0.5], &[1e-300, 1e-300], 0.05, 100, &mut rng).is_err());
         // The same stream gives the same radius.
         let a = dirichlet_l1_radius(&[0.6, 0.4], &[6.0, 4.0], 0.05, 1000, &mut chacha(5)).unwrap();
         let b = dirichlet_l1_radius(&[0.6, 0.4], &[6.0, 4.0], 0.05, 1000, &mut chacha(5)).unwrap();

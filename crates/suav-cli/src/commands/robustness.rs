@@ -33,7 +33,7 @@ pub struct RobustnessArgs {
     /// Shape of the robust sets: l1 (an L1 ball per row, Weissman's radius), kl (a box of
     /// binomial Chernoff/KL intervals per successor; tighter for concentrated rows) or
     /// dirichlet (an L1 ball per row whose radius is the credible radius of the row's Dirichlet
-    /// posterior: a Bayesian statement, the tightest of the three).
+    /// posterior: a Bayesian statement, with smaller radii than l1).
     #[arg(long, value_enum, default_value = "l1")]
     pub robust_set: RobustSet,
     /// The policies solved and flown per case (comma-separated; default all four: nominal,
