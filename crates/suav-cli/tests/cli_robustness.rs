@@ -139,19 +139,23 @@ fn robust_solve_records_its_lower_bound() {
     let all = record(&[], "all");
     assert_eq!(all["confidence"].as_f64(), Some(0.95));
     assert_eq!(all["statement"], "all_rows");
-    let starts = all["starts"].as_array().unwrap();
-    assert_eq!(starts.len(), 3);
-    for s in starts {
-        let (lb, v, nom) = (
-            s["lower_bound_s"].as_f64().unwrap(),
-            s["robust_value_s"].as_f64().unwrap(),
-            s["nominal_prediction_s"].as_f64().unwrap(),
-        );
-        assert!(
-            0.0 < lb && lb <= v + 1e-9 && v <= nom + 1e-2,
-            "{lb} {v} {nom}"
-        );
-    }
+    // Per start: 0 < certified bound <= robust value <= nominal prediction.
+    let ordered = |record: &Value| {
+        let starts = record["starts"].as_array().unwrap();
+        assert_eq!(starts.len(), 3);
+        for s in starts {
+            let (lb, v, nom) = (
+                s["lower_bound_s"].as_f64().unwrap(),
+                s["robust_value_s"].as_f64().unwrap(),
+                s["nominal_prediction_s"].as_f64().unwrap(),
+            );
+            assert!(
+                0.0 < lb && lb <= v + 1e-9 && v <= nom + 1e-2,
+                "{lb} {v} {nom}"
+            );
+        }
+    };
+    ordered(&all);
     // The Dirichlet credible balls: the same statement, smaller radii, and the bound still
     // below the robust value below the nominal prediction.
     let dir = record(&["--robust-set", "dirichlet"], "dirichlet");
@@ -164,17 +168,7 @@ fn robust_solve_records_its_lower_bound() {
         median(&dir),
         median(&all)
     );
-    for d in dir["starts"].as_array().unwrap() {
-        let (lb, v, nom) = (
-            d["lower_bound_s"].as_f64().unwrap(),
-            d["robust_value_s"].as_f64().unwrap(),
-            d["nominal_prediction_s"].as_f64().unwrap(),
-        );
-        assert!(
-            0.0 < lb && lb <= v + 1e-9 && v <= nom + 1e-2,
-            "{lb} {v} {nom}"
-        );
-    }
+    ordered(&dir);
     // The per-row statement's radii against the union bound's: the library's
     // `robustness::tests::per_row_radii_are_smaller_than_the_union_bounds` (its robust solve
     // on this configuration at 0.9 reached the iteration cap, and is not run here).

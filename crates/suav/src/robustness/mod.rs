@@ -67,7 +67,8 @@ pub struct StudyConfig {
     pub runs: usize,
     /// Seed of the runs' streams and of the resamples. Default 17.
     pub seed: u64,
-    /// Stopping tolerance of the robust solve on the change of a sweep \[steps\]. Default 1e-3.
+    /// Stopping tolerance of the robust solve on the change of a sweep \[steps\], also of the
+    /// posterior evaluations behind [`StartResult::posterior_low_s`]. Default 1e-3.
     pub robust_epsilon: f64,
     /// The most sweeps of a robust solve. Default 20 000.
     pub robust_max_sweeps: usize,
