@@ -91,6 +91,83 @@ fn study_writes_its_cases_table_and_figure() {
     assert!(out.join("figures/robustness_learning_curve.svg").exists());
 }
 
+/// A pooled mission of two logs: each log is a block (`block_kind` "logs"), of its own length,
+/// counted with its own end (the second is flown in a loop: one transition more); all the logs
+/// together give the full-data chain itself, so the nominal policy of both loses nothing, and
+/// each log alone is replayed on the other.
+#[test]
+fn study_of_a_pooled_mission_takes_each_log_as_a_block() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = |name: &str, n: usize, speed: &dyn Fn(f64) -> f64| {
+        let mut text = String::from("time_s,speed_mps\n");
+        for t in 0..n {
+            text.push_str(&format!("{t},{:.3}\n", speed(t as f64)));
+        }
+        std::fs::write(dir.path().join(name), text).unwrap();
+    };
+    trace("a.csv", 400, &|t| 15.0 + 5.0 * (t / 30.0).sin());
+    trace("b.csv", 300, &|t| 12.0 + 8.0 * (t % 100.0) / 100.0);
+    let cfg = dir.path().join("logs.toml");
+    std::fs::write(
+        &cfg,
+        "[mission]\nrepetitions = 1\n\
+         [[mission.sources]]\nkind = \"speed_elevation\"\nspeed = \"a.csv\"\n\
+         [[mission.sources]]\nkind = \"speed_elevation\"\nspeed = \"b.csv\"\nend = \"loop\"\n\
+         [mission.chain]\npower_bins = 6\ngamma_bins = 3\n\
+         [grid.p_fc]\npoints = 9\n[grid.soc]\nmin = 0.2\nmax = 0.8\npoints = 5\n\
+         [grid.fuel_g]\nmin = 2.0\nmax = 9.0\npoints = 5\n\
+         [solver]\nepsilon = 1e-8\n[simulation]\nruns = 8\nmax_steps = 20000\n",
+    )
+    .unwrap();
+    let v = small_study(
+        &cfg,
+        &dir.path().join("rob"),
+        &[
+            "--cycles",
+            "1,2",
+            "--resamples",
+            "1",
+            "--variants",
+            "nominal,prior",
+            "--posterior-samples",
+            "0",
+            "--starts",
+            "0.5",
+        ],
+    );
+    assert_eq!(v["block_kind"], "logs");
+    assert_eq!(v["blocks"], 2);
+    assert_eq!(v["block_transitions"], serde_json::json!([399, 300]));
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 2 * 2 * 2);
+    let case = |amount: u64, variant: &str| {
+        cases
+            .iter()
+            .find(|c| c["amount"] == amount && c["resample"].is_null() && c["variant"] == variant)
+            .unwrap()
+    };
+    // The first log alone: its 400 samples, 399 s of data, replayed on the other log.
+    let one = case(1, "nominal");
+    assert_eq!(one["samples"], 400);
+    assert!((one["minutes"].as_f64().unwrap() - 399.0 / 60.0).abs() < 1e-12);
+    let replay_full = |c: &Value| c["starts"][0]["replay_full_mean_s"].as_f64().unwrap();
+    assert!(one["starts"][0]["replay_mean_s"].as_f64().unwrap() > 0.0);
+    // The resample (seed 17) draws the second log alone, and is replayed on the first: the
+    // full-data policy's replay there differs from the one on the second log.
+    let resampled = cases
+        .iter()
+        .find(|c| c["amount"] == 1 && c["resample"] == 0 && c["variant"] == "nominal")
+        .unwrap();
+    assert_eq!(resampled["blocks"], serde_json::json!([1]));
+    assert!(replay_full(resampled) != replay_full(one));
+    // Both logs: the full-data chain, the full-data policy, the same flights.
+    let both = case(2, "nominal");
+    assert_eq!(both["samples"], 399 + 300 + 1);
+    assert!(both["starts"][0]["replay_mean_s"].is_null());
+    let loss = both["starts"][0]["loss"].as_f64().unwrap();
+    assert!(loss.abs() < 1e-9, "{loss}");
+}
+
 #[test]
 fn study_refuses_more_cycles_than_the_mission_has() {
     let dir = tempfile::tempdir().unwrap();
@@ -189,10 +266,11 @@ fn small_study(cfg: &std::path::Path, out: &std::path::Path, args: &[&str]) -> V
     serde_json::from_str(&std::fs::read_to_string(out.join("robustness.json")).unwrap()).unwrap()
 }
 
-/// `--variants nominal,prior`: only those policies are solved, each with its posterior lower
-/// bound (the 5% quantile of its value over chains drawn from the case's posterior), which
-/// lies below the policy's own prediction; the table has the bound's coverage column.
-/// `--cells own`: each case's chain on its own cells.
+/// `--variants nominal,prior,percentile`: only those policies are solved, each with its
+/// posterior lower bound (the 5% quantile of its value over chains drawn from the case's
+/// posterior), which lies below the policy's own prediction; the table has the bound's
+/// coverage column; the percentile policy is, per start, the other with the larger bound, and
+/// promises that bound. `--cells own`: each case's chain on its own cells.
 #[test]
 fn study_of_chosen_variants_with_posterior_bounds() {
     let dir = tempfile::tempdir().unwrap();
@@ -209,7 +287,7 @@ fn study_of_chosen_variants_with_posterior_bounds() {
             "--starts",
             "0.5,0.8",
             "--variants",
-            "nominal,prior",
+            "nominal,prior,percentile",
             "--posterior-samples",
             "6",
             "--prior-reach",
@@ -218,11 +296,34 @@ fn study_of_chosen_variants_with_posterior_bounds() {
     );
     assert_eq!(
         v["config"]["variants"],
-        serde_json::json!(["nominal", "prior"])
+        serde_json::json!(["nominal", "prior", "percentile"])
     );
     assert_eq!(v["config"]["prior"]["reach"], 2);
     let cases = v["cases"].as_array().unwrap();
-    assert_eq!(cases.len(), 4);
+    assert_eq!(cases.len(), 6);
+    for amount in [1, 3] {
+        let of = |variant: &str| {
+            cases
+                .iter()
+                .find(|c| c["amount"] == amount && c["variant"] == variant)
+                .unwrap()
+        };
+        let (n, p, best) = (of("nominal"), of("prior"), of("percentile"));
+        for s in 0..2 {
+            let low = |c: &Value| c["starts"][s]["posterior_low_s"].as_f64().unwrap();
+            let r = &best["starts"][s];
+            let chosen = if low(n) >= low(p) { n } else { p };
+            assert_eq!(r["chosen"], chosen["variant"]);
+            assert_eq!(r["posterior_low_s"], chosen["starts"][s]["posterior_low_s"]);
+            assert_eq!(r["promise_s"].as_f64().unwrap(), low(best));
+            assert_eq!(r["loss"], chosen["starts"][s]["loss"]);
+            assert_eq!(r["flown_mean_s"], chosen["starts"][s]["flown_mean_s"]);
+            let below = low(best) <= r["flown_ci95_s"][0].as_f64().unwrap();
+            assert_eq!(r["covered"].as_bool(), Some(below));
+            assert_eq!(r["covered"], r["posterior_covered"]);
+            assert!(n["starts"][s]["chosen"].is_null());
+        }
+    }
     for c in cases {
         for s in c["starts"].as_array().unwrap() {
             let low = s["posterior_low_s"].as_f64().unwrap();
@@ -234,6 +335,7 @@ fn study_of_chosen_variants_with_posterior_bounds() {
     }
     let md = std::fs::read_to_string(out.join("robustness.md")).unwrap();
     assert!(md.contains("posterior 5% bound covers"), "{md}");
+    assert!(md.contains("The percentile policy's choice"), "{md}");
     assert!(!md.contains("robust"), "{md}");
     // Each case on its own cells: the first cycle's chain binned over its own range.
     let o = small_study(
@@ -267,6 +369,24 @@ fn study_of_chosen_variants_with_posterior_bounds() {
         .assert()
         .failure()
         .stderr(predicate::str::contains("best"));
+    // The percentile policy chooses among those before it, by their posterior bounds.
+    for (variants, samples, field) in [
+        ("percentile,nominal", "6", "robustness.variants"),
+        ("percentile", "6", "robustness.variants"),
+        ("nominal,percentile", "0", "robustness.posterior_samples"),
+    ] {
+        suav()
+            .args(["robustness", "--cycles", "1", "--variants", variants])
+            .args(["--posterior-samples", samples])
+            .arg("--config")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(dir.path().join("rob_bad"))
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(field));
+    }
+    assert!(!dir.path().join("rob_bad").exists());
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! `suav robustness`: the data-sufficiency study (see `suav::robustness`): chains counted from
-//! growing parts of the mission and from block-bootstrap resamples of its cycles, each solved
+//! growing parts of the mission and from block-bootstrap resamples of its cycles (or of its
+//! logs, for a mission pooled from several sources), each solved
 //! nominally, with a prior and robustly at `delta = 1`, and flown in the full-data chain.
 //! Writes `robustness.json`, `robustness.md` and `figures/robustness_learning_curve.*`.
 
@@ -18,7 +19,8 @@ pub struct RobustnessArgs {
     /// `--config`.
     #[command(flatten)]
     pub config: crate::args::ConfigArg,
-    /// The amounts of data, in cycles of the mission (comma-separated; default 1,3,9).
+    /// The amounts of data, in cycles of the mission, or in logs when the mission pools several
+    /// sources (each log a block; comma-separated; default 1,3,9).
     #[arg(long, value_delimiter = ',', default_values_t = [1usize, 3, 9])]
     pub cycles: Vec<usize>,
     /// Block-bootstrap resamples per amount, beside the first cycles (default 2).
@@ -36,9 +38,11 @@ pub struct RobustnessArgs {
     /// posterior: a Bayesian statement, with smaller radii than l1).
     #[arg(long, value_enum, default_value = "l1")]
     pub robust_set: RobustSet,
-    /// The policies solved and flown per case (comma-separated; default all four: nominal,
-    /// prior, robust, robust_row). The robust solves are the slow part: `nominal,prior`
+    /// The policies solved and flown per case (comma-separated; default the four solves:
+    /// nominal, prior, robust, robust_row). The robust solves are the slow part: `nominal,prior`
     /// gives the learning curve of the counted and the prior-smoothed chains alone.
+    /// `percentile`, listed last, adds per start the policy of the others with the largest
+    /// posterior quantile (its promise; needs `--posterior-samples` of 2 or more).
     #[arg(long, value_enum, value_delimiter = ',', default_values_t = [
         VariantArg::Nominal, VariantArg::Prior, VariantArg::Robust, VariantArg::RobustRow])]
     pub variants: Vec<VariantArg>,
@@ -59,8 +63,8 @@ pub struct RobustnessArgs {
     /// counts: a short log has no cell beyond its range unless an envelope gives one).
     #[arg(long, value_enum, default_value = "full")]
     pub cells: CellsArg,
-    /// Posterior samples of each case's chain behind the nominal and prior policies' lower
-    /// bounds (the `1 - confidence` quantile of the policy's value over chains drawn from the
+    /// Posterior samples of each case's chain behind every policy's posterior lower bound
+    /// (the `1 - confidence` quantile of the policy's value over chains drawn from the
     /// rows' Dirichlet posterior; default 40; 0: none).
     #[arg(long, default_value_t = 40)]
     pub posterior_samples: usize,
@@ -100,6 +104,8 @@ pub enum VariantArg {
     Robust,
     /// The prior's chain solved robustly, each row's set on its own.
     RobustRow,
+    /// Per start, the policy of the others with the largest posterior quantile (listed last).
+    Percentile,
 }
 
 impl VariantArg {
@@ -111,6 +117,7 @@ impl VariantArg {
             VariantArg::Prior => Variant::Prior,
             VariantArg::Robust => Variant::Robust,
             VariantArg::RobustRow => Variant::RobustRow,
+            VariantArg::Percentile => Variant::Percentile,
         }
     }
 }
@@ -164,8 +171,10 @@ pub fn run(a: RobustnessArgs) -> Result<()> {
         },
         ..StudyConfig::default()
     };
+    // Before the output folder is touched; where the blocks are known only from the data (a
+    // PX4 log's segments), the study checks the amounts against them when it has read it.
     study
-        .check(cfg.mission.repetitions)
+        .check(suav::robustness::blocks_in(&cfg).unwrap_or(usize::MAX))
         .context("checking the study's settings")?;
     let out = &a.output;
     let st = crate::io::open_out_of(out.out(), "robustness", out.force(), &cfg, a.config.path())?;

@@ -47,23 +47,19 @@ fn fly(
     Ok(mc.runs.iter().map(|r| r.exit_time as f64 * dt).collect())
 }
 
-/// The measured sequences of the held-out blocks (those not in `picked`): per held-out block,
-/// its samples and then those of the other held-out blocks in turn, repeated to `max_steps`.
+/// The measured sequences of the held-out blocks (those not in `picked`; `blocks[b]` the
+/// samples block `b` flies): per held-out block, its samples and then those of the other
+/// held-out blocks in turn, repeated to `max_steps`.
 fn held_out_sequences(
-    samples: &[Operating],
-    block: usize,
-    blocks: usize,
+    blocks: &[&[Operating]],
     picked: &[usize],
     max_steps: usize,
 ) -> Vec<Vec<Operating>> {
-    let out: Vec<usize> = (0..blocks).filter(|b| !picked.contains(b)).collect();
+    let out: Vec<usize> = (0..blocks.len()).filter(|b| !picked.contains(b)).collect();
     (0..out.len())
         .map(|s| {
             let one: Vec<Operating> = (0..out.len())
-                .flat_map(|t| {
-                    let b = out[(s + t) % out.len()];
-                    samples[b * block..(b + 1) * block].iter().copied()
-                })
+                .flat_map(|t| blocks[out[(s + t) % out.len()]].iter().copied())
                 .collect();
             experiment::repeated_samples(&one, max_steps)
         })
@@ -120,16 +116,11 @@ impl<'a> Reference<'a> {
         })
     }
 
-    /// The held-out blocks of a case that counts the blocks `picked`.
-    pub(super) fn held_out(
-        &self,
-        operating: &[Operating],
-        block: usize,
-        blocks: usize,
-        picked: &[usize],
-    ) -> Result<HeldOut> {
+    /// The held-out blocks of a case that counts the blocks `picked` (`blocks[b]`: the
+    /// samples block `b` flies).
+    pub(super) fn held_out(&self, blocks: &[&[Operating]], picked: &[usize]) -> Result<HeldOut> {
         let max_steps = self.cfg.simulation.max_steps;
-        let sequences = held_out_sequences(operating, block, blocks, picked, max_steps);
+        let sequences = held_out_sequences(blocks, picked, max_steps);
         let mut full_means = Vec::new();
         if !sequences.is_empty() {
             for &soc in &self.study.starts {
@@ -209,17 +200,18 @@ impl<'a> Reference<'a> {
                 replay_loss: replay.zip(replay_full).map(|(r, f)| 1.0 - r / f),
                 posterior_low_s: None,
                 posterior_covered: None,
+                chosen: None,
             });
         }
         self.posterior_bounds(setup, solved, variant, &mut starts)?;
         Ok(starts)
     }
 
-    /// For the nominal and prior policies (their promise has no bound of its own), with
-    /// [`StudyConfig::posterior_samples`] of at least 2: the `1 - confidence` quantile of the
-    /// fixed policy's value over chains drawn from the case's posterior (the counts, plus the
-    /// study's prior for [`Variant::Prior`]), and whether it lies at or below the flown mean's
-    /// lower 95% limit.
+    /// With [`StudyConfig::posterior_samples`] of at least 2: the `1 - confidence` quantile
+    /// of the fixed policy's value over chains drawn from the case's posterior (the counts,
+    /// plus the study's prior for every variant but [`Variant::Nominal`]: the same draws for
+    /// the prior and robust policies), and whether it lies at or below the flown mean's lower
+    /// 95% limit.
     fn posterior_bounds(
         &self,
         setup: &Setup,
@@ -228,12 +220,12 @@ impl<'a> Reference<'a> {
         starts: &mut [StartResult],
     ) -> Result<()> {
         let (cfg, study) = (self.cfg, self.study);
-        if variant.confidence().is_some() || study.posterior_samples < 2 {
+        if study.posterior_samples < 2 {
             return Ok(());
         }
         let prior = match variant {
-            Variant::Prior => study.prior,
-            _ => Prior::default(),
+            Variant::Nominal => Prior::default(),
+            _ => study.prior,
         };
         let settings = PredictionSettings {
             samples: study.posterior_samples,

@@ -2,11 +2,13 @@
 //! worth given the data (issue 17; the method's input is a chain counted from "historical
 //! data representing typical missions", paper Section 3.3, eq. 35).
 //!
-//! The mission's samples are cut into blocks, one per repetition of its cycle (the default
-//! mission: nine HWFET cycles of 765 samples). For each amount of data `k`, chains are counted
+//! The mission's samples are cut into blocks ([`BlockKind`]): one per repetition of its cycle
+//! when the mission has one source (the default mission: nine HWFET cycles of 765 samples), or
+//! one per log when it pools several (each source, or each forward-flight segment of a PX4
+//! log, a block of its own length). For each amount of data `k`, chains are counted
 //! from the first `k` blocks and from block-bootstrap resamples (`k` blocks drawn with
 //! replacement from all of them, each counted as its own sequence), on the cells of the
-//! full-data chain. Each chain gives three policies at `delta = 1`:
+//! full-data chain. Each chain gives these policies at `delta = 1`:
 //!
 //! - **nominal**: the counts as they are (today's behaviour);
 //! - **prior**: the counts with the pseudo-counts of a [`Prior`] (Dirichlet over neighbouring
@@ -15,7 +17,12 @@
 //!   over L1 balls whose radii come from each row's counts at confidence `1 - alpha` for all
 //!   rows at once ([`Confidence::AllRows`]); its certified lower bound is its promise;
 //! - **robust_row**: the same with the level `1 - alpha` per row ([`Confidence::PerRow`]:
-//!   smaller radii, a weaker statement).
+//!   smaller radii, a weaker statement);
+//! - **percentile**: not a solve of its own but a choice among the others, per start: the
+//!   case's policy whose posterior `1 - confidence` quantile of the value is the largest
+//!   (percentile optimization over a finite set of candidates, after Delage and Mannor 2010:
+//!   the chain is uncertain but fixed during a flight, a set that is not rectangular over the
+//!   states, unlike the robust solves' sets). Its promise is that quantile.
 //!
 //! Every policy is flown (the same Monte Carlo streams for all) in the full-data chain from
 //! each start, beside the policy of the full data. Reported per case: the promise (the
@@ -26,18 +33,24 @@
 
 use crate::experiment::Setup;
 use crate::{Config, Error, Result};
-use rand::{RngExt, SeedableRng};
-use sdcoc::markov::{Binning, EstimatedChain, Prior, SequenceEnd};
+use rand::SeedableRng;
+use sdcoc::markov::Prior;
 use sdcoc::robust::{Confidence, SetShape};
 use serde::Serialize;
 
+mod blocks;
 mod flights;
 mod prediction;
+mod summary;
+pub use blocks::{BlockKind, blocks_in};
+use blocks::{blocks_of, cells_of, chain_coordinates, chain_of, draws};
 pub use prediction::{
     DEFAULT_SAMPLES, PredictionInput, PredictionInterval, PredictionSettings,
     PredictionUncertainty, RowCounts, posterior_values, prediction_uncertainty, predictions,
     uncertain_chain_of, uncertain_chain_shaped,
 };
+pub use summary::markdown;
+use summary::{percentile_case, summarize};
 mod solve;
 use flights::Reference;
 use solve::solve_variant;
@@ -49,7 +62,7 @@ pub use solve::{
 /// The settings of the study.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StudyConfig {
-    /// The amounts of data, in blocks (cycles of the mission). Default 1, 3 and 9.
+    /// The amounts of data, in blocks (cycles of the mission, or logs). Default 1, 3 and 9.
     pub amounts: Vec<usize>,
     /// Block-bootstrap resamples per amount, beside the first blocks. Default 2.
     pub resamples: usize,
@@ -72,14 +85,16 @@ pub struct StudyConfig {
     pub robust_epsilon: f64,
     /// The most sweeps of a robust solve. Default 20 000.
     pub robust_max_sweeps: usize,
-    /// The policies solved and flown per case, in this order. Default all four
-    /// ([`Variant::ALL`]); a robust variant without [`Variant::Prior`] before it starts its
-    /// solve from zero instead of the prior's value.
+    /// The policies solved and flown per case, in this order. Default the four solves
+    /// ([`Variant::SOLVED`]; [`Variant::Percentile`], which chooses among those before it,
+    /// comes last when asked for); a robust variant without [`Variant::Prior`] before it
+    /// starts its solve from zero instead of the prior's value.
     pub variants: Vec<Variant>,
     /// The cells each case's chain is counted on. Default [`CaseCells::Full`].
     pub cells: CaseCells,
-    /// Posterior samples behind the nominal and prior policies' lower bounds
-    /// ([`StartResult::posterior_low_s`]; fewer than 2: none). Default 40.
+    /// Posterior samples behind every policy's posterior lower bound
+    /// ([`StartResult::posterior_low_s`]; fewer than 2: none, and no [`Variant::Percentile`]).
+    /// Default 40.
     pub posterior_samples: usize,
 }
 
@@ -100,7 +115,7 @@ impl Default for StudyConfig {
             seed: 17,
             robust_epsilon: 1e-3,
             robust_max_sweeps: 20_000,
-            variants: Variant::ALL.to_vec(),
+            variants: Variant::SOLVED.to_vec(),
             posterior_samples: 40,
             cells: CaseCells::Full,
         }
@@ -147,8 +162,24 @@ impl StudyConfig {
             return Err(bad(
                 "variants",
                 &self.variants,
-                "one or more distinct policies (nominal, prior, robust, robust_row)",
+                "one or more distinct policies (nominal, prior, robust, robust_row, percentile)",
             ));
+        }
+        if let Some(k) = self.variants.iter().position(|&v| v == Variant::Percentile) {
+            if k == 0 || k + 1 != self.variants.len() {
+                return Err(bad(
+                    "variants",
+                    &self.variants,
+                    "percentile last, after the policies it chooses among",
+                ));
+            }
+            if self.posterior_samples < 2 {
+                return Err(bad(
+                    "posterior_samples",
+                    self.posterior_samples,
+                    "at least 2 with the percentile policy (it chooses by the posterior quantile)",
+                ));
+            }
         }
         Ok(())
     }
@@ -179,11 +210,23 @@ pub enum Variant {
     Robust,
     /// The prior's chain solved robustly, each row's set at the confidence.
     RobustRow,
+    /// Per start, the case's policy (of the variants before it) with the largest posterior
+    /// `1 - confidence` quantile ([`StartResult::posterior_low_s`]); no solve of its own.
+    Percentile,
 }
 
 impl Variant {
-    /// The three, in the order they are reported.
-    pub const ALL: [Variant; 4] = [
+    /// All of them, in the order they are reported.
+    pub const ALL: [Variant; 5] = [
+        Variant::Nominal,
+        Variant::Prior,
+        Variant::Robust,
+        Variant::RobustRow,
+        Variant::Percentile,
+    ];
+
+    /// The four that are solves of their own: the study's default.
+    pub const SOLVED: [Variant; 4] = [
         Variant::Nominal,
         Variant::Prior,
         Variant::Robust,
@@ -197,13 +240,14 @@ impl Variant {
             Variant::Prior => "prior",
             Variant::Robust => "robust",
             Variant::RobustRow => "robust_row",
+            Variant::Percentile => "percentile",
         }
     }
 
     /// The confidence statement of a robust variant (`None` for the nominal solves).
     pub fn confidence(self) -> Option<Confidence> {
         match self {
-            Variant::Nominal | Variant::Prior => None,
+            Variant::Nominal | Variant::Prior | Variant::Percentile => None,
             Variant::Robust => Some(Confidence::AllRows),
             Variant::RobustRow => Some(Confidence::PerRow),
         }
@@ -242,13 +286,17 @@ pub struct StartResult {
     pub replay_full_mean_s: Option<f64>,
     /// `1 - replay / full replay` \[-\].
     pub replay_loss: Option<f64>,
-    /// Nominal and prior policies: the `1 - confidence` quantile of the policy's value over
-    /// [`StudyConfig::posterior_samples`] chains drawn from the case's posterior \[s\] (a
-    /// Bayesian lower bound on its promise: the chain's sampling error, not the rows the data
-    /// never reached); `None` for the robust policies or without samples.
+    /// The `1 - confidence` quantile of the policy's value over
+    /// [`StudyConfig::posterior_samples`] chains drawn from the case's posterior \[s\] (the
+    /// counts, plus the study's prior for every policy but the nominal one; a Bayesian lower
+    /// bound on its promise: the chain's sampling error, not the rows the data never reached);
+    /// `None` without samples.
     pub posterior_low_s: Option<f64>,
     /// Whether [`Self::posterior_low_s`] lies at or below the flown mean's lower 95% limit.
     pub posterior_covered: Option<bool>,
+    /// [`Variant::Percentile`]: the policy it chose at this start.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chosen: Option<Variant>,
 }
 
 /// One chain's policy.
@@ -260,17 +308,20 @@ pub struct Case {
     pub resample: Option<usize>,
     /// The blocks counted (0-based).
     pub blocks: Vec<usize>,
-    /// Samples counted.
+    /// Samples counted: the transitions counted, plus one.
     pub samples: usize,
+    /// Minutes of data counted (the transitions times the time step).
+    pub minutes: f64,
     /// The policy.
     pub variant: Variant,
-    /// Disturbance states of its chain.
+    /// Disturbance states of its chain ([`Variant::Percentile`]: of its first candidate's;
+    /// [`StartResult::chosen`] says whose policy each start flies).
     pub states: usize,
-    /// Seconds of its solve.
+    /// Seconds of its solve (0 for [`Variant::Percentile`], which solves nothing).
     pub solve_seconds: f64,
-    /// Sweeps of its solve (sweep equivalents).
+    /// Sweeps of its solve (sweep equivalents; 0 for [`Variant::Percentile`]).
     pub sweeps: f64,
-    /// Whether the solve converged.
+    /// Whether the solve converged ([`Variant::Percentile`]: every candidate's).
     pub converged: bool,
     /// Per start.
     pub starts: Vec<StartResult>,
@@ -281,7 +332,7 @@ pub struct Case {
 pub struct SummaryRow {
     /// Blocks of data.
     pub amount: usize,
-    /// Minutes of data.
+    /// Minutes of data (the mean over the amount's cases: logs differ in length).
     pub minutes: f64,
     /// The policy.
     pub variant: Variant,
@@ -300,7 +351,7 @@ pub struct SummaryRow {
     /// Share of cases whose promise covers.
     pub coverage: f64,
     /// Share of the cases with a posterior lower bound ([`StartResult::posterior_low_s`]:
-    /// nominal and prior policies) whose bound covers; `None` where no case has one.
+    /// every policy, given posterior samples) whose bound covers; `None` where no case has one.
     pub posterior_coverage: Option<f64>,
     /// Mean held-out replay loss over the cases that have held-out blocks.
     pub replay_loss_mean: Option<f64>,
@@ -311,10 +362,15 @@ pub struct SummaryRow {
 pub struct Study {
     /// Its settings.
     pub config: StudyConfig,
-    /// Blocks in the mission and samples per block (transitions).
+    /// What the blocks are: cycles of one mission, or logs.
+    pub block_kind: BlockKind,
+    /// Blocks in the mission.
     pub blocks: usize,
-    /// Samples per block.
+    /// Transitions per block (cycles); for logs, their mean, rounded down
+    /// ([`Study::block_transitions`] has each).
     pub block_samples: usize,
+    /// Transitions of each block.
+    pub block_transitions: Vec<usize>,
     /// Time step \[s\].
     pub time_step_s: f64,
     /// Mean flight of the full-data policy per start \[s\], with its 95% interval.
@@ -334,47 +390,40 @@ fn mean_ci(x: &[f64]) -> (f64, [f64; 2]) {
     (m, [m - h, m + h])
 }
 
-/// The chain of the given blocks of `samples` (each `block` transitions long, counted as its
-/// own sequence) on the cells `axes`, with `prior`.
-fn chain_of(
-    samples: &[Vec<f64>],
-    block: usize,
-    blocks: &[usize],
-    axes: &[(&str, Binning)],
-    prior: &Prior,
-) -> Result<EstimatedChain> {
-    let seqs: Vec<(&[Vec<f64>], SequenceEnd)> = blocks
-        .iter()
-        .map(|&b| (&samples[b * block..=(b + 1) * block], SequenceEnd::Stop))
-        .collect();
-    Ok(EstimatedChain::from_sequences_with(axes, &seqs, prior)?)
-}
-
-/// Runs the study on the mission of `cfg` (one source, flown `mission.repetitions` times:
-/// each repetition a block). `progress` is told what is being done.
+/// Runs the study on the mission of `cfg`: one source flown `mission.repetitions` times (each
+/// repetition a block), or several logs pooled (each a block; [`BlockKind`]). `progress` is
+/// told what is being done.
 pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) -> Result<Study> {
     let full = Setup::build(cfg)?;
-    let blocks = cfg.mission.repetitions;
-    let block = block_length(&full, study, blocks)?;
+    let cut = blocks_of(&full, cfg, study)?;
+    let blocks = cut.counted.len();
     let samples = chain_coordinates(&full);
     let axes = match study.cells {
         CaseCells::Full => cells_of(&full),
         CaseCells::Own => full.mission.chain_axes(&cfg.mission.chain),
     };
     let operating = full.mission_samples();
+    let replayed: Vec<_> = cut.replayed.iter().map(|r| &operating[r.clone()]).collect();
     progress("full-data policy");
     let reference = Reference::fly(&full, cfg, study)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(study.seed);
     let mut cases = Vec::new();
     for &amount in &study.amounts {
         for (resample, picked) in draws(amount, study.resamples, blocks, &mut rng) {
-            let held_out = reference.held_out(&operating, block, blocks, &picked)?;
-            let plain = chain_of(&samples, block, &picked, &axes, &Prior::default())?;
-            let smoothed = chain_of(&samples, block, &picked, &axes, &study.prior)?;
+            let held_out = reference.held_out(&replayed, &picked)?;
+            let plain = chain_of(&samples, &cut, &picked, &axes, &Prior::default())?;
+            let smoothed = chain_of(&samples, &cut, &picked, &axes, &study.prior)?;
+            let transitions: usize = picked.iter().map(|&b| cut.transitions(b)).sum();
             let plain = Setup::from_chain(cfg, full.mission.clone(), plain)?;
             let smoothed = Setup::from_chain(cfg, full.mission.clone(), smoothed)?;
             let mut prior_value = None;
+            let first_of_case = cases.len();
             for &variant in &study.variants {
+                if variant == Variant::Percentile {
+                    let case = percentile_case(&cases[first_of_case..]);
+                    cases.push(case);
+                    continue;
+                }
                 progress(&format!(
                     "{amount} blocks {}, {}",
                     resample.map_or("(first)".to_string(), |r| format!("(resample {r})")),
@@ -390,7 +439,8 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
                     amount,
                     resample,
                     blocks: picked.clone(),
-                    samples: amount * block + 1,
+                    samples: transitions + 1,
+                    minutes: transitions as f64 * cfg.params.limits.time_step_s / 60.0,
                     variant,
                     states: setup.cells.len(),
                     solve_seconds: solved.seconds,
@@ -402,157 +452,19 @@ pub fn run(cfg: &Config, study: &StudyConfig, progress: &mut dyn FnMut(&str)) ->
         }
     }
     let dt = cfg.params.limits.time_step_s;
-    let summary = summarize(&cases, study, block as f64 * dt / 60.0);
+    let summary = summarize(&cases, study);
+    let block_transitions: Vec<usize> = (0..blocks).map(|b| cut.transitions(b)).collect();
     Ok(Study {
         config: study.clone(),
+        block_kind: cut.kind,
         blocks,
-        block_samples: block,
+        block_samples: block_transitions.iter().sum::<usize>() / blocks,
+        block_transitions,
         time_step_s: dt,
         full: reference.means(),
         cases,
         summary,
     })
-}
-
-/// The samples per block of the mission of `full` cut into `blocks` repetitions, after
-/// checking the study's settings against it (one source, at least 2 samples per block).
-fn block_length(full: &Setup, study: &StudyConfig, blocks: usize) -> Result<usize> {
-    if full.mission.segments.len() > 1 {
-        return Err(bad(
-            "mission",
-            full.mission.segments.len(),
-            "one mission source (its repetitions are the blocks)",
-        ));
-    }
-    study.check(blocks)?;
-    let n = full.mission.len();
-    let block = (n - 1) / blocks;
-    if block < 2 {
-        return Err(bad("mission", n, "at least 2 samples per repetition"));
-    }
-    Ok(block)
-}
-
-/// The mission's samples as the coordinates of the chain of `full` (`P_M`, and `gamma` when
-/// the chain has two axes).
-fn chain_coordinates(full: &Setup) -> Vec<Vec<f64>> {
-    full.mission_samples()
-        .iter()
-        .map(|o| {
-            if full.chain.grid().n_axes() == 1 {
-                vec![o.p_m_w]
-            } else {
-                vec![o.p_m_w, o.gamma_deg]
-            }
-        })
-        .collect()
-}
-
-/// The cells of the full-data chain, as the binning every case's chain is counted on.
-fn cells_of(full: &Setup) -> Vec<(&str, Binning)> {
-    full.chain
-        .grid()
-        .axes()
-        .iter()
-        .map(|a| (a.name(), Binning::Edges(a.edges().to_vec())))
-        .collect()
-}
-
-/// The blocks of each chain of one amount: the first `amount` blocks (`None`), then
-/// `resamples` block-bootstrap draws of `amount` blocks from `rng`.
-fn draws(
-    amount: usize,
-    resamples: usize,
-    blocks: usize,
-    rng: &mut rand_chacha::ChaCha8Rng,
-) -> Vec<(Option<usize>, Vec<usize>)> {
-    let mut draws: Vec<(Option<usize>, Vec<usize>)> = vec![(None, (0..amount).collect())];
-    for r in 0..resamples {
-        draws.push((
-            Some(r),
-            (0..amount).map(|_| rng.random_range(0..blocks)).collect(),
-        ));
-    }
-    draws
-}
-
-fn summarize(cases: &[Case], study: &StudyConfig, block_minutes: f64) -> Vec<SummaryRow> {
-    let mut rows = Vec::new();
-    for &amount in &study.amounts {
-        for &variant in &study.variants {
-            for (s, &soc) in study.starts.iter().enumerate() {
-                let of: Vec<&StartResult> = cases
-                    .iter()
-                    .filter(|c| c.amount == amount && c.variant == variant)
-                    .map(|c| &c.starts[s])
-                    .collect();
-                let first = cases
-                    .iter()
-                    .find(|c| c.amount == amount && c.variant == variant && c.resample.is_none())
-                    .map_or(f64::NAN, |c| c.starts[s].loss);
-                let k = of.len().max(1) as f64;
-                rows.push(SummaryRow {
-                    amount,
-                    minutes: amount as f64 * block_minutes,
-                    variant,
-                    soc0: soc,
-                    cases: of.len(),
-                    loss_first: first,
-                    loss_mean: of.iter().map(|r| r.loss).sum::<f64>() / k,
-                    loss_range: [
-                        of.iter().map(|r| r.loss).fold(f64::INFINITY, f64::min),
-                        of.iter().map(|r| r.loss).fold(f64::NEG_INFINITY, f64::max),
-                    ],
-                    overpromise_mean_s: of
-                        .iter()
-                        .map(|r| r.promise_s - r.flown_mean_s)
-                        .sum::<f64>()
-                        / k,
-                    coverage: of.iter().filter(|r| r.covered).count() as f64 / k,
-                    posterior_coverage: {
-                        let c: Vec<bool> = of.iter().filter_map(|r| r.posterior_covered).collect();
-                        (!c.is_empty())
-                            .then(|| c.iter().filter(|&&x| x).count() as f64 / c.len() as f64)
-                    },
-                    replay_loss_mean: {
-                        let r: Vec<f64> = of.iter().filter_map(|r| r.replay_loss).collect();
-                        (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
-                    },
-                });
-            }
-        }
-    }
-    rows
-}
-
-/// The summary as a markdown table.
-pub fn markdown(study: &Study) -> String {
-    let mut s = format!(
-        "| blocks | minutes | policy | SOC_0 | cases | loss (first blocks) | mean loss | loss range | promise - flight [s] | promise covers | posterior {:.0}% bound covers | held-out replay loss |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
-        100.0 * (1.0 - study.config.confidence)
-    );
-    let pct = |x: Option<f64>, digits: usize| {
-        x.map_or("-".to_string(), |l| format!("{:.*}%", digits, 100.0 * l))
-    };
-    for r in &study.summary {
-        s.push_str(&format!(
-            "| {} | {:.1} | {} | {} | {} | {:.1}% | {:.1}% | [{:.1}%, {:.1}%] | {:.0} | {:.0}% | {} | {} |\n",
-            r.amount,
-            r.minutes,
-            r.variant.label(),
-            r.soc0,
-            r.cases,
-            100.0 * r.loss_first,
-            100.0 * r.loss_mean,
-            100.0 * r.loss_range[0],
-            100.0 * r.loss_range[1],
-            r.overpromise_mean_s,
-            100.0 * r.coverage,
-            pct(r.posterior_coverage, 0),
-            pct(r.replay_loss_mean, 1),
-        ));
-    }
-    s
 }
 
 #[cfg(test)]
