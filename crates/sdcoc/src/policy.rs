@@ -77,12 +77,33 @@ impl<'a, P: Problem> Policy<'a, P> {
 
     /// `Q(x, w, u)` for every control, written to `q` (length `n_controls`).
     pub fn q_values(&self, x: &[f64], w: usize, q: &mut [f64]) {
+        self.q_values_with(x, w, |u, next| self.problem.step(x, u, w, next), q);
+    }
+
+    /// `Q(x, w, u)` with the one-step successor given by the caller: `successor(u, next)`
+    /// writes `f(x, u, .)` to `next` (or says that the step exits), the rest as in
+    /// [`Policy::q_values`] (reward of `(x, u, w)`, expectation over the chain's row `w`,
+    /// admissibility of the successor under each `w_j`).
+    ///
+    /// For a controller that knows the current disturbance better than the chain's state
+    /// `w` does: a flight on measured data, where the step is flown with the measured
+    /// operating point, not the representative of the cell it falls in
+    /// (docs/robustness.md, "The lookahead with the measured operating point"). With
+    /// `successor = |u, next| problem.step(x, u, w, next)` it is [`Policy::q_values`] to the
+    /// bit.
+    pub fn q_values_with(
+        &self,
+        x: &[f64],
+        w: usize,
+        mut successor: impl FnMut(usize, &mut [f64]) -> Transition,
+        q: &mut [f64],
+    ) {
         let n = self.grid.n_nodes();
         let mut next = vec![0.0; self.grid.dim()];
         let mut stencil = Stencil::new();
         for (u, qu) in q.iter_mut().enumerate() {
             let mut sum = 0.0;
-            if let Transition::Next = self.problem.step(x, u, w, &mut next) {
+            if let Transition::Next = successor(u, &mut next) {
                 self.grid.stencil_into(&next, self.kind, &mut stencil);
                 for &(j, p) in self.chain.row(w) {
                     if self.problem.admissible(&next, j) {
@@ -108,6 +129,19 @@ impl<'a, P: Problem> Policy<'a, P> {
         self.q_values(x, w, &mut q);
         choose(&q, self.problem.neutral_control(), self.epsilon)
     }
+
+    /// The control of the lookahead [`Policy::q_values_with`] (the caller's one-step
+    /// successor), with the same tie-break.
+    pub fn control_with(
+        &self,
+        x: &[f64],
+        w: usize,
+        successor: impl FnMut(usize, &mut [f64]) -> Transition,
+    ) -> usize {
+        let mut q = vec![0.0; self.problem.n_controls()];
+        self.q_values_with(x, w, successor, &mut q);
+        choose(&q, self.problem.neutral_control(), self.epsilon)
+    }
 }
 
 impl<P: Problem> crate::montecarlo::Controller for Policy<'_, P> {
@@ -126,5 +160,60 @@ mod tests {
         assert_eq!(choose(&[5.0, 0.0, 0.0, 0.0, 5.0], 2, 0.0), 0);
         assert_eq!(choose(&[0.0, 0.0, 0.0, 5.0, 5.0 + 1e-12], 2, 1e-9), 3);
         assert_eq!(choose(&[0.0, 0.0, 0.0, 5.0, 6.0], 2, 1e-9), 4);
+    }
+
+    #[test]
+    fn lookahead_with_a_given_successor() {
+        use crate::solver::{Config, NoObserver, ValueIteration};
+        use crate::test_problems::Synthetic;
+        let p = Synthetic::new([4, 5, 6], 3, 2, 3, 11).unwrap();
+        let (g, c) = (p.grid().unwrap(), p.chain().unwrap());
+        let sol = ValueIteration::new(Config::default().check().unwrap())
+            .run(&p, &g, &c, &mut NoObserver)
+            .unwrap();
+        let policy = Policy::from_solution(&p, &sol).unwrap();
+        let m = p.n_controls();
+        let (mut q, mut qw) = (vec![0.0; m], vec![0.0; m]);
+        let mut x = vec![0.0; 3];
+        for k in 0..g.n_nodes() {
+            g.node_into(k, &mut x);
+            // Off the nodes too: a quarter cell up on every axis (clamped into the grid).
+            for (a, xa) in x.iter_mut().enumerate() {
+                let pts = g.axes()[a].points();
+                *xa = (*xa + 0.25 * (pts[1] - pts[0])).min(pts[pts.len() - 1]);
+            }
+            for w in 0..c.n_states() {
+                // The problem's own step: the same Q to the bit, the same control.
+                policy.q_values(&x, w, &mut q);
+                policy.q_values_with(&x, w, |u, next| p.step(&x, u, w, next), &mut qw);
+                assert_eq!(
+                    q.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    qw.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                );
+                assert_eq!(
+                    policy.control(&x, w),
+                    policy.control_with(&x, w, |u, next| p.step(&x, u, w, next))
+                );
+                // A successor that exits for every control but the neutral one: their Q is
+                // the reward alone, and the neutral control is chosen wherever its Q is
+                // larger.
+                let neutral = p.neutral_control();
+                let only = |u: usize, next: &mut [f64]| {
+                    if u == neutral {
+                        p.step(&x, u, w, next)
+                    } else {
+                        Transition::Exit(crate::test_problems::NEGATIVE_POWER)
+                    }
+                };
+                policy.q_values_with(&x, w, only, &mut qw);
+                for u in (0..m).filter(|&u| u != neutral) {
+                    assert_eq!(qw[u], p.reward(&x, u, w));
+                }
+                assert_eq!(qw[neutral], q[neutral]);
+                if qw[neutral] > p.reward(&x, neutral, w) + 1e-9 {
+                    assert_eq!(policy.control_with(&x, w, only), neutral);
+                }
+            }
+        }
     }
 }

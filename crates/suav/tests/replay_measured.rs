@@ -1,0 +1,75 @@
+//! A replay's lookahead steps with the measured operating point (`experiment::replay`,
+//! `experiment::measured_lookahead`; docs/robustness.md, "The lookahead with the measured
+//! operating point").
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use std::path::PathBuf;
+use suav::config::Config;
+use suav::experiment::{self, Setup};
+
+fn small_nine_cycles() -> Config {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/small.toml");
+    let mut cfg = Config::from_file(&path).unwrap();
+    cfg.mission.repetitions = 9;
+    cfg.solver.delta = 1.0;
+    cfg
+}
+
+/// The small grid's policy, replayed from SOC 0.8 on the mission from the start of each of
+/// its 9 cycles. With the lookahead stepped by the chain cell's representative, 5 of the 9
+/// flights left G by `fc_power_negative` (a ramp-down from a few watts that the
+/// representative's smaller `Delta P_FC` kept above zero) after 567 to 1 584 s; stepped by
+/// the measured sample, none does, and every flight lasts until the hydrogen runs out.
+#[test]
+fn replays_do_not_ramp_the_fuel_cell_below_zero() {
+    let cfg = small_nine_cycles();
+    let setup = Setup::build(&cfg).unwrap();
+    let report = sdcoc::solver::Executor::new(&setup.instance().unwrap(), cfg.solver.to_sdcoc())
+        .run()
+        .unwrap();
+    let ops = setup.mission_samples();
+    let block = (ops.len() - 1) / 9;
+    let x0 = [0.8, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w];
+    for b in 0..9 {
+        let (head, tail) = ops.split_at(b * block);
+        let seq: Vec<_> = tail.iter().chain(head).copied().collect();
+        let seq = experiment::repeated_samples(&seq, cfg.simulation.max_steps);
+        let states = experiment::states_of_samples(&setup.chain, &setup.cells, &seq);
+        let r = experiment::replay(&setup.problem, &report.solution, x0, &seq, &states).unwrap();
+        assert_eq!(
+            r.exit_cause[0], "fuel_low",
+            "from cycle {b}: {:.0} s",
+            r.mean_exit_s
+        );
+        assert!(
+            r.mean_exit_s > 3000.0,
+            "from cycle {b}: {:.0} s",
+            r.mean_exit_s
+        );
+    }
+}
+
+/// In the policy's own chain the measured lookahead is the policy's control: the flown
+/// representative is the state's own.
+#[test]
+fn in_its_own_chain_the_measured_lookahead_is_the_policy() {
+    let cfg = small_nine_cycles();
+    let setup = Setup::build(&cfg).unwrap();
+    let report = sdcoc::solver::Executor::new(&setup.instance().unwrap(), cfg.solver.to_sdcoc())
+        .run()
+        .unwrap();
+    let policy = sdcoc::policy::Policy::from_solution(&setup.problem, &report.solution).unwrap();
+    let grid = &report.solution.grid;
+    let mut x = vec![0.0; 3];
+    for k in (0..grid.n_nodes()).step_by(7) {
+        grid.node_into(k, &mut x);
+        x[0] += 0.013;
+        x[2] += 3.0;
+        for w in 0..setup.cells.len() {
+            assert_eq!(
+                experiment::measured_lookahead(&policy, &setup.problem, &x, w, w),
+                policy.control(&x, w)
+            );
+        }
+    }
+}
