@@ -15,6 +15,15 @@ fn small_nine_cycles() -> Config {
     cfg
 }
 
+/// The setup of `cfg` and its solve.
+fn solved(cfg: &Config) -> (Setup, sdcoc::Solution) {
+    let setup = Setup::build(cfg).unwrap();
+    let report = sdcoc::solver::Executor::new(&setup.instance().unwrap(), cfg.solver.to_sdcoc())
+        .run()
+        .unwrap();
+    (setup, report.solution)
+}
+
 /// The small grid's policy, replayed from SOC 0.8 on the mission from the start of each of
 /// its 9 cycles. With the lookahead stepped by the chain cell's representative, 5 of the 9
 /// flights left G by `fc_power_negative` (a ramp-down from a few watts that the
@@ -23,10 +32,7 @@ fn small_nine_cycles() -> Config {
 #[test]
 fn replays_do_not_ramp_the_fuel_cell_below_zero() {
     let cfg = small_nine_cycles();
-    let setup = Setup::build(&cfg).unwrap();
-    let report = sdcoc::solver::Executor::new(&setup.instance().unwrap(), cfg.solver.to_sdcoc())
-        .run()
-        .unwrap();
+    let (setup, solution) = solved(&cfg);
     let ops = setup.mission_samples();
     let block = (ops.len() - 1) / 9;
     let x0 = [0.8, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w];
@@ -35,7 +41,7 @@ fn replays_do_not_ramp_the_fuel_cell_below_zero() {
         let seq: Vec<_> = tail.iter().chain(head).copied().collect();
         let seq = experiment::repeated_samples(&seq, cfg.simulation.max_steps);
         let states = experiment::states_of_samples(&setup.chain, &setup.cells, &seq);
-        let r = experiment::replay(&setup.problem, &report.solution, x0, &seq, &states).unwrap();
+        let r = experiment::replay(&setup.problem, &solution, x0, &seq, &states).unwrap();
         assert_eq!(
             r.exit_cause[0], "fuel_low",
             "from cycle {b}: {:.0} s",
@@ -54,12 +60,9 @@ fn replays_do_not_ramp_the_fuel_cell_below_zero() {
 #[test]
 fn in_its_own_chain_the_measured_lookahead_is_the_policy() {
     let cfg = small_nine_cycles();
-    let setup = Setup::build(&cfg).unwrap();
-    let report = sdcoc::solver::Executor::new(&setup.instance().unwrap(), cfg.solver.to_sdcoc())
-        .run()
-        .unwrap();
-    let policy = sdcoc::policy::Policy::from_solution(&setup.problem, &report.solution).unwrap();
-    let grid = &report.solution.grid;
+    let (setup, solution) = solved(&cfg);
+    let policy = sdcoc::policy::Policy::from_solution(&setup.problem, &solution).unwrap();
+    let grid = &solution.grid;
     let mut x = vec![0.0; 3];
     for k in (0..grid.n_nodes()).step_by(7) {
         grid.node_into(k, &mut x);

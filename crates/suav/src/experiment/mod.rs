@@ -407,7 +407,9 @@ pub fn closed_loop_in(
 ) -> Result<ClosedLoop> {
     sim.check()?;
     let policy = sdcoc::policy::Policy::from_solution(problem, solution)?;
-    let controller = |x: &[f64], w: usize, _t: usize| policy.control(x, flown.states[w]);
+    let controller = |x: &[f64], w: usize, _t: usize| {
+        measured_lookahead(&policy, &flown.physics, x, w, flown.states[w])
+    };
     fly_chain(
         &flown.physics,
         &controller,
@@ -417,6 +419,29 @@ pub fn closed_loop_in(
         sim,
         record_trajectories,
     )
+}
+
+/// The control of `policy` (a policy of the chain state `state`) at `x` when the flown
+/// disturbance is `physics`' state `w` (a measured sample, or another chain's cell): the
+/// one-step lookahead steps `x` with the flown operating point, the expectation after it is
+/// the policy's chain row `state` ([`sdcoc::policy::Policy::q_values_with`]).
+///
+/// The controller measures the operating point it flies in (motor power and climb angle);
+/// stepping with the representative of the cell it falls in instead would misjudge the
+/// fuel-cell ramp `Delta P_FC = 0.05 P_FC,max(gamma)` (eq. 25) whenever the measured `gamma`
+/// differs from the cell's, and a decrease that the representative keeps at `P_FC >= 0`
+/// can take the measured step below zero: an exit of `G` the lookahead did not see
+/// (docs/robustness.md, "The lookahead with the measured operating point"). Where the flown
+/// disturbance is the policy's own chain state this is [`sdcoc::policy::Policy::control`].
+pub fn measured_lookahead(
+    policy: &sdcoc::policy::Policy<'_, SuavProblem>,
+    physics: &SuavProblem,
+    x: &[f64],
+    w: usize,
+    state: usize,
+) -> usize {
+    use sdcoc::Problem;
+    policy.control_with(x, state, |u, next| physics.step(x, u, w, next))
 }
 
 /// The mission's samples repeated whole until they cover `max_steps` steps (at least once):
@@ -462,8 +487,8 @@ pub fn beyond_data_warning(n_samples: usize, dt: f64, mean_exit_s: f64) -> Optio
 
 /// Replays a fixed sequence of operating points (e.g. the mission, repeated) in closed loop:
 /// the physics use the actual `(P_M, gamma)` of each sample, the policy the chain state
-/// `states[t]` the sample falls in. One deterministic run; censored if it outlives the
-/// sequence.
+/// `states[t]` the sample falls in, with its one-step lookahead flown on the actual sample
+/// ([`measured_lookahead`]). One deterministic run; censored if it outlives the sequence.
 pub fn replay(
     problem: &SuavProblem,
     solution: &sdcoc::Solution,
@@ -484,7 +509,8 @@ pub fn replay(
     }
     let policy = sdcoc::policy::Policy::from_solution(problem, solution)?;
     let physics = SuavProblem::new(problem.model().clone(), samples.to_vec());
-    let controller = |x: &[f64], w: usize, _t: usize| policy.control(x, states[w]);
+    let controller =
+        |x: &[f64], w: usize, _t: usize| measured_lookahead(&policy, &physics, x, w, states[w]);
     let sequence: Vec<usize> = (0..samples.len()).collect();
     let mc = simulate(
         &physics,
