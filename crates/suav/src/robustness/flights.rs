@@ -27,7 +27,9 @@ fn fly(
         .collect();
     let map = experiment::states_of_samples(&sub.chain, &sub.cells, &points);
     let init = InitialDisturbance::Distribution(full.initial_distribution());
-    let controller = |x: &[f64], w: usize, _t: usize| policy.control(x, map[w]);
+    let controller = |x: &[f64], w: usize, _t: usize| {
+        experiment::measured_lookahead(&policy, &full.problem, x, w, map[w])
+    };
     let mc = simulate(
         &full.problem,
         &controller,
