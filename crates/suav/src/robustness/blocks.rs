@@ -110,7 +110,11 @@ pub(super) fn blocks_of(full: &Setup, cfg: &Config, study: &StudyConfig) -> Resu
         let n = full.mission.len();
         let block = (n - 1) / blocks;
         if block < 2 {
-            return Err(bad("mission", n, "at least 2 samples per repetition"));
+            return Err(bad(
+                "mission",
+                n,
+                "at least 2 transitions (3 samples) per repetition",
+            ));
         }
         Blocks {
             kind: BlockKind::Cycles,

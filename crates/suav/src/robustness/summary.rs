@@ -22,8 +22,10 @@ pub(super) fn percentile_case(candidates: &[Case]) -> Case {
                 })
                 .map_or(first, |(c, _)| c);
             let mut r = best.starts[s].clone();
-            r.bound_s = None;
-            if let Some(low) = r.posterior_low_s {
+            // Without a finite quantile (no candidate has one: the first is taken) the
+            // candidate's own promise and bound stand.
+            if let Some(low) = r.posterior_low_s.filter(|x| x.is_finite()) {
+                r.bound_s = None;
                 r.promise_s = low;
                 r.covered = low <= r.flown_ci95_s[0];
             }
@@ -149,4 +151,87 @@ pub fn markdown(study: &Study) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn start(promise: f64, bound: Option<f64>, low: Option<f64>) -> StartResult {
+        StartResult {
+            soc0: 0.5,
+            predicted_s: promise,
+            bound_s: bound,
+            promise_s: promise,
+            flown_mean_s: 1000.0,
+            flown_ci95_s: [950.0, 1050.0],
+            full_mean_s: 1010.0,
+            loss: 0.01,
+            loss_ci95: [0.0, 0.02],
+            covered: promise <= 950.0,
+            replay_mean_s: None,
+            replay_full_mean_s: None,
+            replay_loss: None,
+            posterior_low_s: low,
+            posterior_covered: low.map(|x| x <= 950.0),
+            chosen: None,
+        }
+    }
+
+    fn case(variant: Variant, starts: Vec<StartResult>) -> Case {
+        Case {
+            amount: 3,
+            resample: None,
+            blocks: vec![0, 1, 2],
+            samples: 100,
+            minutes: 1.0,
+            variant,
+            states: 10,
+            solve_seconds: 1.0,
+            sweeps: 1.0,
+            converged: true,
+            starts,
+        }
+    }
+
+    #[test]
+    fn the_largest_finite_quantile_is_chosen_per_start() {
+        let nominal = case(
+            Variant::Nominal,
+            vec![
+                start(1100.0, None, Some(900.0)),
+                start(1100.0, None, Some(f64::NAN)),
+            ],
+        );
+        let prior = case(
+            Variant::Prior,
+            vec![
+                start(1050.0, None, Some(920.0)),
+                start(1050.0, None, Some(800.0)),
+            ],
+        );
+        let p = percentile_case(&[nominal, prior]);
+        assert_eq!(p.variant, Variant::Percentile);
+        assert_eq!(p.starts[0].chosen, Some(Variant::Prior));
+        assert_eq!(p.starts[0].promise_s, 920.0);
+        assert!(p.starts[0].covered);
+        // The nominal quantile is not finite: the prior one is the only candidate.
+        assert_eq!(p.starts[1].chosen, Some(Variant::Prior));
+        assert_eq!(p.starts[1].promise_s, 800.0);
+    }
+
+    #[test]
+    fn without_a_finite_quantile_the_first_candidate_keeps_its_promise() {
+        let robust = case(
+            Variant::Robust,
+            vec![start(700.0, Some(700.0), Some(f64::NAN))],
+        );
+        let nominal = case(Variant::Nominal, vec![start(1100.0, None, None)]);
+        let p = percentile_case(&[robust, nominal]);
+        let r = &p.starts[0];
+        assert_eq!(r.chosen, Some(Variant::Robust));
+        assert_eq!(r.promise_s, 700.0);
+        assert_eq!(r.bound_s, Some(700.0));
+        assert!(r.covered);
+    }
 }
