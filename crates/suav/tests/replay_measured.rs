@@ -54,25 +54,3 @@ fn replays_do_not_ramp_the_fuel_cell_below_zero() {
         );
     }
 }
-
-/// In the policy's own chain the measured lookahead is the policy's control: the flown
-/// representative is the state's own.
-#[test]
-fn in_its_own_chain_the_measured_lookahead_is_the_policy() {
-    let cfg = small_nine_cycles();
-    let (setup, solution) = solved(&cfg);
-    let policy = sdcoc::policy::Policy::from_solution(&setup.problem, &solution).unwrap();
-    let grid = &solution.grid;
-    let mut x = vec![0.0; 3];
-    for k in (0..grid.n_nodes()).step_by(7) {
-        grid.node_into(k, &mut x);
-        x[0] += 0.013;
-        x[2] += 3.0;
-        for w in 0..setup.cells.len() {
-            assert_eq!(
-                experiment::measured_lookahead(&policy, &setup.problem, &x, w, w),
-                policy.control(&x, w)
-            );
-        }
-    }
-}

@@ -53,11 +53,22 @@ pub(crate) fn learning_curve(study: &Study) -> Result<Spec> {
             csv,
         ),
         caption: format!(
-            "Loss of the nominal, prior-smoothed and robust policies (delta = 1), flown {} runs \
-             in the full-data chain, against the full-data policy, over the minutes of data \
-             (the first cycles and {} block-bootstrap resamples per amount: mean line, range \
-             band).",
-            study.config.runs, study.config.resamples
+            "Loss of the study's policies ({}; delta = 1), flown {} runs in the full-data chain, \
+             against the full-data policy, over the minutes of data (the first {} and {} \
+             block-bootstrap resamples per amount: mean line, range band).",
+            study
+                .config
+                .variants
+                .iter()
+                .map(|v| v.label())
+                .collect::<Vec<_>>()
+                .join(", "),
+            study.config.runs,
+            match study.block_kind {
+                suav::robustness::BlockKind::Cycles => "cycles",
+                suav::robustness::BlockKind::Logs => "logs",
+            },
+            study.config.resamples
         ),
         paper_figure: None,
     })
