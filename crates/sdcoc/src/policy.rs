@@ -125,9 +125,7 @@ impl<'a, P: Problem> Policy<'a, P> {
 
     /// The control `u_*(x, w)` (tie-break of the module docs, with the policy's epsilon).
     pub fn control(&self, x: &[f64], w: usize) -> usize {
-        let mut q = vec![0.0; self.problem.n_controls()];
-        self.q_values(x, w, &mut q);
-        choose(&q, self.problem.neutral_control(), self.epsilon)
+        self.control_with(x, w, |u, next| self.problem.step(x, u, w, next))
     }
 
     /// The control of the lookahead [`Policy::q_values_with`] (the caller's one-step

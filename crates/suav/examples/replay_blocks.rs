@@ -23,10 +23,16 @@ fn main() -> Result<(), Box<dyn Error>> {
     let x0 = [soc, l.cfg.simulation.m_fr0_g, l.cfg.simulation.p_fc0_w];
     for b in 0..reps {
         let (head, tail) = ops.split_at(b * block);
-        let seq: Vec<_> = tail.iter().chain(head).copied().collect();
-        let seq = suav::experiment::repeated_samples(&seq, l.cfg.simulation.max_steps);
-        let states = suav::experiment::states_of_samples(&l.chain, &l.cells, &seq);
-        let r = suav::experiment::replay(&l.problem, &l.solution, x0, &seq, &states)?;
+        let from_b = [tail, head].concat();
+        let r = suav::experiment::replay_mission(
+            &l.problem,
+            &l.solution,
+            &l.chain,
+            &l.cells,
+            x0,
+            &from_b,
+            l.cfg.simulation.max_steps,
+        )?;
         let end = r
             .first_run
             .last()

@@ -38,10 +38,17 @@ fn replays_do_not_ramp_the_fuel_cell_below_zero() {
     let x0 = [0.8, cfg.simulation.m_fr0_g, cfg.simulation.p_fc0_w];
     for b in 0..9 {
         let (head, tail) = ops.split_at(b * block);
-        let seq: Vec<_> = tail.iter().chain(head).copied().collect();
-        let seq = experiment::repeated_samples(&seq, cfg.simulation.max_steps);
-        let states = experiment::states_of_samples(&setup.chain, &setup.cells, &seq);
-        let r = experiment::replay(&setup.problem, &solution, x0, &seq, &states).unwrap();
+        let from_b = [tail, head].concat();
+        let r = experiment::replay_mission(
+            &setup.problem,
+            &solution,
+            &setup.chain,
+            &setup.cells,
+            x0,
+            &from_b,
+            cfg.simulation.max_steps,
+        )
+        .unwrap();
         assert_eq!(
             r.exit_cause[0], "fuel_low",
             "from cycle {b}: {:.0} s",

@@ -64,10 +64,7 @@ pub(crate) fn learning_curve(study: &Study) -> Result<Spec> {
                 .collect::<Vec<_>>()
                 .join(", "),
             study.config.runs,
-            match study.block_kind {
-                suav::robustness::BlockKind::Cycles => "cycles",
-                suav::robustness::BlockKind::Logs => "logs",
-            },
+            study.block_kind.label(),
             study.config.resamples
         ),
         paper_figure: None,

@@ -21,6 +21,17 @@ pub enum BlockKind {
     Logs,
 }
 
+impl BlockKind {
+    /// What a block is called in tables and captions: `cycles` or `logs` (the serialized
+    /// name).
+    pub fn label(self) -> &'static str {
+        match self {
+            BlockKind::Cycles => "cycles",
+            BlockKind::Logs => "logs",
+        }
+    }
+}
+
 /// The mission's samples cut into blocks.
 pub(super) struct Blocks {
     /// Cycles of one source, or logs.
@@ -196,5 +207,14 @@ mod tests {
             end: SequenceEnd::Stop,
         });
         assert_eq!(blocks_in(&cfg), None);
+    }
+
+    /// The label is the serialized name, so tables, captions and `robustness.json` agree.
+    #[test]
+    fn block_kind_label_is_its_serialized_name() {
+        for kind in [BlockKind::Cycles, BlockKind::Logs] {
+            let json = serde_json::to_string(&kind).unwrap();
+            assert_eq!(json, format!("\"{}\"", kind.label()));
+        }
     }
 }
