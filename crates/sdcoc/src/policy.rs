@@ -181,17 +181,29 @@ mod tests {
                 *xa = (*xa + 0.25 * (pts[1] - pts[0])).min(pts[pts.len() - 1]);
             }
             for w in 0..c.n_states() {
-                // The problem's own step: the same Q to the bit, the same control.
+                // The problem's own step: Q as computed here from the solution's own
+                // interpolation (`Grid::interpolate`, not the policy's stencils), and the
+                // control of the largest Q.
                 policy.q_values(&x, w, &mut q);
-                policy.q_values_with(&x, w, |u, next| p.step(&x, u, w, next), &mut qw);
-                assert_eq!(
-                    q.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-                    qw.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-                );
-                assert_eq!(
-                    policy.control(&x, w),
-                    policy.control_with(&x, w, |u, next| p.step(&x, u, w, next))
-                );
+                let mut next = vec![0.0; 3];
+                for (u, &qu) in q.iter().enumerate() {
+                    let mut sum = 0.0;
+                    if let Transition::Next = p.step(&x, u, w, &mut next) {
+                        for &(j, pj) in c.row(w) {
+                            if p.admissible(&next, j) {
+                                sum += pj * sol.interpolate(&next, j);
+                            }
+                        }
+                    }
+                    let want = p.reward(&x, u, w) + sol.config.delta * sum;
+                    assert!(
+                        (qu - want).abs() <= 1e-12 * want.abs().max(1.0),
+                        "{qu} {want}"
+                    );
+                }
+                let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let u = policy.control(&x, w);
+                assert!(best - q[u] <= sol.config.policy_epsilon);
                 // A successor that exits for every control but the neutral one: their Q is
                 // the reward alone, and the neutral control is chosen wherever its Q is
                 // larger.
