@@ -172,7 +172,8 @@ mod tests {
         let policy = Policy::from_solution(&p, &sol).unwrap();
         let m = p.n_controls();
         let (mut q, mut qw) = (vec![0.0; m], vec![0.0; m]);
-        let mut x = vec![0.0; 3];
+        let mut x = vec![0.0; g.dim()];
+        let mut next = vec![0.0; g.dim()];
         for k in 0..g.n_nodes() {
             g.node_into(k, &mut x);
             // Off the nodes too: a quarter cell up on every axis (clamped into the grid).
@@ -185,7 +186,6 @@ mod tests {
                 // interpolation (`Grid::interpolate`, not the policy's stencils), and the
                 // control of the largest Q.
                 policy.q_values(&x, w, &mut q);
-                let mut next = vec![0.0; 3];
                 for (u, &qu) in q.iter().enumerate() {
                     let mut sum = 0.0;
                     if let Transition::Next = p.step(&x, u, w, &mut next) {
