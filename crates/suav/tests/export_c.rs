@@ -5,7 +5,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod export_support;
+use crate::export_support;
 
 use sdcoc_onboard::{CellFilter, Error, Packing, Rule};
 use std::path::Path;

@@ -37,6 +37,11 @@ fn readers_hold_under_a_memory_limit() {
         return;
     }
     let exe = std::env::current_exe().unwrap();
+    // This test's name in the test binary: its module path without the crate's name.
+    let name = match module_path!().split_once("::") {
+        Some((_, module)) => format!("{module}::readers_hold_under_a_memory_limit"),
+        None => "readers_hold_under_a_memory_limit".to_string(),
+    };
     let out = std::process::Command::new("sh")
         .arg("-c")
         .arg(format!(
@@ -44,12 +49,7 @@ fn readers_hold_under_a_memory_limit() {
             LIMIT_BYTES >> 10
         ))
         .arg(&exe)
-        .args([
-            "--exact",
-            "readers_hold_under_a_memory_limit",
-            "--nocapture",
-            "--test-threads=1",
-        ])
+        .args(["--exact", &name, "--nocapture", "--test-threads=1"])
         .env(CHILD, "1")
         .output()
         .unwrap();

@@ -49,7 +49,8 @@ pub struct BenchArgs {
     /// Halve the SOC and P_FC grid steps this many times (0: the paper's 13 x 15 x 51).
     #[arg(long, default_value_t = 0)]
     pub refine: u32,
-    /// Termination tolerance of every solve (default 1e-10, the paper's).
+    /// Termination tolerance of every solve (default 1e-10, the paper's); the two `delta = 1`
+    /// rows at 1e-7, which show what a looser tolerance saves, run only when it is tighter.
     #[arg(long, default_value_t = 1e-10)]
     pub epsilon: f64,
     /// Number of threads (default: all cores).
@@ -342,13 +343,16 @@ fn solve_rows(a: &BenchArgs, setup: &Setup, say: &dyn Fn(String)) -> Result<Vec<
         (Method::GaussSeidel, f64s, 0.95, eps),
         (Method::GaussSeidel, f64s, 0.99, eps),
         (Method::GaussSeidel, f64s, 1.0, eps),
-        // Enough for a certified relative gap of about 1e-6 at delta = 1.
-        (Method::GaussSeidel, f64s, 1.0, 1e-7),
         (Method::PolicyIteration, f64s, 0.95, eps),
         (Method::PolicyIteration, f64s, 0.99, eps),
         (Method::PolicyIteration, f64s, 1.0, eps),
-        (Method::PolicyIteration, f64s, 1.0, 1e-7),
     ];
+    if eps < 1e-7 {
+        // Enough for a certified relative gap of about 1e-6 at delta = 1: what a looser
+        // tolerance than the bench's saves.
+        runs.insert(5, (Method::GaussSeidel, f64s, 1.0, 1e-7));
+        runs.push((Method::PolicyIteration, f64s, 1.0, 1e-7));
+    }
     if !a.quick.quick {
         runs.insert(3, (Method::Fast, f64s, 0.99, eps));
     }

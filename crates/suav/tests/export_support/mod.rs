@@ -1,6 +1,6 @@
 //! What the export tests share: a solve of `configs/small.toml` and the C compiler.
 
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
