@@ -79,7 +79,7 @@ fn grids_too_large_are_refused_with_their_memory() {
     };
     // the example: 10 million SOC points
     solve("[grid.soc]\npoints = 10000000\n", "grid.soc.points");
-    // each axis allowed, the product not: 5000 x 23 x 46 = 5.3 million nodes
+    // each axis allowed, the product not: 5000 x 16 x 46 = 3.7 million nodes
     solve("[grid.soc]\npoints = 5000\n", "grid.max_nodes");
     solve(
         "[grid.soc]\npoints = 2000\n[grid.p_fc]\npoints = 2000\n",

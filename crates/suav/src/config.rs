@@ -30,9 +30,9 @@ const DEFAULT_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Sectio
 /// The paper's fuel axis block in [`PAPER_TOML`].
 const PAPER_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] (Section 5.1: M_FR,min)\nmin = 2.0\n# highest hydrogen grid value [g] (Section 5.1: M_FR,max)\nmax = 9.0\n# number of hydrogen grid points [-] (Section 5.1: step 0.5 g)\npoints = 15\n";
 
-/// The tool's default fuel axis block: the paper's axis with its first cell graded toward
-/// M_FR,min (eight more nodes).
-const DEFAULT_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] (Section 5.1: M_FR,min)\nmin = 2.0\n# highest hydrogen grid value [g] (Section 5.1: M_FR,max)\nmax = 9.0\n# number of equally spaced hydrogen points before grading [-] (Section 5.1: step 0.5 g)\npoints = 15\n# grading of the end cell toward M_FR,min (docs/accuracy.md; the paper grid is uniform)\ngrade = { toward = \"min\", first_step = 0.005, growth = 1.5 }\n";
+/// The tool's default fuel axis block: five equally spaced points (step 1.75 g, where the paper
+/// has 0.5 g) with the first cell graded toward M_FR,min (eleven more nodes).
+const DEFAULT_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] (Section 5.1: M_FR,min)\nmin = 2.0\n# highest hydrogen grid value [g] (Section 5.1: M_FR,max)\nmax = 9.0\n# number of equally spaced hydrogen points before grading [-] (Section 5.1: step 0.5 g, 15 points; 5, a step of 1.75 g, measured as accurate with the grading, docs/accuracy.md)\npoints = 5\n# grading of the end cell toward M_FR,min (docs/accuracy.md; the paper grid is uniform)\ngrade = { toward = \"min\", first_step = 0.005, growth = 1.5 }\n";
 
 /// The paper's `P_FC` point count in [`PAPER_TOML`].
 const PAPER_P_FC_POINTS: &str =

@@ -38,10 +38,11 @@ use serde::{Deserialize, Serialize};
 /// The default ([`GridConfig::default`]) is the tool's own grid: the paper's steps, with the
 /// SOC axis graded toward `SOC_min` (first step 0.0005, growth 1.5: eight nodes in the first
 /// cell) and toward `SOC_max` (first step 0.002, growth 1.5: five nodes from 0.798 to 0.774),
-/// 26 SOC nodes instead of 13, the fuel axis toward `M_FR,min` (first step 0.005 g, growth
-/// 1.5: 23 nodes instead of 15), and 46 `P_FC` nodes (step 17.7 W) instead of 51:
-/// 26 x 23 x 46 = 27 508 nodes; chosen by the axis study of docs/accuracy.md (measured with
-/// the control-variate estimator of the closed-loop mean, on 40 random starts).
+/// 26 SOC nodes instead of 13, the fuel axis with five equally spaced points (step 1.75 g
+/// instead of 0.5 g) graded toward `M_FR,min` (first step 0.005 g, growth 1.5: 16 nodes
+/// instead of 15), and 46 `P_FC` nodes (step 17.7 W) instead of 51: 26 x 16 x 46 = 19 136
+/// nodes; chosen by the axis study of docs/accuracy.md (measured with the control-variate
+/// estimator of the closed-loop mean, on 40 random starts).
 /// [`GridConfig::paper`] is the paper's uniform grid (`configs/paper.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -69,7 +70,7 @@ pub struct GridConfig {
 pub const DEFAULT_MAX_NODES: usize = 1_000_000;
 
 /// Solver memory per grid node on the default mission (69 disturbance states, 3 controls),
-/// measured: 439 MiB peak for the 24 633-node default grid, 2.9 GiB for 147 741 nodes
+/// measured: 439 MiB peak for a 24 633-node grid (an earlier default), 2.9 GiB for 147 741 nodes
 /// (`suav bench`, docs/performance.md): about 18 KiB.
 pub const BYTES_PER_NODE: usize = 18 * 1024;
 
@@ -97,7 +98,7 @@ impl Default for GridConfig {
                     first_step: 0.005,
                     growth: 1.5,
                 })),
-                ..AxisSpec::uniform(2.0, 9.0, 15)
+                ..AxisSpec::uniform(2.0, 9.0, 5)
             },
             p_fc: AxisSpec {
                 min: Some(0.0),
