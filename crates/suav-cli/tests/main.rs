@@ -1,6 +1,7 @@
-//! The `suav` binary's tests (each runs the binary of this build through `assert_cmd`), in
-//! one test binary: one module per file of this folder (one binary links the crates once,
-//! where a binary per file linked them for each). Run one file's tests with `cargo test -p suav-cli --test integration <module>::`.
+//! The `suav` binary's tests (each runs the binary of this build through `assert_cmd`), in one
+//! test binary: one module per file of this folder (one binary links the crates once, where a
+//! binary per file linked them for each). Run one file's tests with `cargo test -p suav-cli
+//! --test integration <module>::`.
 
 mod cli_accuracy;
 mod cli_bench;
