@@ -350,7 +350,11 @@ fn solve_rows(a: &BenchArgs, setup: &Setup, say: &dyn Fn(String)) -> Result<Vec<
     if eps < 1e-7 {
         // Enough for a certified relative gap of about 1e-6 at delta = 1: what a looser
         // tolerance than the bench's saves.
-        runs.insert(5, (Method::GaussSeidel, f64s, 1.0, 1e-7));
+        let after_gs = runs
+            .iter()
+            .position(|r| r.0 == Method::GaussSeidel && r.2 == 1.0)
+            .map_or(runs.len(), |i| i + 1);
+        runs.insert(after_gs, (Method::GaussSeidel, f64s, 1.0, 1e-7));
         runs.push((Method::PolicyIteration, f64s, 1.0, 1e-7));
     }
     if !a.quick.quick {
