@@ -23,7 +23,7 @@ fn bench_json_has_the_documented_shape_and_methods_agree() {
     assert_eq!(v["grid"]["shape"], serde_json::json!([13, 15, 51]));
     // The default grid's delta = 1 solve, beside the paper grid's.
     let d = &v["default_grid"];
-    assert_eq!(d["shape"], serde_json::json!([26, 16, 46]), "{d}");
+    assert_eq!(d["shape"], serde_json::json!([24, 16, 46]), "{d}");
     assert_eq!(d["delta"].as_f64(), Some(1.0));
     assert_eq!(d["bounds_verified"], true, "{d}");
     assert!(d["seconds"].as_f64().unwrap() > 0.0);

@@ -23,9 +23,9 @@ pub const PAPER_TOML: &str = include_str!("../../../configs/paper.toml");
 /// The `[grid.soc]` block of [`PAPER_TOML`] (replaced in [`default_toml`]).
 const PAPER_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of SOC grid points [-] (Section 5.1: step 0.05)\npoints = 13\n";
 
-/// The tool's default SOC block: the paper's SOC axis graded toward SOC_min (eight nodes) and
-/// SOC_max (five).
-const DEFAULT_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of equally spaced SOC points before grading [-] (Section 5.1: step 0.05)\npoints = 13\n# grading of the end cells, one table per end: steps first_step, first_step*growth, ... from the bound (docs/accuracy.md; the paper grid is uniform)\ngrade = [{ toward = \"min\", first_step = 0.0005, growth = 1.5 }, { toward = \"max\", first_step = 0.002, growth = 1.5 }]\n";
+/// The tool's default SOC block: nine equally spaced points (step 0.075, where the paper has
+/// 0.05) graded toward SOC_min (nine more nodes) and SOC_max (six).
+const DEFAULT_SOC_BLOCK: &str = "[grid.soc]\n# lowest SOC grid value [-] (Section 5.1: SOC_min)\nmin = 0.2\n# highest SOC grid value [-] (Section 5.1: SOC_max)\nmax = 0.8\n# number of equally spaced SOC points before grading [-] (Section 5.1: step 0.05, 13 points; 9, a step of 0.075, measured as accurate with the grading, docs/accuracy.md)\npoints = 9\n# grading of the end cells, one table per end: steps first_step, first_step*growth, ... from the bound (docs/accuracy.md; the paper grid is uniform)\ngrade = [{ toward = \"min\", first_step = 0.0005, growth = 1.5 }, { toward = \"max\", first_step = 0.002, growth = 1.5 }]\n";
 
 /// The paper's fuel axis block in [`PAPER_TOML`].
 const PAPER_FUEL_BLOCK: &str = "[grid.fuel_g]\n# lowest hydrogen grid value [g] (Section 5.1: M_FR,min)\nmin = 2.0\n# highest hydrogen grid value [g] (Section 5.1: M_FR,max)\nmax = 9.0\n# number of hydrogen grid points [-] (Section 5.1: step 0.5 g)\npoints = 15\n";

@@ -383,7 +383,7 @@ mod tests {
     fn a_solve_beyond_the_limit_is_refused_with_the_estimate_and_the_key() {
         // the default solve is far under the default limit
         let d = SolveShape {
-            nodes: [26, 16, 46],
+            nodes: [24, 16, 46],
             ..paper()
         };
         let e = check_solve_shape(

@@ -35,14 +35,14 @@ use serde::{Deserialize, Serialize};
 
 /// The state grid (Section 5.1): `(SOC, M_FR, P_FC)`.
 ///
-/// The default ([`GridConfig::default`]) is the tool's own grid: the paper's steps, with the
-/// SOC axis graded toward `SOC_min` (first step 0.0005, growth 1.5: eight nodes in the first
-/// cell) and toward `SOC_max` (first step 0.002, growth 1.5: five nodes from 0.798 to 0.774),
-/// 26 SOC nodes instead of 13, the fuel axis with five equally spaced points (step 1.75 g
-/// instead of 0.5 g) graded toward `M_FR,min` (first step 0.005 g, growth 1.5: 16 nodes
-/// instead of 15), and 46 `P_FC` nodes (step 17.7 W) instead of 51: 26 x 16 x 46 = 19 136
-/// nodes; chosen by the axis study of docs/accuracy.md (measured with the control-variate
-/// estimator of the closed-loop mean, on 40 random starts).
+/// The default ([`GridConfig::default`]) is the tool's own grid: the SOC axis with nine equally
+/// spaced points (step 0.075 instead of 0.05) graded toward `SOC_min` (first step 0.0005,
+/// growth 1.5: nine nodes in the first cell) and toward `SOC_max` (first step 0.002, growth
+/// 1.5: six nodes from 0.798 to 0.758), 24 SOC nodes instead of 13, the fuel axis with five
+/// equally spaced points (step 1.75 g instead of 0.5 g) graded toward `M_FR,min` (first step
+/// 0.005 g, growth 1.5: 16 nodes instead of 15), and 46 `P_FC` nodes (step 17.7 W) instead of
+/// 51: 24 x 16 x 46 = 17 664 nodes; chosen by the axis study of docs/accuracy.md (measured
+/// with the control-variate estimator of the closed-loop mean, on 40 random starts).
 /// [`GridConfig::paper`] is the paper's uniform grid (`configs/paper.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -90,7 +90,7 @@ impl Default for GridConfig {
                         growth: 1.5,
                     },
                 ])),
-                ..AxisSpec::uniform(0.2, 0.8, 13)
+                ..AxisSpec::uniform(0.2, 0.8, 9)
             },
             fuel_g: AxisSpec {
                 grade: Some(Grading::One(Grade {
@@ -338,14 +338,25 @@ mod tests {
         let [u, _, _] = GridConfig::paper().axis_nodes(&p()).unwrap();
         assert_eq!(&s[8..], &u[1..]);
         let [d, _, _] = GridConfig::default().axis_nodes(&p()).unwrap();
-        assert_eq!(d.len(), 26);
+        assert_eq!(d.len(), 24);
         assert_relative_eq!(d[1], 0.2005, epsilon = 1e-15);
-        // toward SOC_max: offsets 0.002, 0.005, 0.0095, 0.01625, 0.026375 (the next, 0.04156,
-        // would leave 0.0084 < the next step 0.0228)
-        for (k, o) in [0.002, 0.005, 0.0095, 0.01625, 0.026375].iter().enumerate() {
-            assert_relative_eq!(d[24 - k], 0.8 - o, epsilon = 1e-12);
+        // toward SOC_min, in the first cell (step 0.075): offsets 0.0005 * (1 + 1.5 + ...), nine
+        // nodes up to 0.23744 (the next, 0.25667, would leave 0.0183 < the next step 0.0288)
+        assert_relative_eq!(
+            d[9],
+            0.2 + 0.0005 * (1.5f64.powi(9) - 1.0) / 0.5,
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(d[10], 0.275, epsilon = 1e-12);
+        // toward SOC_max: offsets 0.002, 0.005, 0.0095, 0.01625, 0.026375, 0.0415625 (the
+        // next, 0.0643, would leave 0.0107 < the next step 0.0342)
+        for (k, o) in [0.002, 0.005, 0.0095, 0.01625, 0.026375, 0.0415625]
+            .iter()
+            .enumerate()
+        {
+            assert_relative_eq!(d[22 - k], 0.8 - o, epsilon = 1e-12);
         }
-        assert_relative_eq!(d[19], 0.75, epsilon = 1e-12);
+        assert_relative_eq!(d[16], 0.725, epsilon = 1e-12);
     }
 
     #[test]
