@@ -64,17 +64,21 @@ fn layer_config() -> RefineConfig {
 #[test]
 fn graded_split_needs_fewer_rounds() {
     let bl = BoundaryLayer::new(DRAIN).unwrap();
+    let split_by = |split| {
+        let r = refine_layer(
+            &bl,
+            &RefineConfig {
+                split,
+                ..layer_config()
+            },
+        );
+        assert_eq!(r.stop, RefineStop::Tolerance, "{split:?}");
+        let err = staircase_error(&bl, &r.report.solution, DELTA);
+        assert!(err < 1.5, "{split:?} split error {err}");
+        r
+    };
     let mid = refine_layer(&bl, &layer_config());
-    let graded = refine_layer(
-        &bl,
-        &RefineConfig {
-            split: Split::Graded,
-            ..layer_config()
-        },
-    );
-    assert_eq!(graded.stop, RefineStop::Tolerance);
-    let err = staircase_error(&bl, &graded.report.solution, DELTA);
-    assert!(err < 1.5, "graded split error {err}");
+    let graded = split_by(Split::Graded);
     assert!(
         graded.rounds.len() < mid.rounds.len(),
         "graded {} rounds, midpoint {}",
@@ -88,6 +92,17 @@ fn graded_split_needs_fewer_rounds() {
         let x = k as f64 / 10.0;
         assert!(pts.iter().any(|p| (p - x).abs() < 1e-12), "{x} lost");
     }
+    // Three nodes per cell (1/8, 1/4, 1/2 from the steep end): the same accuracy in no more
+    // rounds than with two, the cell at the bound shrinking eightfold per round.
+    let graded3 = split_by(Split::Graded3);
+    assert!(
+        graded3.rounds.len() <= graded.rounds.len(),
+        "graded3 {} rounds, graded {}",
+        graded3.rounds.len(),
+        graded.rounds.len()
+    );
+    let p3 = graded3.report.solution.grid.axes()[0].points();
+    assert!(p3[1] - p3[0] <= 1e-3, "first cell {}", p3[1] - p3[0]);
 }
 
 /// Goal-oriented weighting: runs from x0 = 0.005 (inside the layer) drain through the first

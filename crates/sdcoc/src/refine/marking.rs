@@ -1,7 +1,7 @@
 //! Where [`super::refine`] inserts nodes: the marking of cells under the node budget, the
 //! midpoint and graded splits, and the goal-oriented weights from closed-loop runs.
 
-use super::{Goal, Marking, RefineConfig, RefineStop, Split};
+use super::{Goal, Marking, RefineConfig, RefineStop};
 use crate::grid::{Axis, Grid};
 use crate::problem::Problem;
 use crate::{Result, TransitionMatrix};
@@ -64,10 +64,7 @@ pub(super) fn plan_insertions(
     let mut shape = grid.shape();
     let mut cells = vec![Vec::new(); d];
     // Nodes a split inserts (at most, for a graded split).
-    let per = match cfg.split {
-        Split::Midpoint => 1,
-        Split::Graded => 2,
-    };
+    let per = cfg.split.nodes_per_cell();
     for (_, a, c) in candidates {
         shape[a] += per;
         let total = shape.iter().try_fold(1usize, |t, &n| t.checked_mul(n));
@@ -187,14 +184,17 @@ fn cell_slope<P: Problem>(
     slope
 }
 
-/// `grid` with each listed cell split by [`Split::Graded`] (nodes closer than the axis'
-/// minimum width to a neighbour are left out).
+/// `grid` with each listed cell split by [`super::Split::Graded`] (`levels` 2) or
+/// [`super::Split::Graded3`] (`levels` 3): nodes at `h / 2`, `h / 4`, ..., `h / 2^levels`
+/// from the cell's steep end, `h` its width (a node closer than the axis' minimum width to the
+/// steep end is left out; the midpoint is always inserted).
 pub(super) fn insert_graded<P: Problem>(
     problem: &P,
     grid: &Grid,
     value: &[f64],
     cells: &[Vec<usize>],
     limits: &Limits,
+    levels: u32,
 ) -> Result<Grid> {
     let axes = grid
         .axes()
@@ -209,14 +209,13 @@ pub(super) fn insert_graded<P: Problem>(
                 let left = cell_slope(problem, grid, value, a, c.checked_sub(1));
                 let right = cell_slope(problem, grid, value, a, Some(c + 1));
                 let h = hi - lo;
-                let (q, m) = if left >= right {
-                    (lo + 0.25 * h, lo + 0.5 * h)
-                } else {
-                    (hi - 0.25 * h, lo + 0.5 * h)
-                };
-                pts.push(m);
-                if 0.25 * h >= limits.min_width[a] && lo < q && q < hi {
-                    pts.push(q);
+                pts.push(lo + 0.5 * h);
+                for k in 2..=levels {
+                    let off = h / f64::from(1u32 << k);
+                    let q = if left >= right { lo + off } else { hi - off };
+                    if off >= limits.min_width[a] && lo < q && q < hi {
+                        pts.push(q);
+                    }
                 }
             }
             pts.sort_by(f64::total_cmp);

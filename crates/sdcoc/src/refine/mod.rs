@@ -39,7 +39,7 @@
 //!
 //! Two options change where nodes go: [`Split::Graded`] puts two nodes toward a marked cell's
 //! steep end instead of one at its midpoint (a layer at a bound of `G` is reached in half the
-//! rounds), and [`RefineConfig::goal`] weights every indicator by the share of closed-loop time
+//! rounds; [`Split::Graded3`], three nodes, in a third), and [`RefineConfig::goal`] weights every indicator by the share of closed-loop time
 //! (and of the starts) in its cell, for runs from given starts under the current policy, so
 //! that the nodes go where the answer asked for is decided rather than to every steep or
 //! discontinuous place of the value (a value that jumps across a boundary of `G` keeps a large
@@ -211,6 +211,23 @@ pub enum Split {
     /// lines and disturbances where both its nodes are admissible); an end at the edge of the
     /// axis counts as steepest, since a layer next to a bound of G is the case this is for.
     Graded,
+    /// Three nodes, at an eighth, a quarter and half of the width from the cell's steep end
+    /// (cells of 1/8, 1/8, 1/4 and 1/2 of the width), the steep end chosen as for
+    /// [`Split::Graded`]: the cell next to the steep end shrinks eightfold per round, so a
+    /// layer a few thousandths of an axis wide is reached in a third of the rounds of
+    /// [`Split::Midpoint`], for one node more per marked cell than [`Split::Graded`].
+    Graded3,
+}
+
+impl Split {
+    /// The nodes a split of one cell inserts at most.
+    pub fn nodes_per_cell(self) -> usize {
+        match self {
+            Split::Midpoint => 1,
+            Split::Graded => 2,
+            Split::Graded3 => 3,
+        }
+    }
 }
 
 /// Against which largest indicator a cell is marked (see [`RefineConfig::marking`]).
@@ -462,7 +479,8 @@ pub fn refine<P: Problem, O: Observer>(
         };
         let new_grid = match cfg.split {
             Split::Midpoint => insert_midpoints(&grid, &cells)?,
-            Split::Graded => insert_graded(problem, &grid, value, &cells, &limits)?,
+            Split::Graded => insert_graded(problem, &grid, value, &cells, &limits, 2)?,
+            Split::Graded3 => insert_graded(problem, &grid, value, &cells, &limits, 3)?,
         };
         round.inserted = (0..d)
             .map(|a| new_grid.axes()[a].len() - grid.axes()[a].len())

@@ -76,8 +76,8 @@ pub struct SolveArgs {
     /// times the largest (default 0.5; smaller splits more cells per round).
     #[arg(long, default_value_t = 0.5, requires = "adapt_grid")]
     pub adapt_fraction: f64,
-    /// How a marked cell is split: midpoint (one node) or graded (two nodes, at 1/4 and 1/2
-    /// of the width from its steep end; default).
+    /// How a marked cell is split: midpoint (one node), graded (two nodes, at 1/4 and 1/2 of
+    /// the width from its steep end; default) or graded3 (three, at 1/8, 1/4 and 1/2).
     #[arg(long, default_value = "graded", value_parser = parse_split, requires = "adapt_grid")]
     pub adapt_split: sdcoc::refine::Split,
     /// Marking of the refinement: global (a cell is marked against the largest indicator of
@@ -158,8 +158,9 @@ pub fn parse_split(s: &str) -> Result<sdcoc::refine::Split, String> {
     match s {
         "midpoint" => Ok(sdcoc::refine::Split::Midpoint),
         "graded" => Ok(sdcoc::refine::Split::Graded),
+        "graded3" => Ok(sdcoc::refine::Split::Graded3),
         _ => Err(format!(
-            "unknown split `{s}`: expected `midpoint` or `graded`"
+            "unknown split `{s}`: expected `midpoint`, `graded` or `graded3`"
         )),
     }
 }
@@ -533,4 +534,19 @@ pub fn write_solution_dir_with(
         .write(dir)
         .with_context(|| format!("writing the manifest of {}", dir.display()))?;
     Ok(manifest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sdcoc::refine::Split;
+
+    #[test]
+    fn split_names_parse_and_an_unknown_one_names_the_choices() {
+        assert_eq!(parse_split("midpoint"), Ok(Split::Midpoint));
+        assert_eq!(parse_split("graded"), Ok(Split::Graded));
+        assert_eq!(parse_split("graded3"), Ok(Split::Graded3));
+        let e = parse_split("graded4").unwrap_err();
+        assert!(e.contains("`graded4`") && e.contains("`graded3`"), "{e}");
+    }
 }
