@@ -39,11 +39,11 @@
 //!
 //! Two options change where nodes go: [`Split::Graded`] puts two nodes toward a marked cell's
 //! steep end instead of one at its midpoint (a layer at a bound of `G` is reached in half the
-//! rounds; [`Split::Graded3`], three nodes, in a third), and [`RefineConfig::goal`] weights every indicator by the share of closed-loop time
-//! (and of the starts) in its cell, for runs from given starts under the current policy, so
-//! that the nodes go where the answer asked for is decided rather than to every steep or
-//! discontinuous place of the value (a value that jumps across a boundary of `G` keeps a large
-//! indicator however often its cell is split).
+//! rounds; [`Split::Graded3`], three nodes, in a third), and [`RefineConfig::goal`] weights
+//! every indicator by the share of closed-loop time (and of the starts) in its cell, for runs
+//! from given starts under the current policy, so that the nodes go where the answer asked for
+//! is decided rather than to every steep or discontinuous place of the value (a value that
+//! jumps across a boundary of `G` keeps a large indicator however often its cell is split).
 
 mod indicators;
 mod marking;
