@@ -230,6 +230,44 @@ pub(super) fn insert_graded<P: Problem>(
 mod tests {
     use super::*;
     use crate::refine::RefineConfig;
+    use crate::test_problems::BoundaryLayer;
+
+    /// The graded splits put their nodes at `h / 2`, `h / 4` (and `h / 8`) from the steep end:
+    /// the axis's edge for the first cell, the side of the steeper neighbour otherwise.
+    #[test]
+    fn graded_splits_place_their_nodes_toward_the_steep_end() {
+        let bl = BoundaryLayer::new(0.01).unwrap();
+        let grid = bl.grid(11).unwrap();
+        // A jump across cell 7 (0.7 to 0.8): its left neighbour, cell 6, is steep on its right.
+        let mut value = vec![0.0; 11];
+        value[8] = 10.0;
+        let limits = Limits {
+            min_width: vec![1e-6],
+            allowed: vec![true],
+        };
+        let inserted = |levels| {
+            let g = insert_graded(&bl, &grid, &value, &[vec![0, 5, 6]], &limits, levels).unwrap();
+            let old = grid.axes()[0].points();
+            let new: Vec<f64> = g.axes()[0]
+                .points()
+                .iter()
+                .copied()
+                .filter(|p| old.iter().all(|o| (o - p).abs() > 1e-12))
+                .collect();
+            new
+        };
+        let expect2 = [0.025, 0.05, 0.525, 0.55, 0.65, 0.675];
+        let expect3 = [
+            0.0125, 0.025, 0.05, 0.5125, 0.525, 0.55, 0.65, 0.675, 0.6875,
+        ];
+        for (levels, expect) in [(2, &expect2[..]), (3, &expect3[..])] {
+            let got = inserted(levels);
+            assert_eq!(got.len(), expect.len(), "levels {levels}: {got:?}");
+            for (a, b) in got.iter().zip(expect) {
+                assert!((a - b).abs() < 1e-12, "levels {levels}: {got:?}");
+            }
+        }
+    }
 
     #[test]
     fn planning_skips_what_does_not_fit() {

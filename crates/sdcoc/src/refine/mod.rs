@@ -479,8 +479,10 @@ pub fn refine<P: Problem, O: Observer>(
         };
         let new_grid = match cfg.split {
             Split::Midpoint => insert_midpoints(&grid, &cells)?,
-            Split::Graded => insert_graded(problem, &grid, value, &cells, &limits, 2)?,
-            Split::Graded3 => insert_graded(problem, &grid, value, &cells, &limits, 3)?,
+            split @ (Split::Graded | Split::Graded3) => {
+                let levels = split.nodes_per_cell() as u32;
+                insert_graded(problem, &grid, value, &cells, &limits, levels)?
+            }
         };
         round.inserted = (0..d)
             .map(|a| new_grid.axes()[a].len() - grid.axes()[a].len())
